@@ -1,0 +1,251 @@
+//! The clock of Sec. 2.1 (Fig. 4): a piecewise-linear, monotone reference angle for each tripod.
+//!
+//! Each tripod's reference is a sequence of linear segments: a recirculation sweep followed by a slow
+//! (stance) sweep of `phi_s` in `t_s` centred on `phi_o`. Angles are unwrapped (they grow by 2 pi per
+//! cycle). A tripod takes the most recently commanded parameters at the start of its recirculation, and
+//! the recirculation runs from where the last slow sweep ended to the new slow sweep's start angle: the
+//! reference stays continuous and every slow sweep is exactly as commanded. The start of tripod 1's
+//! recirculation is the stride boundary.
+
+use std::f64::consts::{PI, TAU};
+
+use crate::params::Gait;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SegmentKind {
+    Recirculation,
+    SlowSweep,
+}
+
+/// One linear piece of a tripod's reference: angle `a0` at `t0` to `a1` at `t1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    pub kind: SegmentKind,
+    pub t0: f64,
+    pub t1: f64,
+    pub a0: f64,
+    pub a1: f64,
+}
+
+impl Segment {
+    pub fn angle(&self, t: f64) -> f64 {
+        self.a0 + self.rate() * (t - self.t0)
+    }
+    pub fn rate(&self) -> f64 {
+        (self.a1 - self.a0) / (self.t1 - self.t0)
+    }
+}
+
+/// What happened at a clock corner.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Corner {
+    /// Tripod 1 started its recirculation: a stride boundary.
+    pub stride_boundary: bool,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clock {
+    /// The parameters the next recirculation of each tripod will take.
+    pub commanded: Gait,
+    /// The parameters of each tripod's current cycle (clock and PD gains).
+    pub active: [Gait; 2],
+    pub seg: [Segment; 2],
+    /// Start of tripod 1's slow sweep in its current cycle; tripod 2's slow sweeps are timed from it.
+    sweep_start_1: f64,
+}
+
+/// The shortest recirculation, as a fraction of `t_c - t_s`, when tripod 2 re-times after a change of
+/// `t_c` (it keeps the leg's recirculation speed bounded).
+const MIN_RECIRCULATION_FRACTION: f64 = 0.25;
+
+impl Clock {
+    /// The clock for constant parameters at time `t`, with tripod 1's cycle `k` on
+    /// `[origin + k t_c, origin + (k+1) t_c)` (recirculation first) and tripod 2 half a period later.
+    pub fn new(gait: Gait, t: f64, origin: f64) -> Clock {
+        let seg = [0, 1].map(|j| steady_segment(&gait, t - origin - 0.5 * j as f64 * gait.t_c, origin + 0.5 * j as f64 * gait.t_c));
+        let sweep_start_1 = match seg[0].kind {
+            SegmentKind::SlowSweep => seg[0].t0,
+            SegmentKind::Recirculation => seg[0].t1,
+        };
+        Clock { commanded: gait, active: [gait; 2], seg, sweep_start_1 }
+    }
+
+    /// Reference angle of tripod `j` at `t` (unwrapped), eq. (4)'s phi_r.
+    pub fn angle(&self, j: usize, t: f64) -> f64 {
+        self.seg[j].angle(t)
+    }
+
+    pub fn rate(&self, j: usize) -> f64 {
+        self.seg[j].rate()
+    }
+
+    /// The next corner of either tripod's reference.
+    pub fn next_corner(&self) -> f64 {
+        self.seg[0].t1.min(self.seg[1].t1)
+    }
+
+    /// Time of the next stride boundary (the end of tripod 1's slow sweep), from the current plan.
+    pub fn next_boundary(&self) -> f64 {
+        match self.seg[0].kind {
+            SegmentKind::SlowSweep => self.seg[0].t1,
+            SegmentKind::Recirculation => self.seg[0].t1 + self.active[0].t_s(),
+        }
+    }
+
+    /// Touchdown time relative to the start of tripod 1's nearest slow sweep (the stride map's `tau`).
+    pub fn phase_1(&self, t: f64) -> f64 {
+        match self.seg[0].kind {
+            SegmentKind::SlowSweep => t - self.seg[0].t0,
+            SegmentKind::Recirculation => t - self.seg[0].t1,
+        }
+    }
+
+    /// Moves on every segment that ends at or before `t` (called exactly at corners).
+    pub fn roll(&mut self, t: f64) -> Corner {
+        let mut corner = Corner::default();
+        for j in 0..2 {
+            while self.seg[j].t1 <= t {
+                let s = self.seg[j];
+                self.seg[j] = match s.kind {
+                    SegmentKind::SlowSweep => {
+                        if j == 0 {
+                            corner.stride_boundary = true;
+                        }
+                        self.recirculation(j, s.t1, s.a1)
+                    }
+                    SegmentKind::Recirculation => {
+                        let g = self.active[j];
+                        Segment { kind: SegmentKind::SlowSweep, t0: s.t1, t1: s.t1 + g.t_s(), a0: s.a1, a1: s.a1 + g.phi_s }
+                    }
+                };
+            }
+        }
+        corner
+    }
+
+    /// Plans tripod `j`'s recirculation from `(t, angle)` with the commanded parameters.
+    fn recirculation(&mut self, j: usize, t: f64, angle: f64) -> Segment {
+        let g = self.commanded;
+        self.active[j] = g;
+        let nominal = g.t_c - g.t_s();
+        let t1 = if j == 0 {
+            self.sweep_start_1 = t + nominal;
+            t + nominal
+        } else {
+            // Tripod 2's slow sweeps start half a period after tripod 1's.
+            let anchor = self.sweep_start_1 + 0.5 * g.t_c;
+            let n = ((t + nominal - anchor) / g.t_c).round();
+            (anchor + n * g.t_c).max(t + MIN_RECIRCULATION_FRACTION * nominal)
+        };
+        // The first copy of the new slow sweep's start angle above the current angle.
+        let base = g.phi_o - 0.5 * g.phi_s;
+        let mut a1 = base + TAU * ((angle - base) / TAU).ceil();
+        if a1 <= angle {
+            a1 += TAU;
+        }
+        Segment { kind: SegmentKind::Recirculation, t0: t, t1, a0: angle, a1 }
+    }
+}
+
+/// The segment of a steady clock that contains local time `u` (tripod time minus its origin).
+fn steady_segment(g: &Gait, u: f64, origin: f64) -> Segment {
+    let k = (u / g.t_c).floor();
+    let tau = u - k * g.t_c;
+    let start = origin + k * g.t_c;
+    let recirc = g.t_c - g.t_s();
+    let lo = g.phi_o - 0.5 * g.phi_s + TAU * k;
+    if tau < recirc {
+        Segment { kind: SegmentKind::Recirculation, t0: start, t1: start + recirc, a0: lo - TAU + g.phi_s, a1: lo }
+    } else {
+        Segment { kind: SegmentKind::SlowSweep, t0: start + recirc, t1: start + g.t_c, a0: lo, a1: lo + g.phi_s }
+    }
+}
+
+/// Wraps an angle to (-pi, pi].
+pub fn wrap_angle(a: f64) -> f64 {
+    let w = (a + PI).rem_euclid(TAU) - PI;
+    if w <= -PI {
+        w + TAU
+    } else {
+        w
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::preset;
+
+    fn run(clock: &mut Clock, t_end: f64, mut f: impl FnMut(&Clock, f64)) {
+        let mut t: f64 = 0.0;
+        while t < t_end {
+            let tn = (t + 1e-3).min(clock.next_corner());
+            f(clock, tn);
+            t = tn;
+            clock.roll(t);
+        }
+    }
+
+    #[test]
+    fn steady_clock_period_sweep_and_continuity() {
+        for name in ["jogging", "slow_walking", "running"] {
+            let g = preset(name).unwrap().gait;
+            let mut c = Clock::new(g, 0.0, 0.0);
+            assert_eq!(c.seg[0].kind, SegmentKind::Recirculation);
+            assert!((c.angle(0, 0.0) - (g.phi_o + 0.5 * g.phi_s - TAU)).abs() < 1e-12);
+            let mut last = [c.angle(0, 0.0), c.angle(1, 0.0)];
+            run(&mut c, 5.0, |c, t| {
+                for j in 0..2 {
+                    let a = c.angle(j, t);
+                    assert!(a >= last[j] - 1e-12, "monotone");
+                    assert!((a - last[j]).abs() < 0.1, "continuous");
+                    last[j] = a;
+                    // Period t_c and the half-period offset, from the closed form.
+                    let closed = Clock::new(g, t - 1e-9, 0.0);
+                    assert!((wrap_angle(closed.angle(j, t - 1e-9) - a)).abs() < 1e-6);
+                }
+                if c.seg[0].kind == SegmentKind::SlowSweep {
+                    assert!((c.seg[0].a1 - c.seg[0].a0 - g.phi_s).abs() < 1e-12);
+                    assert!((c.seg[0].t1 - c.seg[0].t0 - g.t_s()).abs() < 1e-12);
+                    assert!((wrap_angle(0.5 * (c.seg[0].a0 + c.seg[0].a1)) - g.phi_o).abs() < 1e-12);
+                }
+            });
+            let c1 = Clock::new(g, 0.3, 0.0);
+            let c2 = Clock::new(g, 0.3 + g.t_c, 0.0);
+            assert!((c2.angle(0, 0.3 + g.t_c) - c1.angle(0, 0.3) - TAU).abs() < 1e-9);
+            let c3 = Clock::new(g, 0.3 + 0.5 * g.t_c, 0.0);
+            assert!((c3.angle(1, 0.3 + 0.5 * g.t_c) - c1.angle(0, 0.3)).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn parameter_change_keeps_the_reference_continuous_and_sweeps_exact() {
+        let a = preset("slow_walking").unwrap().gait;
+        let b = preset("running").unwrap().gait;
+        let mut c = Clock::new(a, 0.0, 0.0);
+        let mut last = [c.angle(0, 0.0), c.angle(1, 0.0)];
+        let mut t: f64 = 0.0;
+        let mut boundaries = 0;
+        while t < 6.0 {
+            let tn = (t + 1e-3).min(c.next_corner());
+            for j in 0..2 {
+                let x = c.angle(j, tn);
+                assert!(x >= last[j] && x - last[j] < 0.1);
+                last[j] = x;
+            }
+            t = tn;
+            if c.roll(t).stride_boundary {
+                boundaries += 1;
+                c.commanded = if boundaries % 2 == 0 { a } else { b };
+            }
+            for j in 0..2 {
+                if c.seg[j].kind == SegmentKind::SlowSweep && c.seg[j].t0 == t {
+                    let g = c.active[j];
+                    assert!((c.seg[j].a1 - c.seg[j].a0 - g.phi_s).abs() < 1e-12);
+                    assert!((wrap_angle(c.seg[j].a0) - (g.phi_o - 0.5 * g.phi_s)).abs() < 1e-9);
+                }
+            }
+        }
+        assert!(boundaries > 4);
+    }
+}

@@ -1,0 +1,15 @@
+//! rhex-gym core: the RHex-SLIP model of Seipel, Lin & Holmes as a hybrid simulator.
+//!
+//! Pure Rust; the Python binding lives in `python` behind the `python` feature.
+
+pub mod clock;
+pub mod error;
+pub mod integrator;
+pub mod leg;
+pub mod params;
+pub mod sim;
+pub mod stride;
+
+pub use error::{Result, SimError};
+pub use params::{Config, Gait};
+pub use sim::Sim;

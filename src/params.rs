@@ -1,0 +1,473 @@
+//! Parameters of the plant: Tables 1-3 of the paper as serde structs with the paper's values as
+//! defaults, plus the modelling switches. Every value is validated with an error naming the field,
+//! the value and the allowed range; unknown TOML keys are errors.
+
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+use crate::error::{check_range, Result, SimError};
+
+/// Physical parameters, Table 1 (per leg; a tripod has three legs, eq. 11).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Robot {
+    /// Gravitational acceleration g, m/s^2 (default `9.8`).
+    pub gravity: f64,
+    /// Body mass m, kg (default `7.0`).
+    pub mass: f64,
+    /// Unloaded leg length zeta_0, m (default `0.17`).
+    pub leg_length: f64,
+    /// Linear spring constant k of one leg, N/m (default `1500`).
+    pub k: f64,
+    /// Linear damping constant c of one leg, N s/m (default `17.5`).
+    pub c: f64,
+    /// Legs per tripod, the factor 3 of eq. (11) (default `3`).
+    pub legs_per_tripod: f64,
+}
+
+impl Default for Robot {
+    fn default() -> Self {
+        Robot { gravity: 9.8, mass: 7.0, leg_length: 0.17, k: 1500.0, c: 17.5, legs_per_tripod: 3.0 }
+    }
+}
+
+/// DC motor and amplifier constants, Table 2, used by eqs. (9)-(10).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Motor {
+    /// Gear ratio N (default `33`).
+    pub gear_ratio: f64,
+    /// Motor-gear efficiency eta (default `0.80`).
+    pub efficiency: f64,
+    /// Source voltage V_s, V (default `25`); also the saturation of eq. (9).
+    pub supply_voltage: f64,
+    /// Armature resistance R_a, ohm (default `1.65`).
+    pub armature_resistance: f64,
+    /// Amplifier resistance R_amp, ohm (default `0.44`).
+    pub amplifier_resistance: f64,
+    /// Torque constant K_t, N m/A (default `0.0160`).
+    pub torque_constant: f64,
+    /// Back-EMF constant K_s referred to the leg shaft, V s/rad (default `0.625`).
+    pub speed_constant: f64,
+}
+
+impl Default for Motor {
+    fn default() -> Self {
+        Motor {
+            gear_ratio: 33.0,
+            efficiency: 0.80,
+            supply_voltage: 25.0,
+            armature_resistance: 1.65,
+            amplifier_resistance: 0.44,
+            torque_constant: 0.0160,
+            speed_constant: 0.625,
+        }
+    }
+}
+
+/// One stride's clock parameters and PD gains (Sec. 2.1, eq. 8, Table 3): the action of the env.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gait {
+    /// Clock (stride) period t_c, s.
+    pub t_c: f64,
+    /// Duty factor t_s / t_c.
+    pub duty: f64,
+    /// Leg angle swept during the slow (stance) sweep phi_s, rad.
+    pub phi_s: f64,
+    /// Angle offset phi_o (centre of the slow sweep), rad.
+    pub phi_o: f64,
+    /// Proportional gain K_p, V/rad.
+    pub k_p: f64,
+    /// Derivative gain K_d, V s/rad.
+    pub k_d: f64,
+}
+
+/// Names of the action components, in the order of `Gait::to_array`.
+pub const GAIT_FIELDS: [&str; 6] = ["t_c", "duty", "phi_s", "phi_o", "k_p", "k_d"];
+
+/// Allowed range of each gait field (lo, hi, open_lo, open_hi), in `GAIT_FIELDS` order.
+pub const GAIT_BOUNDS: [(f64, f64, bool, bool); 6] = [
+    (0.0, 5.0, true, false),
+    (0.0, 1.0, true, true),
+    (0.0, PI, true, true),
+    (-PI / 2.0, PI / 2.0, false, false),
+    (0.0, 1000.0, false, false),
+    (0.0, 100.0, false, false),
+];
+
+impl Gait {
+    pub fn t_s(&self) -> f64 {
+        self.duty * self.t_c
+    }
+    pub fn to_array(&self) -> [f64; 6] {
+        [self.t_c, self.duty, self.phi_s, self.phi_o, self.k_p, self.k_d]
+    }
+    pub fn from_array(a: [f64; 6]) -> Gait {
+        Gait { t_c: a[0], duty: a[1], phi_s: a[2], phi_o: a[3], k_p: a[4], k_d: a[5] }
+    }
+    /// Validates every field; `prefix` names the place (e.g. `gait` or `action[3]`).
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        for (i, v) in self.to_array().iter().enumerate() {
+            let (lo, hi, ol, oh) = GAIT_BOUNDS[i];
+            check_range(&format!("{prefix}.{}", GAIT_FIELDS[i]), *v, lo, hi, ol, oh)?;
+        }
+        Ok(())
+    }
+}
+
+/// A Table 3 operating point with the robot's measured mean speed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Preset {
+    pub name: &'static str,
+    pub gait: Gait,
+    /// RHex's average forward speed at this operating point, m/s (Table 3).
+    pub robot_speed: f64,
+    pub note: &'static str,
+}
+
+const fn make_preset(name: &'static str, g: [f64; 6], v: f64, note: &'static str) -> Preset {
+    Preset {
+        name,
+        gait: Gait { t_c: g[0], duty: g[1], phi_s: g[2], phi_o: g[3], k_p: g[4], k_d: g[5] },
+        robot_speed: v,
+        note,
+    }
+}
+
+/// The four gaits of Table 3, plus Table 3's printed jogging period as its own preset.
+///
+/// Jogging: Table 3 prints t_c = 0.23 s, but the text fits <v> = 0.3/t_c "between walking and jogging
+/// (t_c in (0.4, 0.9))", and 0.3/0.53 = 0.57 m/s matches jogging's measured 0.58 m/s while 0.3/0.23 =
+/// 1.30 m/s does not; 0.23 s would also make jogging the fastest clock of the table, faster than running
+/// (0.44 s). We read 0.23 as a misprint of 0.53 (`jogging`) and keep the printed value as
+/// `jogging_table3`.
+pub const PRESETS: [Preset; 5] = [
+    make_preset("slow_walking", [0.9, 0.69, 0.60, -0.15, 24.0, 0.67], 0.34, "Table 3"),
+    make_preset("medium_walking", [0.80, 0.69, 0.61, -0.15, 24.0, 0.67], 0.36, "Table 3"),
+    make_preset("jogging", [0.53, 0.32, 0.70, 0.22, 34.2, 1.19], 0.58, "Table 3 with t_c = 0.53 s (0.23 read as a misprint)"),
+    make_preset("running", [0.44, 0.39, 0.84, 0.10, 18.4, 0.42], 1.47, "Table 3"),
+    make_preset("jogging_table3", [0.23, 0.32, 0.70, 0.22, 34.2, 1.19], 0.58, "Table 3 as printed, t_c = 0.23 s"),
+];
+
+/// The four gaits the paper analyses (Fig. 10, 11), in Table 3's order.
+pub const PAPER_GAITS: [&str; 4] = ["slow_walking", "medium_walking", "jogging", "running"];
+
+pub fn preset(name: &str) -> Result<&'static Preset> {
+    PRESETS.iter().find(|p| p.name == name).ok_or_else(|| {
+        let names: Vec<&str> = PRESETS.iter().map(|p| p.name).collect();
+        SimError::Config(format!("gait preset = {name:?} is unknown; allowed: {}", names.join(", ")))
+    })
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TorqueModel {
+    /// PD voltage, saturating duty factor and DC-motor law, eqs. (8)-(10).
+    Motor,
+    /// No hip torque (the classic SLIP).
+    Off,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TouchdownRule {
+    /// Flight legs follow the clock (eq. 4); touchdown when the clock foot reaches the ground (eq. 13).
+    Clock,
+    /// Flight legs are held at `touchdown_angle` (the classic SLIP); tripods touch down in turn.
+    FixedAngle,
+}
+
+/// Liftoff switching function, eq. (14) and Sec. 3.2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LiftoffRule {
+    /// The tripod's vertical force F_z falls to zero (Sec. 3.2's description of eq. 14).
+    VerticalForce,
+    /// The radial leg force f_k falls to zero (Sec. 3.2's modified rule).
+    LegForce,
+    /// F_z - m g falls to zero, eq. (14) as printed.
+    LiteralEq14,
+    /// The leg regains its rest length (Sec. 3.2's words "reaches its equilibrium length").
+    RestLength,
+}
+
+impl LiftoffRule {
+    pub const ALL: [LiftoffRule; 4] =
+        [LiftoffRule::VerticalForce, LiftoffRule::LegForce, LiftoffRule::LiteralEq14, LiftoffRule::RestLength];
+    pub fn name(self) -> &'static str {
+        match self {
+            LiftoffRule::VerticalForce => "vertical_force",
+            LiftoffRule::LegForce => "leg_force",
+            LiftoffRule::LiteralEq14 => "literal_eq14",
+            LiftoffRule::RestLength => "rest_length",
+        }
+    }
+    pub fn parse(s: &str) -> Result<LiftoffRule> {
+        LiftoffRule::ALL.iter().copied().find(|r| r.name() == s).ok_or_else(|| {
+            SimError::Config(format!(
+                "lo_rule = {s:?} is unknown; allowed: vertical_force, leg_force, literal_eq14, rest_length"
+            ))
+        })
+    }
+    pub fn index(self) -> usize {
+        LiftoffRule::ALL.iter().position(|r| *r == self).unwrap_or(0)
+    }
+}
+
+/// Sign of the PD law, eq. (8).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PdSign {
+    /// V = K_p (phi_r - phi) + K_d (phidot_r - phidot): drives the leg towards its reference.
+    Restoring,
+    /// V = K_p (phi - phi_r) + K_d (phidot - phidot_r), eq. (8) as printed.
+    AsPrinted,
+}
+
+/// When the PD voltage is evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PdMode {
+    /// Continuously, as in the paper.
+    Continuous,
+    /// Sampled at each control tick and held over it, as a digital controller does.
+    ZeroOrderHold,
+}
+
+/// Fixed-order explicit Runge-Kutta method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Heun's second-order method.
+    Rk2,
+    /// The classical fourth-order method (default).
+    Rk4,
+    /// The fifth-order solution of Dormand-Prince, used at a fixed step.
+    Rk5,
+}
+
+/// Modelling switches and numerics.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Plant {
+    /// Hip torque model (default `"motor"`).
+    pub torque: TorqueModel,
+    /// Touchdown rule (default `"clock"`).
+    pub touchdown: TouchdownRule,
+    /// Leg angle at touchdown for `touchdown = "fixed_angle"`, rad from vertical, negative = foot
+    /// ahead (default `-0.35`).
+    pub touchdown_angle: f64,
+    /// Liftoff rule (default `"vertical_force"`).
+    pub lo_rule: LiftoffRule,
+    /// PD sign (default `"restoring"`).
+    pub pd_sign: PdSign,
+    /// PD evaluation (default `"continuous"`).
+    pub pd_mode: PdMode,
+    /// Control rate, Hz: the simulator advances in ticks of 1/control_rate (default `1000`).
+    pub control_rate: f64,
+    /// Integrator steps per control tick (default `1`).
+    pub substeps: u32,
+    /// Integrator (default `"rk4"`).
+    pub integrator: Integrator,
+    /// Events allowed in one stride before it is cut as an event storm (default `64`).
+    pub max_events_per_stride: u32,
+    /// A COM height below this is a fall, m (default `0.02`).
+    pub min_height: f64,
+    /// A stance leg shorter than this fraction of zeta_0 is a fall (default `0.3`).
+    pub min_leg_fraction: f64,
+}
+
+impl Default for Plant {
+    fn default() -> Self {
+        Plant {
+            torque: TorqueModel::Motor,
+            touchdown: TouchdownRule::Clock,
+            touchdown_angle: -0.35,
+            lo_rule: LiftoffRule::VerticalForce,
+            pd_sign: PdSign::Restoring,
+            pd_mode: PdMode::Continuous,
+            control_rate: 1000.0,
+            substeps: 1,
+            integrator: Integrator::Rk4,
+            max_events_per_stride: 64,
+            min_height: 0.02,
+            min_leg_fraction: 0.3,
+        }
+    }
+}
+
+/// The state at the first touchdown of tripod 1.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Initial {
+    /// COM speed at the first touchdown, m/s (default: the gait's robot speed, or `0.5`).
+    pub speed: Option<f64>,
+    /// Velocity heading above horizontal at the first touchdown, rad (default `0`).
+    pub heading: f64,
+    /// Touchdown time minus the start of tripod 1's slow sweep, s (default `0`).
+    pub phase: f64,
+}
+
+impl Default for Initial {
+    fn default() -> Self {
+        Initial { speed: None, heading: 0.0, phase: 0.0 }
+    }
+}
+
+/// Gait section of a config: a preset name, explicit values, or a preset with some values replaced.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GaitSpec {
+    pub preset: Option<String>,
+    pub t_c: Option<f64>,
+    pub duty: Option<f64>,
+    pub phi_s: Option<f64>,
+    pub phi_o: Option<f64>,
+    pub k_p: Option<f64>,
+    pub k_d: Option<f64>,
+}
+
+impl GaitSpec {
+    /// Resolves to a gait: the preset (default `jogging`) with any explicit values on top.
+    pub fn resolve(&self) -> Result<(Gait, Option<&'static Preset>)> {
+        let p = preset(self.preset.as_deref().unwrap_or("jogging"))?;
+        let mut g = p.gait;
+        let set = |dst: &mut f64, v: Option<f64>| {
+            if let Some(v) = v {
+                *dst = v
+            }
+        };
+        set(&mut g.t_c, self.t_c);
+        set(&mut g.duty, self.duty);
+        set(&mut g.phi_s, self.phi_s);
+        set(&mut g.phi_o, self.phi_o);
+        set(&mut g.k_p, self.k_p);
+        set(&mut g.k_d, self.k_d);
+        g.validate("gait")?;
+        Ok((g, Some(p)))
+    }
+}
+
+/// A whole plant configuration, as read from `configs/*.toml`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub robot: Robot,
+    pub motor: Motor,
+    pub plant: Plant,
+    pub gait: GaitSpec,
+    pub initial: Initial,
+}
+
+impl Config {
+    pub fn from_toml_str(s: &str) -> Result<Config> {
+        let c: Config = toml::from_str(s).map_err(|e| SimError::Config(e.to_string().trim().to_string()))?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    pub fn from_file(path: &str) -> Result<Config> {
+        let s = std::fs::read_to_string(path)
+            .map_err(|e| SimError::Config(format!("config file {path:?}: {e}")))?;
+        Config::from_toml_str(&s).map_err(|e| match e {
+            SimError::Config(m) => SimError::Config(format!("{path}: {m}")),
+            other => other,
+        })
+    }
+
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        let r = &self.robot;
+        check_range("robot.gravity", r.gravity, 0.0, 100.0, false, false)?;
+        check_range("robot.mass", r.mass, 0.0, 1e3, true, false)?;
+        check_range("robot.leg_length", r.leg_length, 0.0, 10.0, true, false)?;
+        check_range("robot.k", r.k, 0.0, 1e7, true, false)?;
+        check_range("robot.c", r.c, 0.0, 1e5, false, false)?;
+        check_range("robot.legs_per_tripod", r.legs_per_tripod, 0.0, 10.0, true, false)?;
+        let m = &self.motor;
+        check_range("motor.gear_ratio", m.gear_ratio, 0.0, 1e4, true, false)?;
+        check_range("motor.efficiency", m.efficiency, 0.0, 1.0, true, false)?;
+        check_range("motor.supply_voltage", m.supply_voltage, 0.0, 1e3, true, false)?;
+        check_range("motor.armature_resistance", m.armature_resistance, 0.0, 1e3, true, false)?;
+        check_range("motor.amplifier_resistance", m.amplifier_resistance, 0.0, 1e3, false, false)?;
+        check_range("motor.torque_constant", m.torque_constant, 0.0, 10.0, false, false)?;
+        check_range("motor.speed_constant", m.speed_constant, 0.0, 100.0, false, false)?;
+        let p = &self.plant;
+        check_range("plant.touchdown_angle", p.touchdown_angle, -PI / 2.0, PI / 2.0, true, true)?;
+        check_range("plant.control_rate", p.control_rate, 1.0, 1e6, false, false)?;
+        check_range("plant.substeps", p.substeps as f64, 1.0, 1000.0, false, false)?;
+        check_range("plant.max_events_per_stride", p.max_events_per_stride as f64, 4.0, 1e6, false, false)?;
+        check_range("plant.min_height", p.min_height, 0.0, r.leg_length, false, true)?;
+        check_range("plant.min_leg_fraction", p.min_leg_fraction, 0.0, 1.0, false, true)?;
+        let (g, _) = self.gait.resolve()?;
+        if let Some(v) = self.initial.speed {
+            check_range("initial.speed", v, 0.0, 20.0, false, false)?;
+        }
+        check_range("initial.heading", self.initial.heading, -PI / 2.0, PI / 2.0, true, true)?;
+        check_range("initial.phase", self.initial.phase, -(g.t_c - g.t_s()), g.t_s(), false, true)?;
+        Ok(())
+    }
+
+    pub fn gait(&self) -> Gait {
+        self.gait.resolve().map(|(g, _)| g).unwrap_or(PRESETS[2].gait)
+    }
+
+    /// Initial speed: the configured one, or the preset's robot speed.
+    pub fn initial_speed(&self) -> f64 {
+        self.initial.speed.unwrap_or_else(|| self.gait.resolve().ok().and_then(|(_, p)| p).map_or(0.5, |p| p.robot_speed))
+    }
+
+    /// A config for a named preset with every other value at its default.
+    pub fn for_preset(name: &str) -> Result<Config> {
+        preset(name)?;
+        let c = Config { gait: GaitSpec { preset: Some(name.to_string()), ..Default::default() }, ..Default::default() };
+        c.validate()?;
+        Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_key_is_rejected_with_its_name() {
+        let e = Config::from_toml_str("[robot]\nmas = 7.0\n").unwrap_err();
+        assert!(e.to_string().contains("mas"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_names_field_value_and_range() {
+        let e = Config::from_toml_str("[robot]\nmass = -1.0\n").unwrap_err().to_string();
+        assert!(e.contains("robot.mass") && e.contains("-1") && e.contains("(0, 1000]"), "{e}");
+        let e = Config::from_toml_str("[gait]\nduty = 1.0\n").unwrap_err().to_string();
+        assert!(e.contains("gait.duty") && e.contains("(0, 1)"), "{e}");
+    }
+
+    #[test]
+    fn slip_keys_parse() {
+        let c = Config::from_toml_str(
+            "[plant]\ntorque = \"off\"\ntouchdown = \"fixed_angle\"\ntouchdown_angle = -0.3\n\
+             [robot]\nk = 2000.0\nc = 0.0\n[initial]\nspeed = 1.0\nheading = -0.1\n",
+        )
+        .unwrap();
+        assert_eq!(c.plant.torque, TorqueModel::Off);
+        assert_eq!(c.plant.touchdown, TouchdownRule::FixedAngle);
+        assert_eq!(c.robot.c, 0.0);
+        assert_eq!(c.initial_speed(), 1.0);
+    }
+
+    #[test]
+    fn defaults_are_the_papers_tables() {
+        let r = Robot::default();
+        assert_eq!((r.mass, r.leg_length, r.k, r.c, r.gravity), (7.0, 0.17, 1500.0, 17.5, 9.8));
+        let m = Motor::default();
+        assert_eq!((m.gear_ratio, m.supply_voltage, m.speed_constant), (33.0, 25.0, 0.625));
+        assert_eq!(preset("running").unwrap().gait.k_p, 18.4);
+        assert_eq!(preset("jogging_table3").unwrap().gait.t_c, 0.23);
+    }
+}
