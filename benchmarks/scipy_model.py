@@ -278,7 +278,7 @@ def corner_jumps(model, tripods, t, x, left, right, counts):
 
     The liftoff guards that contain the motor torque jump with phidot_r.  A guard > 0 just
     before and <= 0 just after fires at the corner; one that becomes > 0 arms.
-    Returns the list of touchdowns of tripod 1 that happened here (for the section record).
+    Returns the tripods that touched down here (tripod 0's touchdown is a section point).
     """
     fired = []
     for j, mode in enumerate(tripods):
@@ -326,6 +326,7 @@ def run_hybrid(model, t, x, tripods, n_touchdowns, rtol, atol, max_step=None, re
     if max_step is not None:
         step_opts["max_step"] = max_step
     t_last_td = t
+    t_b = next_corner(gait, t)  # the pending corner; only advanced once it has been processed
 
     def snapshot(label):
         if record is not None:
@@ -334,9 +335,8 @@ def run_hybrid(model, t, x, tripods, n_touchdowns, rtol, atol, max_step=None, re
     while len(sections) - 1 < n_touchdowns:
         if t - t_last_td > max_cycles_per_touchdown * gait["t_c"]:
             return sections, counts, "no_touchdown"
-        t_b = next_corner(gait, t)
         pieces = [clock_piece(gait, j, 0.5 * (t + t_b)) for j in (0, 1)]
-        if t_b - t > CORNER_EPS:
+        if t_b - t > CORNER_EPS:  # else an event landed on the corner: just process the corner
             events, tags = build_events(model, tripods, pieces)
             # (not solve_ivp's args=: it would be passed to the event functions too)
             sol = solve_ivp(lambda s, xs: model.rhs(s, xs, tripods, pieces), (t, t_b), x,
@@ -376,6 +376,7 @@ def run_hybrid(model, t, x, tripods, n_touchdowns, rtol, atol, max_step=None, re
                 sections.append(section_state(gait, t, x, tripods))
                 t_last_td = t
         snapshot("after_corner")
+        t_b = t_after
     return sections, counts, None
 
 
@@ -457,7 +458,8 @@ def section_coords(s):
     return np.array(c)
 
 
-def section_map(gait, x, lo_rule="vertical_force", rtol=1e-10, atol=1e-12, full=False):
+def section_map(gait, x, lo_rule="vertical_force", rtol=1e-10, atol=1e-12, full=False,
+                max_step=None):
     """Stride map P: tripod-1 touchdown (v, delta, tau[, p_rel]) -> next tripod-1 touchdown.
 
     The start is at t0 = (t_c - t_s) + tau in clock cycle 0, y = 0.  Raises Fall if the stride
@@ -469,11 +471,11 @@ def section_map(gait, x, lo_rule="vertical_force", rtol=1e-10, atol=1e-12, full=
     v, delta, tau = float(x[0]), float(x[1]), float(x[2])
     t0 = gait["t_c"] - gait["duty"] * gait["t_c"] + tau
     xs, tripods = start_tripod1(model, t0, v, delta)
-    set_tripod2(model, tripods, t0, xs, float(x[3]) if len(x) > 3 else None)
+    set_tripod2(model, tripods, t0, xs, xs[0] + float(x[3]) if len(x) > 3 else None)
     fall = _check_start(xs, tripods, model.zeta0)
     if fall:
         raise Fall(fall)
-    sections, counts, fall = run_hybrid(model, t0, xs, tripods, 1, rtol, atol)
+    sections, counts, fall = run_hybrid(model, t0, xs, tripods, 1, rtol, atol, max_step)
     if fall:
         raise Fall(fall)
     nxt = sections[-1]
@@ -483,7 +485,17 @@ def section_map(gait, x, lo_rule="vertical_force", rtol=1e-10, atol=1e-12, full=
     return out
 
 
-def _fd_jacobian(gait, x, Px, lo_rule, rtol, atol, h=1e-6):
+def detect_period(states, tol=1e-6):
+    """Smallest n <= len/2 such that the last section states repeat with period n, else None."""
+    xs = [section_coords(s) for s in states]
+    for n in range(1, len(xs) // 2 + 1):
+        if all(len(xs[-1 - i]) == len(xs[-1 - i - n]) and
+               np.max(np.abs(xs[-1 - i] - xs[-1 - i - n])) < tol for i in range(n)):
+            return n
+    return None
+
+
+def _fd_jacobian(gait, x, Px, lo_rule, rtol, atol, h=1e-6, max_step=None):
     """Forward-difference Jacobian of P at x (steps scaled to each coordinate)."""
     n = len(x)
     J = np.empty((n, n))
@@ -491,7 +503,7 @@ def _fd_jacobian(gait, x, Px, lo_rule, rtol, atol, h=1e-6):
         dx = h * max(1.0, abs(x[i]))
         xp = x.copy()
         xp[i] += dx
-        Pxp = section_map(gait, xp, lo_rule, rtol, atol)
+        Pxp = section_map(gait, xp, lo_rule, rtol, atol, max_step=max_step)
         if len(Pxp) != n:
             raise Fall("section dimension changes under perturbation")
         J[:, i] = (Pxp - Px) / dx
@@ -499,7 +511,7 @@ def _fd_jacobian(gait, x, Px, lo_rule, rtol, atol, h=1e-6):
 
 
 def fixed_point(gait, lo_rule="vertical_force", rtol=1e-10, atol=1e-12, n_settle=40,
-                tol=1e-10, max_newton=20, speed=None, verbose=False):
+                tol=1e-10, max_newton=20, speed=None, verbose=False, max_step=None):
     """Settle n_settle strides from the robot speed, then Newton on P(x) - x.
 
     Returns a dict: converged (bool), x (fixed point or last state), residual (inf-norm of
@@ -514,21 +526,24 @@ def fixed_point(gait, lo_rule="vertical_force", rtol=1e-10, atol=1e-12, n_settle
     out = {"gait": name, "lo_rule": lo_rule, "converged": False, "fall": None}
     t_wall = time.perf_counter()
     sim = simulate(gdict, v0, 0.0, 0.0, n_touchdowns=n_settle, lo_rule=lo_rule,
-                   rtol=rtol, atol=atol)
+                   rtol=rtol, atol=atol, max_step=max_step)
     t_wall = time.perf_counter() - t_wall
     secs = sim["sections"]
     out.update(settle_wall_per_stride=t_wall / max(1, len(secs) - 1),
                settle_nfev_per_stride=sim["counts"].get("nfev", 0) / max(1, len(secs) - 1),
-               last_states=secs[-6:], fall=sim["fall"])
+               last_states=secs[-12:], fall=sim["fall"], settle_strides=len(secs) - 1)
     if sim["fall"]:
         out["x"] = section_coords(secs[-1])
+        out["fall"] = f"fell during settling after {len(secs) - 1} strides ({sim['fall']})"
         return out
+    out["settled_period"] = detect_period(secs[-12:])
     x = section_coords(secs[-1])
     prev = section_coords(secs[-2])
     out["settle_spread"] = float(np.max(np.abs(x - prev))) if len(prev) == len(x) else math.inf
     try:
         for it in range(max_newton + 1):
-            Px, nxt, t0, _ = section_map(gdict, x, lo_rule, rtol, atol, full=True)
+            Px, nxt, t0, _ = section_map(gdict, x, lo_rule, rtol, atol, full=True,
+                                         max_step=max_step)
             if len(Px) != len(x):
                 raise Fall("section dimension changes (p_rel appears/disappears)")
             r = Px - x
@@ -542,10 +557,10 @@ def fixed_point(gait, lo_rule="vertical_force", rtol=1e-10, atol=1e-12, n_settle
                 break
             if it == max_newton:
                 break
-            J = _fd_jacobian(gdict, x, Px, lo_rule, rtol, atol)
+            J = _fd_jacobian(gdict, x, Px, lo_rule, rtol, atol, max_step=max_step)
             x = x - np.linalg.solve(J - np.eye(len(x)), r)
         if out["converged"]:
-            J = _fd_jacobian(gdict, x, section_map(gdict, x, lo_rule, rtol, atol), lo_rule, rtol, atol)
+            J = _fd_jacobian(gdict, x, Px, lo_rule, rtol, atol, max_step=max_step)
             out["eigenvalues"] = np.linalg.eigvals(J)
     except (Fall, np.linalg.LinAlgError) as e:
         out["fall"] = f"newton: {e}"
@@ -603,27 +618,35 @@ def main(argv):
     order = ["jogging", "running", "medium_walking", "slow_walking", "jogging_table3"]
     print(f"SciPy RHex-SLIP reference, solve_ivp {METHOD}, rtol=1e-10, atol=1e-12")
     print("section coordinates: (v [m/s], delta [rad], tau [s][, p_rel [m]])")
+    fps = {}
     for rule in rules:
         print(f"\n=== liftoff rule: {rule}")
         for name in order:
             fp = fixed_point(name, rule)
             print(f"{name}: ", end="")
-            if fp["fall"] and "x" not in fp:
-                print(f"FELL ({fp['fall']})")
+            if rule == rules[0]:
+                fps[name] = fp
+            if "settled_period" not in fp:  # fell while settling
+                print(f"NO fixed point: {fp['fall']}")
                 continue
-            status = "Newton converged" if fp["converged"] else "NOT converged (not period-1?)"
-            print(status + (f" [{fp['fall']}]" if fp["fall"] else ""))
-            print(f"   x* = {_fmt(fp['x'])}   residual {fp.get('residual', math.nan):.2e}"
-                  f"   ({fp.get('newton_iters', '-')} Newton steps, settle spread"
-                  f" {fp.get('settle_spread', math.nan):.1e})")
-            if "mean_speed" in fp:
+            if fp["converged"]:
+                print(f"Newton converged ({fp['newton_iters']} Newton steps after"
+                      f" {fp['settle_strides']} settling strides, settle spread"
+                      f" {fp['settle_spread']:.1e})")
+            else:
+                per = fp["settled_period"]
+                print("Newton did NOT converge" + (f" [{fp['fall']}]" if fp["fall"] else "")
+                      + ("; settled orbit is not period-1" if per != 1 else "")
+                      + (f" (period-{per} orbit)" if per and per > 1 else
+                         " (no period <= 6 detected)" if per is None else ""))
+            print(f"   x* = {_fmt(fp['x'])}   residual {fp.get('residual', math.nan):.2e}")
+            if fp["converged"]:
                 print(f"   mean speed {fp['mean_speed']:.8f} m/s, stride period {fp['period']:.10f} s"
                       f" (robot {ROBOT_SPEED[name]} m/s)")
-            if "eigenvalues" in fp:
                 print("   |eig DP| = " + ", ".join(f"{abs(e):.4f}" for e in fp["eigenvalues"]))
-            if not fp["converged"]:
-                for s in fp["last_states"]:
-                    print("     last: " + _fmt(section_coords(s)))
+            else:
+                for st in fp["last_states"][-6:]:
+                    print("     last section states: " + _fmt(section_coords(st)))
             print(f"   wall time per simulated stride {1e3 * fp['settle_wall_per_stride']:.1f} ms"
                   f" ({fp['settle_nfev_per_stride']:.0f} rhs evaluations per stride)")
     print("\n=== conservative energy check (torque off, c = 0, rtol=1e-13, atol=1e-15)")
@@ -634,9 +657,9 @@ def main(argv):
         print(f"{name} (v={v}, heading={h}, phase={ph}): {ec['touchdowns']} touchdowns, {ec['liftoffs']} liftoffs over "
               f"{ec['t_end']:.3f} s, max relative energy drift {ec['max_rel_drift']:.2e}"
               + (f" (stopped: {ec['fall']})" if ec["fall"] else ""))
-    print("\n=== tolerance check (fixed point at 100x tighter rtol/atol)")
+    print(f"\n=== tolerance check ({rules[0]}: fixed point at 100x tighter rtol/atol)")
     for name in ("jogging", "running", "medium_walking", "slow_walking"):
-        tc = tolerance_check(name, rules[0])
+        tc = tolerance_check(name, rules[0], fp=fps[name])
         print(f"{name}: " + ("no fixed point" if tc is None else
                              f"max change {tc['max_change']:.2e} (tight residual {tc['residual_tight']:.1e})"))
 

@@ -18,7 +18,14 @@ pub enum SimError {
 pub type Result<T> = std::result::Result<T, SimError>;
 
 /// Checks `lo <= value <= hi` (with open ends where asked) and names the field in the error.
-pub fn check_range(field: &str, value: f64, lo: f64, hi: f64, open_lo: bool, open_hi: bool) -> Result<()> {
+pub fn check_range(
+    field: &str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+    open_lo: bool,
+    open_hi: bool,
+) -> Result<()> {
     let ok_lo = if open_lo { value > lo } else { value >= lo };
     let ok_hi = if open_hi { value < hi } else { value <= hi };
     if value.is_finite() && ok_lo && ok_hi {

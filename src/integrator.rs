@@ -18,7 +18,14 @@ struct Tableau {
 const HEUN: Tableau = Tableau {
     stages: 2,
     c: [0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
-    a: [[0.0; 6], [1.0, 0.0, 0.0, 0.0, 0.0, 0.0], [0.0; 6], [0.0; 6], [0.0; 6], [0.0; 6]],
+    a: [
+        [0.0; 6],
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0; 6],
+        [0.0; 6],
+        [0.0; 6],
+        [0.0; 6],
+    ],
     b: [0.5, 0.5, 0.0, 0.0, 0.0, 0.0],
 };
 
@@ -45,10 +52,31 @@ const DP5: Tableau = Tableau {
         [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
         [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-        [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-        [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
+        [
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+            0.0,
+            0.0,
+        ],
+        [
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+            0.0,
+        ],
     ],
-    b: [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+    b: [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
 };
 
 fn tableau(m: Integrator) -> &'static Tableau {
@@ -74,7 +102,14 @@ pub fn stages(m: Integrator) -> usize {
 /// One step of size `h` from `(t, x)`; `f(t, x, dx)` writes the derivative. `k1`, when given, is
 /// `f(t, x)` already computed (it is the same for every trial step from one point).
 #[inline]
-pub fn step<F: FnMut(f64, &State, &mut State)>(m: Integrator, f: &mut F, t: f64, x: &State, h: f64, k1: Option<&State>) -> State {
+pub fn step<F: FnMut(f64, &State, &mut State)>(
+    m: Integrator,
+    f: &mut F,
+    t: f64,
+    x: &State,
+    h: f64,
+    k1: Option<&State>,
+) -> State {
     let tb = tableau(m);
     let mut k = [[0.0; DIM]; MAX_STAGES];
     match k1 {
@@ -132,7 +167,10 @@ mod tests {
             };
             let (e1, e2) = (err(20, &mut f), err(40, &mut f));
             let p = (e1 / e2).log2();
-            assert!((p - order(m) as f64).abs() < 0.3, "{m:?}: observed order {p}");
+            assert!(
+                (p - order(m) as f64).abs() < 0.3,
+                "{m:?}: observed order {p}"
+            );
         }
     }
 }

@@ -5,7 +5,9 @@ use crate::clock::{wrap_angle, Clock};
 use crate::error::{Result, SimError};
 use crate::integrator::{self, State, DIM};
 use crate::leg::{pd_voltage, stance, Drive, StanceLeg};
-use crate::params::{Config, Gait, LiftoffRule, Motor, PdMode, Plant, Robot, TorqueModel, TouchdownRule};
+use crate::params::{
+    Config, Gait, LiftoffRule, Motor, PdMode, Plant, Robot, TorqueModel, TouchdownRule,
+};
 
 /// Contact state of one tripod. `armed`: the tripod's guard has been positive since the last switch,
 /// so a crossing to `<= 0` is an event (a direction filter that also stops chattering at a touch).
@@ -124,6 +126,8 @@ pub struct StopAt {
 }
 
 const ROOT_TIME_TOL: f64 = 1e-12;
+/// Switching functions tracked: two contact guards and two saturation margins.
+const NG: usize = 4;
 const ROOT_MAX_ITER: usize = 100;
 
 #[derive(Debug, Clone)]
@@ -135,8 +139,9 @@ pub struct Sim {
     pub x: State,
     pub contact: [Contact; 2],
     pub clock: Clock,
-    /// Guard values at `t` (right limit), per tripod.
-    guard: [f64; 2],
+    /// Switching values at `t` (right limit): per tripod its contact guard, then per tripod its
+    /// saturation margin (a kink of eq. 9 that steps are split at to keep the integrator's order).
+    guard: [f64; NG],
     /// Tick grid origin: ticks at `anchor + n / control_rate`.
     anchor: f64,
     /// Index of the next integrator grid point (`substeps` per tick).
@@ -156,16 +161,32 @@ impl Sim {
     pub fn new(cfg: &Config) -> Result<Sim> {
         cfg.validate()?;
         let gait = cfg.gait();
-        Sim::at_touchdown(cfg, gait, cfg.initial_speed(), cfg.initial.heading, cfg.initial.phase, None)
+        Sim::at_touchdown(
+            cfg,
+            gait,
+            cfg.initial_speed(),
+            cfg.initial.heading,
+            cfg.initial.phase,
+            None,
+        )
     }
 
     /// A robot at a tripod-1 touchdown with section coordinates `(v, delta, tau[, p_rel])`, clock with
     /// constant `gait` and tripod 1's cycle starting at t = 0.
-    pub fn at_touchdown(cfg: &Config, gait: Gait, v: f64, delta: f64, tau: f64, p_rel: Option<f64>) -> Result<Sim> {
+    pub fn at_touchdown(
+        cfg: &Config,
+        gait: Gait,
+        v: f64,
+        delta: f64,
+        tau: f64,
+        p_rel: Option<f64>,
+    ) -> Result<Sim> {
         gait.validate("gait")?;
         for (name, val) in [("speed", v), ("heading", delta), ("phase", tau)] {
             if !val.is_finite() {
-                return Err(SimError::Config(format!("initial.{name} = {val} must be finite")));
+                return Err(SimError::Config(format!(
+                    "initial.{name} = {val} must be finite"
+                )));
             }
         }
         let t0 = gait.t_c - gait.t_s() + tau;
@@ -181,9 +202,17 @@ impl Sim {
         let foot1 = -robot.leg_length * phi1.sin();
         let phi2 = flight_angle(1);
         let c2 = match (p_rel, plant.touchdown) {
-            (Some(p), _) => Contact::Stance { foot_y: p, armed: false },
-            (None, TouchdownRule::Clock) if z - robot.leg_length * phi2.cos() <= 0.0 && phi2.cos() > 0.0 => {
-                Contact::Stance { foot_y: -z * phi2.tan(), armed: false }
+            (Some(p), _) => Contact::Stance {
+                foot_y: p,
+                armed: false,
+            },
+            (None, TouchdownRule::Clock)
+                if z - robot.leg_length * phi2.cos() <= 0.0 && phi2.cos() > 0.0 =>
+            {
+                Contact::Stance {
+                    foot_y: -z * phi2.tan(),
+                    armed: false,
+                }
             }
             _ => Contact::Flight { armed: false },
         };
@@ -193,9 +222,15 @@ impl Sim {
             plant,
             t: t0,
             x,
-            contact: [Contact::Stance { foot_y: foot1, armed: false }, c2],
+            contact: [
+                Contact::Stance {
+                    foot_y: foot1,
+                    armed: false,
+                },
+                c2,
+            ],
             clock,
-            guard: [0.0; 2],
+            guard: [0.0; NG],
             anchor: t0,
             next_sub: 1,
             held_voltage: [0.0; 2],
@@ -226,7 +261,8 @@ impl Sim {
     /// Mechanical energy: kinetic + gravitational + elastic in stance legs, J.
     pub fn mechanical_energy(&self) -> f64 {
         let [_, z, vy, vz, ..] = self.x;
-        let mut e = 0.5 * self.robot.mass * (vy * vy + vz * vz) + self.robot.mass * self.robot.gravity * z;
+        let mut e =
+            0.5 * self.robot.mass * (vy * vy + vz * vz) + self.robot.mass * self.robot.gravity * z;
         for j in 0..2 {
             if let Some(leg) = self.stance_leg(j, self.t, &self.x) {
                 e += leg.spring_energy;
@@ -239,7 +275,13 @@ impl Sim {
     pub fn stance_leg(&self, j: usize, t: f64, x: &State) -> Option<StanceLeg> {
         match self.contact[j] {
             Contact::Flight { .. } => None,
-            Contact::Stance { foot_y, .. } => Some(stance(&self.robot, &self.motor, self.drive(j, t), foot_y, &x[..4])),
+            Contact::Stance { foot_y, .. } => Some(stance(
+                &self.robot,
+                &self.motor,
+                self.drive(j, t),
+                foot_y,
+                &x[..4],
+            )),
         }
     }
 
@@ -248,10 +290,18 @@ impl Sim {
             return Drive::Off;
         }
         match self.plant.pd_mode {
-            PdMode::ZeroOrderHold => Drive::Held { voltage: self.held_voltage[j] },
+            PdMode::ZeroOrderHold => Drive::Held {
+                voltage: self.held_voltage[j],
+            },
             PdMode::Continuous => {
                 let g = &self.clock.active[j];
-                Drive::Pd { sign: self.plant.pd_sign, k_p: g.k_p, k_d: g.k_d, phi_r: self.clock.angle(j, t), phi_r_dot: self.clock.rate(j) }
+                Drive::Pd {
+                    sign: self.plant.pd_sign,
+                    k_p: g.k_p,
+                    k_d: g.k_d,
+                    phi_r: self.clock.angle(j, t),
+                    phi_r_dot: self.clock.rate(j),
+                }
             }
         }
     }
@@ -278,7 +328,15 @@ impl Sim {
             }
         }
         let m = self.robot.mass;
-        *d = [x[2], x[3], f[0] / m, f[1] / m - self.robot.gravity, pw, pd, pe];
+        *d = [
+            x[2],
+            x[3],
+            f[0] / m,
+            f[1] / m - self.robot.gravity,
+            pw,
+            pd,
+            pe,
+        ];
     }
 
     /// Switching function of tripod `j` (eqs. 13-14): foot height in flight, the liftoff rule in stance.
@@ -297,15 +355,55 @@ impl Sim {
         }
     }
 
+    /// `V_s - |V|` for a stance tripod under continuous PD: where it changes sign, eq. (9) has a kink.
+    fn saturation_margin(&self, j: usize, t: f64, x: &State) -> f64 {
+        match (self.contact[j], self.plant.torque, self.plant.pd_mode) {
+            (Contact::Stance { foot_y, .. }, TorqueModel::Motor, PdMode::Continuous) => {
+                let g = &self.clock.active[j];
+                let leg = stance(&self.robot, &self.motor, Drive::Off, foot_y, &x[..4]);
+                let v = pd_voltage(
+                    self.plant.pd_sign,
+                    g.k_p,
+                    g.k_d,
+                    self.clock.angle(j, t),
+                    self.clock.rate(j),
+                    leg.phi,
+                    leg.phi_dot,
+                );
+                self.motor.supply_voltage - v.abs()
+            }
+            _ => 1.0,
+        }
+    }
+
+    fn switching_value(&self, k: usize, t: f64, x: &State) -> f64 {
+        if k < 2 {
+            self.guard_value(k, t, x)
+        } else {
+            self.saturation_margin(k - 2, t, x)
+        }
+    }
+
+    /// Did switching function `k` cross inside the step that took it from `a` to `b`?
+    fn crossed(&self, k: usize, a: f64, b: f64) -> bool {
+        if k < 2 {
+            self.live(k) && a > 0.0 && b <= 0.0
+        } else {
+            (a > 0.0) != (b > 0.0)
+        }
+    }
+
     /// May tripod `j`'s guard fire now?
     fn live(&self, j: usize) -> bool {
-        let turn_ok = self.plant.touchdown == TouchdownRule::Clock || self.contact[j].in_stance() || self.td_turn == j;
+        let turn_ok = self.plant.touchdown == TouchdownRule::Clock
+            || self.contact[j].in_stance()
+            || self.td_turn == j;
         turn_ok && self.contact[j].armed()
     }
 
-    fn guards(&mut self, t: f64, x: &State) -> [f64; 2] {
-        self.counters.guard_evals += 2;
-        [self.guard_value(0, t, x), self.guard_value(1, t, x)]
+    fn guards(&mut self, t: f64, x: &State) -> [f64; NG] {
+        self.counters.guard_evals += NG as u64;
+        [0, 1, 2, 3].map(|k| self.switching_value(k, t, x))
     }
 
     /// Recomputes the guards at the current point and arms those that are positive.
@@ -313,7 +411,9 @@ impl Sim {
         let (t, x) = (self.t, self.x);
         self.guard = self.guards(t, &x);
         for j in 0..2 {
-            let turn_ok = self.plant.touchdown == TouchdownRule::Clock || self.contact[j].in_stance() || self.td_turn == j;
+            let turn_ok = self.plant.touchdown == TouchdownRule::Clock
+                || self.contact[j].in_stance()
+                || self.td_turn == j;
             if self.guard[j] > 0.0 && turn_ok {
                 self.contact[j].arm();
             }
@@ -327,7 +427,15 @@ impl Sim {
                 Contact::Stance { foot_y, .. } => {
                     let g = &self.clock.active[j];
                     let leg = stance(&self.robot, &self.motor, Drive::Off, foot_y, &self.x[..4]);
-                    pd_voltage(self.plant.pd_sign, g.k_p, g.k_d, self.clock.angle(j, self.t), self.clock.rate(j), leg.phi, leg.phi_dot)
+                    pd_voltage(
+                        self.plant.pd_sign,
+                        g.k_p,
+                        g.k_d,
+                        self.clock.angle(j, self.t),
+                        self.clock.rate(j),
+                        leg.phi,
+                        leg.phi_dot,
+                    )
                 }
             };
         }
@@ -339,7 +447,15 @@ impl Sim {
             Contact::Stance { foot_y, .. } => Some(foot_y - y),
             Contact::Flight { .. } => None,
         };
-        Touchdown { t: self.t, v: vy.hypot(vz), delta: vz.atan2(vy), tau: self.clock.phase_1(self.t), p_rel, y, z }
+        Touchdown {
+            t: self.t,
+            v: vy.hypot(vz),
+            delta: vz.atan2(vy),
+            tau: self.clock.phase_1(self.t),
+            p_rel,
+            y,
+            z,
+        }
     }
 
     /// Applies tripod `j`'s event at the current point. Returns true for a tripod-1 touchdown.
@@ -349,7 +465,10 @@ impl Sim {
         match self.contact[j] {
             Contact::Flight { .. } => {
                 let phi = self.flight_angle(j, self.t);
-                self.contact[j] = Contact::Stance { foot_y: self.x[0] - self.robot.leg_length * phi.sin(), armed: false };
+                self.contact[j] = Contact::Stance {
+                    foot_y: self.x[0] - self.robot.leg_length * phi.sin(),
+                    armed: false,
+                };
                 self.counters.touchdowns += 1;
                 if self.plant.touchdown == TouchdownRule::FixedAngle {
                     self.td_turn = 1 - j;
@@ -382,13 +501,15 @@ impl Sim {
             let live = [self.live(0), self.live(1)];
             let (t, x) = (self.t, self.x);
             let now = self.guards(t, &x);
-            let fire: Vec<usize> = (0..2).filter(|&j| live[j] && before[j] > 0.0 && now[j] <= 0.0).collect();
+            let fire = [0, 1].map(|j| live[j] && before[j] > 0.0 && now[j] <= 0.0);
             self.guard = now;
-            if fire.is_empty() || self.check_storm() {
+            if !(fire[0] || fire[1]) || self.check_storm() {
                 break;
             }
-            for j in fire {
-                td1 |= self.switch(j);
+            for j in 0..2 {
+                if fire[j] {
+                    td1 |= self.switch(j);
+                }
             }
         }
         self.refresh_guards();
@@ -442,15 +563,17 @@ impl Sim {
         integrator::step(m, &mut f, t, &x, h, Some(k1))
     }
 
-    /// Finds the earliest root in `(0, h]` of a live guard that crossed from `> 0` to `<= 0`, by
-    /// Illinois iteration on re-stepped trial states. Returns the step to the root.
-    fn locate(&mut self, h: f64, k1: &State, g_end: [f64; 2], crossed: [bool; 2]) -> f64 {
+    /// Finds the earliest root in `(0, h]` of a switching function that crossed, by Illinois
+    /// iteration on re-stepped trial states (so the event time is that of the integrator's own
+    /// solution). Returns the step to the root, on the far side of it.
+    fn locate(&mut self, h: f64, k1: &State, g_end: [f64; NG], crossed: [bool; NG]) -> f64 {
         let mut best = h;
-        for j in 0..2 {
+        for j in 0..NG {
             if !crossed[j] {
                 continue;
             }
             let (mut a, mut fa, mut b, mut fb) = (0.0, self.guard[j], h, g_end[j]);
+            let positive_start = fa > 0.0;
             let mut side = 0i8;
             for _ in 0..ROOT_MAX_ITER {
                 if b - a <= ROOT_TIME_TOL || a >= best {
@@ -461,9 +584,9 @@ impl Sim {
                     c = 0.5 * (a + b);
                 }
                 let xc = self.step(c, k1);
-                let gc = self.guard_value(j, self.t + c, &xc);
+                let gc = self.switching_value(j, self.t + c, &xc);
                 self.counters.guard_evals += 1;
-                if gc > 0.0 {
+                if (gc > 0.0) == positive_start {
                     a = c;
                     fa = gc;
                     if side == 1 {
@@ -510,11 +633,15 @@ impl Sim {
                 self.counters.rhs_evals += 1;
                 let x_new = self.step(h, &k1);
                 let g_end = self.guards(target, &x_new);
-                let crossed = [0, 1].map(|j| self.live(j) && self.guard[j] > 0.0 && g_end[j] <= 0.0);
+                let crossed = [0, 1, 2, 3].map(|k| self.crossed(k, self.guard[k], g_end[k]));
                 self.counters.steps += 1;
                 if crossed.iter().any(|&c| c) {
                     let h_ev = self.locate(h, &k1, g_end, crossed);
-                    let x_ev = if h_ev == h { x_new } else { self.step(h_ev, &k1) };
+                    let x_ev = if h_ev == h {
+                        x_new
+                    } else {
+                        self.step(h_ev, &k1)
+                    };
                     self.accumulate_mode_time(h_ev);
                     self.t += h_ev;
                     if h_ev == h {
@@ -578,7 +705,14 @@ impl Sim {
 
     /// A trajectory sample of the current point.
     pub fn sample(&self) -> Sample {
-        let mut s = Sample { t: self.t, y: self.x[0], z: self.x[1], vy: self.x[2], vz: self.x[3], ..Default::default() };
+        let mut s = Sample {
+            t: self.t,
+            y: self.x[0],
+            z: self.x[1],
+            vy: self.x[2],
+            vz: self.x[3],
+            ..Default::default()
+        };
         for j in 0..2 {
             match self.stance_leg(j, self.t, &self.x) {
                 Some(leg) => {
@@ -609,12 +743,24 @@ impl Sim {
     /// Runs to the next tripod-1 touchdown (the stride map's section), at most `max_time` seconds.
     pub fn to_next_touchdown(&mut self, max_time: f64) -> Stop {
         let t_end = self.t + max_time;
-        self.advance(t_end, StopAt { touchdown_1: true, stride_boundary: false })
+        self.advance(
+            t_end,
+            StopAt {
+                touchdown_1: true,
+                stride_boundary: false,
+            },
+        )
     }
 
     /// Runs to the next stride boundary (start of tripod 1's recirculation).
     pub fn to_next_boundary(&mut self) -> Stop {
         let t_end = self.t + 10.0 * self.clock.commanded.t_c.max(self.clock.active[0].t_c);
-        self.advance(t_end, StopAt { touchdown_1: false, stride_boundary: true })
+        self.advance(
+            t_end,
+            StopAt {
+                touchdown_1: false,
+                stride_boundary: true,
+            },
+        )
     }
 }

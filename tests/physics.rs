@@ -1,0 +1,281 @@
+//! Physics checks against independently known facts: conservation in the conservative limit, the exact
+//! flight parabola, work-energy balance, convergence under a smaller tick, and clock entrainment.
+
+use _rhex::params::{
+    Config, Integrator, LiftoffRule, PdSign, TorqueModel, TouchdownRule, PAPER_GAITS, PRESETS,
+};
+use _rhex::sim::{Contact, Stop, StopAt};
+use _rhex::stride::{run_strides, summarise, RunEnd};
+use _rhex::Sim;
+
+fn slip_config(touchdown: TouchdownRule) -> Config {
+    let mut c = Config::for_preset("jogging").unwrap();
+    c.plant.torque = TorqueModel::Off;
+    c.plant.touchdown = touchdown;
+    c.plant.touchdown_angle = -0.3;
+    c.robot.c = 0.0;
+    // A stiffer leg and a faster start keep this (unstable, as SLIPs are) gait up for a few strides.
+    c.robot.k = 6000.0;
+    c.initial.speed = Some(1.6);
+    c.initial.heading = 0.0;
+    c
+}
+
+#[test]
+fn conservative_limit_conserves_energy_through_stance_flight_and_events() {
+    for td in [TouchdownRule::FixedAngle, TouchdownRule::Clock] {
+        for rule in [LiftoffRule::VerticalForce, LiftoffRule::LegForce] {
+            let mut c = slip_config(td);
+            if td == TouchdownRule::Clock {
+                // A faster clock brings a leg round before the unpowered body falls.
+                c.gait.preset = Some("jogging_table3".into());
+            }
+            c.plant.lo_rule = rule;
+            c.plant.substeps = 4;
+            c.plant.integrator = Integrator::Rk5;
+            let mut sim = Sim::new(&c).unwrap();
+            sim.record = Some(Vec::new());
+            let e0 = sim.mechanical_energy();
+            let (strides, end) = run_strides(&mut sim, 6);
+            // The conservative SLIP is unstable and may fall: what counts is that it ran through
+            // several touchdowns and liftoffs first.
+            let _ = end;
+            assert!(
+                sim.counters.touchdowns >= 3 && sim.counters.liftoffs >= 3,
+                "{td:?} {rule:?}: {:?}",
+                sim.counters
+            );
+            let mut worst: f64 = 0.0;
+            for s in &strides {
+                worst = worst.max(s.energy_change.abs() / e0);
+            }
+            // Every control-rate sample, in flight and in stance.
+            let m = c.robot.mass;
+            for s in sim.record.as_ref().unwrap() {
+                let mut e = 0.5 * m * (s.vy * s.vy + s.vz * s.vz) + m * c.robot.gravity * s.z;
+                for j in 0..2 {
+                    if s.stance[j] {
+                        e += 1.5 * c.robot.k * (c.robot.leg_length - s.zeta[j]).powi(2);
+                    }
+                }
+                worst = worst.max((e - e0).abs() / e0);
+            }
+            assert!(
+                worst < 1e-8,
+                "{td:?} {rule:?}: relative energy drift {worst:e}"
+            );
+            assert!(
+                sim.counters.liftoff_spring_loss.abs() < 1e-9 * e0,
+                "liftoff at rest length loses nothing"
+            );
+        }
+    }
+}
+
+#[test]
+fn flight_is_the_exact_parabola() {
+    let mut sim = Sim::new(&slip_config(TouchdownRule::Clock)).unwrap();
+    sim.contact = [
+        Contact::Flight { armed: false },
+        Contact::Flight { armed: false },
+    ];
+    sim.x[1] = 2.0;
+    let (t0, y0, z0, vy, vz) = (sim.t, sim.x[0], sim.x[1], sim.x[2], 0.8);
+    sim.x[3] = vz;
+    let stop = sim.advance(t0 + 0.3, StopAt::default());
+    assert_eq!(stop, Stop::Time);
+    let t = sim.t - t0;
+    let g = 9.8;
+    assert!((sim.x[0] - (y0 + vy * t)).abs() < 1e-12);
+    assert!((sim.x[1] - (z0 + vz * t - 0.5 * g * t * t)).abs() < 1e-12);
+    assert!((sim.x[3] - (vz - g * t)).abs() < 1e-12);
+}
+
+#[test]
+fn flight_touchdown_lands_where_the_parabola_meets_the_foot_height() {
+    // Fixed-angle touchdown from a known apex: the touchdown time solves z(t) = zeta0 cos(alpha).
+    let mut c = slip_config(TouchdownRule::FixedAngle);
+    c.plant.touchdown_angle = -0.2;
+    let mut sim = Sim::new(&c).unwrap();
+    sim.contact = [
+        Contact::Flight { armed: true },
+        Contact::Flight { armed: true },
+    ];
+    let z0 = 0.25;
+    sim.x[1] = z0;
+    sim.x[3] = 0.0;
+    let t0 = sim.t;
+    // Tripod 2 is next in turn after the initial tripod-1 touchdown, so it is the one that lands.
+    let h = z0 - 0.17 * (0.2f64).cos();
+    let t_td = (2.0 * h / 9.8).sqrt();
+    let stop = sim.advance(t0 + t_td + 0.01, StopAt::default());
+    assert_eq!(stop, Stop::Time);
+    assert_eq!(sim.counters.touchdowns, 1);
+    let mut sim2 = Sim::new(&c).unwrap();
+    sim2.contact = [
+        Contact::Flight { armed: true },
+        Contact::Flight { armed: true },
+    ];
+    sim2.x[1] = z0;
+    sim2.x[3] = 0.0;
+    sim2.advance(t0 + t_td - 1e-9, StopAt::default());
+    assert!(
+        !sim2.contact[1].in_stance(),
+        "no touchdown before the analytic time"
+    );
+    sim2.advance(t0 + t_td + 1e-9, StopAt::default());
+    assert!(
+        sim2.contact[1].in_stance(),
+        "touchdown by the analytic time (to 1e-9 s)"
+    );
+}
+
+#[test]
+fn work_energy_balance_with_motor_and_damper() {
+    for name in PAPER_GAITS {
+        let mut c = Config::for_preset(name).unwrap();
+        c.plant.substeps = 4;
+        let mut sim = Sim::new(&c).unwrap();
+        let e0 = sim.mechanical_energy();
+        let (strides, end) = run_strides(&mut sim, 10);
+        assert_eq!(end, RunEnd::Completed, "{name}");
+        let [.., w_motor, e_damper, _] = sim.x;
+        let loss = sim.counters.liftoff_spring_loss;
+        let de = sim.mechanical_energy() - e0;
+        let balance = de - (w_motor - e_damper - loss);
+        let scale = w_motor.abs() + e_damper + loss;
+        assert!(e_damper > 0.0 && w_motor.abs() > 0.0 && strides.len() == 10);
+        assert!(
+            balance.abs() < 1e-7 * scale,
+            "{name}: imbalance {balance:e} of {scale}"
+        );
+    }
+}
+
+fn touchdown_states(c: &Config, n: usize) -> Vec<[f64; 4]> {
+    let mut sim = Sim::new(c).unwrap();
+    let (strides, end) = run_strides(&mut sim, n);
+    assert_eq!(end, RunEnd::Completed);
+    strides
+        .iter()
+        .map(|s| [s.end.t, s.end.v, s.end.delta, s.end.tau])
+        .collect()
+}
+
+#[test]
+fn event_times_converge_as_the_tick_shrinks() {
+    let mut errs = Vec::new();
+    let mut c = Config::for_preset("jogging").unwrap();
+    c.plant.control_rate = 32000.0;
+    let reference = touchdown_states(&c, 3);
+    for rate in [1000.0, 2000.0, 4000.0] {
+        c.plant.control_rate = rate;
+        let s = touchdown_states(&c, 3);
+        errs.push((s[2][0] - reference[2][0]).abs());
+    }
+    assert!(
+        errs[0] < 1e-6,
+        "touchdown time error at 1 kHz: {:e}",
+        errs[0]
+    );
+    assert!(errs[1] < errs[0] && errs[2] < errs[1], "{errs:?}");
+    assert!(
+        errs[0] / errs[2] > 20.0,
+        "fourth-order convergence expected: {errs:?}"
+    );
+}
+
+#[test]
+fn stride_results_change_by_at_most_1e6_when_the_tick_is_halved() {
+    for name in PAPER_GAITS {
+        let mut c = Config::for_preset(name).unwrap();
+        let a = touchdown_states(&c, 10);
+        c.plant.control_rate *= 2.0;
+        let b = touchdown_states(&c, 10);
+        for k in 0..4 {
+            let d = (a[9][k] - b[9][k]).abs();
+            assert!(d <= 1e-6, "{name}: component {k} changed by {d:e}");
+        }
+    }
+}
+
+#[test]
+fn periodic_gaits_are_entrained_to_the_clock() {
+    // A periodic gait of a clock-driven plant must repeat in a whole number of clock periods.
+    let mut periodic = 0;
+    for p in PRESETS.iter() {
+        for rule in LiftoffRule::ALL {
+            let mut c = Config::for_preset(p.name).unwrap();
+            c.plant.lo_rule = rule;
+            let mut sim = Sim::new(&c).unwrap();
+            let (strides, end) = run_strides(&mut sim, 100);
+            let g = summarise(&strides, end, 1e-6);
+            if let Some(k) = g.period_strides {
+                periodic += 1;
+                let cycles = g.stride_period * k as f64 / p.gait.t_c;
+                assert!(
+                    (cycles - cycles.round()).abs() < 1e-6 && cycles.round() >= 1.0,
+                    "{} {rule:?}: {cycles}",
+                    p.name
+                );
+                let f = g.fractions;
+                assert!((f.flight + f.single + f.double - 1.0).abs() < 1e-9);
+            }
+        }
+    }
+    assert!(periodic >= 4);
+}
+
+#[test]
+fn restoring_pd_sign_tracks_the_clock_and_the_printed_sign_does_not() {
+    let run = |sign: PdSign| {
+        let mut c = Config::for_preset("jogging").unwrap();
+        c.plant.pd_sign = sign;
+        let mut sim = Sim::new(&c).unwrap();
+        let mut worst: f64 = 0.0;
+        for _ in 0..3000 {
+            if let Stop::Terminated(_) = sim.advance(sim.t + 1e-3, StopAt::default()) {
+                return f64::INFINITY;
+            }
+            for j in 0..2 {
+                if let Some(leg) = sim.stance_leg(j, sim.t, &sim.x) {
+                    let err = _rhex::clock::wrap_angle(sim.clock.angle(j, sim.t) - leg.phi);
+                    worst = worst.max(err.abs());
+                }
+            }
+        }
+        worst
+    };
+    let restoring = run(PdSign::Restoring);
+    let printed = run(PdSign::AsPrinted);
+    eprintln!("tracking error: restoring {restoring}, as printed {printed}");
+    assert!(
+        restoring < 0.8,
+        "restoring sign: worst tracking error {restoring} rad"
+    );
+    assert!(
+        printed > 2.0 * restoring,
+        "printed sign: {printed} vs {restoring}"
+    );
+}
+
+#[test]
+fn zero_order_hold_approaches_continuous_pd_as_the_tick_shrinks() {
+    let speed = |rate: f64, zoh: bool| {
+        let mut c = Config::for_preset("jogging").unwrap();
+        c.plant.control_rate = rate;
+        if zoh {
+            c.plant.pd_mode = _rhex::params::PdMode::ZeroOrderHold;
+        }
+        let mut sim = Sim::new(&c).unwrap();
+        let (s, end) = run_strides(&mut sim, 30);
+        summarise(&s, end, 1e-6).mean_speed
+    };
+    let cont = speed(1000.0, false);
+    let d1 = (speed(1000.0, true) - cont).abs();
+    let d2 = (speed(8000.0, true) - cont).abs();
+    assert!(
+        d2 < d1,
+        "ZOH at 8 kHz ({d2}) is closer to continuous PD than at 1 kHz ({d1})"
+    );
+}
