@@ -199,11 +199,11 @@ mod tests {
         let (r, m) = (Robot::default(), Motor::default());
         let x = [0.05, 0.15, 0.7, -0.2];
         let leg = stance(&r, &m, Drive::Off, 0.01, &x);
-        let (qy, qz) = (0.04, 0.15);
-        let z = (qy * qy + qz * qz as f64).sqrt();
+        let (qy, qz): (f64, f64) = (0.04, 0.15);
+        let z = (qy * qy + qz * qz).sqrt();
         assert!((leg.zeta - z).abs() < 1e-15);
         // eq. (3) with the sec^2 form.
-        let phi = (qy / qz as f64).atan();
+        let phi = (qy / qz).atan();
         let phid = (qz * 0.7 - qy * -0.2) / (qz * qz / phi.cos().powi(2));
         assert!((leg.phi - phi).abs() < 1e-15 && (leg.phi_dot - phid).abs() < 1e-12);
         // Finite-difference check of zeta_dot.

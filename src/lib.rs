@@ -2,6 +2,9 @@
 //!
 //! Pure Rust; the Python binding lives in `python` behind the `python` feature.
 
+// Index loops over the two tripods read like the paper's j = 1, 2.
+#![allow(clippy::needless_range_loop)]
+
 pub mod clock;
 pub mod error;
 pub mod integrator;

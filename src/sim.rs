@@ -684,7 +684,7 @@ impl Sim {
             }
             if target >= sub_t {
                 self.next_sub += 1;
-                if (self.next_sub - 1) % per_tick == 0 {
+                if (self.next_sub - 1).is_multiple_of(per_tick) {
                     self.counters.ticks += 1;
                     if self.plant.pd_mode == PdMode::ZeroOrderHold {
                         self.sample_voltages();

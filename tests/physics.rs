@@ -1,5 +1,6 @@
 //! Physics checks against independently known facts: conservation in the conservative limit, the exact
 //! flight parabola, work-energy balance, convergence under a smaller tick, and clock entrainment.
+#![allow(clippy::needless_range_loop)]
 
 use _rhex::params::{
     Config, Integrator, LiftoffRule, PdSign, TorqueModel, TouchdownRule, PAPER_GAITS, PRESETS,
