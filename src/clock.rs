@@ -9,16 +9,18 @@
 
 use std::f64::consts::{PI, TAU};
 
+use serde::{Deserialize, Serialize};
+
 use crate::params::Gait;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SegmentKind {
     Recirculation,
     SlowSweep,
 }
 
 /// One linear piece of a tripod's reference: angle `a0` at `t0` to `a1` at `t1`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Segment {
     pub kind: SegmentKind,
     pub t0: f64,
@@ -43,7 +45,7 @@ pub struct Corner {
     pub stride_boundary: bool,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Clock {
     /// The parameters the next recirculation of each tripod will take.
     pub commanded: Gait,
@@ -109,6 +111,16 @@ impl Clock {
             SegmentKind::SlowSweep => t - self.seg[0].t0,
             SegmentKind::Recirculation => t - self.seg[0].t1,
         }
+    }
+
+    /// Shifts the clock by `dt` (a clock perturbation): the reference at `t` becomes the old one at
+    /// `t - dt`, continued along the current segments.
+    pub fn shift(&mut self, dt: f64) {
+        for s in self.seg.iter_mut() {
+            s.t0 += dt;
+            s.t1 += dt;
+        }
+        self.sweep_start_1 += dt;
     }
 
     /// Moves on every segment that ends at or before `t` (called exactly at corners).

@@ -16,3 +16,10 @@ pub mod stride;
 pub use error::{Result, SimError};
 pub use params::{Config, Gait};
 pub use sim::Sim;
+pub mod batch;
+pub mod env;
+pub mod gaits;
+pub mod task;
+
+#[cfg(feature = "python")]
+mod python;

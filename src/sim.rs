@@ -1,7 +1,9 @@
 //! One robot: the hybrid RHex-SLIP plant stepped in control ticks, with touchdown and liftoff located
 //! inside each step by re-stepping to the root of the switching function (eqs. 12-14).
 
-use crate::clock::{wrap_angle, Clock};
+use serde::{Deserialize, Serialize};
+
+use crate::clock::{wrap_angle, Clock, SegmentKind};
 use crate::error::{Result, SimError};
 use crate::integrator::{self, State, DIM};
 use crate::leg::{pd_voltage, stance, Drive, StanceLeg};
@@ -11,7 +13,7 @@ use crate::params::{
 
 /// Contact state of one tripod. `armed`: the tripod's guard has been positive since the last switch,
 /// so a crossing to `<= 0` is an event (a direction filter that also stops chattering at a touch).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Contact {
     Flight { armed: bool },
     Stance { foot_y: f64, armed: bool },
@@ -34,7 +36,7 @@ impl Contact {
 }
 
 /// Why a robot stopped for good.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Termination {
     /// The COM fell below `plant.min_height`.
     Fall = 1,
@@ -58,7 +60,7 @@ impl Termination {
 }
 
 /// Integration counters (cumulative); differences of two snapshots describe a stride.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Counters {
     pub ticks: u64,
     pub steps: u64,
@@ -78,7 +80,7 @@ pub struct Counters {
 }
 
 /// Tripod 1's touchdown state, the stride map's section coordinates (Sec. 3.1).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Touchdown {
     pub t: f64,
     /// Speed |rdot|, m/s.
@@ -94,7 +96,7 @@ pub struct Touchdown {
 }
 
 /// A trajectory sample at the control rate.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     pub t: f64,
     pub y: f64,
@@ -130,7 +132,7 @@ const ROOT_TIME_TOL: f64 = 1e-12;
 const NG: usize = 4;
 const ROOT_MAX_ITER: usize = 100;
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Sim {
     pub robot: Robot,
     pub motor: Motor,
@@ -154,6 +156,8 @@ pub struct Sim {
     pub events_in_stride: u32,
     pub last_touchdown: Option<Touchdown>,
     pub record: Option<Vec<Sample>>,
+    /// Stopped exactly at a stride boundary, before the clock rolled over it.
+    pub paused_at_boundary: bool,
 }
 
 impl Sim {
@@ -240,6 +244,7 @@ impl Sim {
             events_in_stride: 0,
             last_touchdown: None,
             record: None,
+            paused_at_boundary: false,
         };
         sim.sample_voltages();
         sim.refresh_guards();
@@ -673,11 +678,20 @@ impl Sim {
                     self.refresh_guards();
                 }
             }
-            let mut boundary = false;
             if target >= corner {
-                let c = self.clock.roll(self.t);
-                if c.stride_boundary {
-                    boundary = true;
+                // Stop before rolling at a stride boundary, so that a gait commanded now is the one
+                // tripod 1's recirculation takes.
+                let at_boundary = self.clock.seg[0].kind == SegmentKind::SlowSweep
+                    && self.clock.seg[0].t1 <= self.t;
+                if td1 && stop.touchdown_1 {
+                    return Stop::Touchdown1;
+                }
+                if at_boundary && stop.stride_boundary && !self.paused_at_boundary {
+                    self.paused_at_boundary = true;
+                    return Stop::StrideBoundary;
+                }
+                self.paused_at_boundary = false;
+                if self.clock.roll(self.t).stride_boundary {
                     self.events_in_stride = 0;
                 }
                 td1 |= self.settle_jumps();
@@ -696,9 +710,6 @@ impl Sim {
             self.check_state();
             if td1 && stop.touchdown_1 {
                 return Stop::Touchdown1;
-            }
-            if boundary && stop.stride_boundary {
-                return Stop::StrideBoundary;
             }
         }
     }

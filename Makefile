@@ -1,0 +1,43 @@
+# The few verbs everyone needs. Everything installs into a local venv, so a fresh machine needs
+# only the Rust toolchain and Python 3.10+.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+BIN := $(VENV)/bin
+
+.PHONY: setup demo test test-rust test-python lint bench sb3 clean
+
+$(BIN)/activate:
+	python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+
+# Builds the Rust core (release, LTO) into a wheel and installs it with the test tools.
+setup: $(BIN)/activate
+	$(PY) -m pip install -q maturin
+	$(PY) -m pip install -q ".[test]"
+
+sb3: setup
+	$(PY) -m pip install -q ".[sb3,test]"
+
+demo: setup
+	$(BIN)/rhex-gym gaits
+
+lint:
+	cargo fmt --check
+	cargo clippy --all-targets -- -D warnings
+	cargo clippy --features python -- -D warnings
+	$(BIN)/ruff check rhex_gym tests benchmarks
+
+test-rust:
+	cargo test --release
+
+# pytest runs from the repo root with importlib mode, so it imports the installed wheel, not ./rhex_gym.
+test-python:
+	$(BIN)/pytest -q tests
+
+test: setup lint test-rust test-python
+
+bench: setup
+	$(BIN)/rhex-gym bench
+
+clean:
+	rm -rf $(VENV) target

@@ -1,0 +1,37 @@
+"""``rhex-gym gaits``: every preset gait simulated from a nearby start and reported as what it is."""
+
+from __future__ import annotations
+
+import json
+
+from rhex_gym import _rhex
+
+
+def rows(config: str | None = None, strides: int = 100, lo_rule: str | None = None) -> list[dict]:
+    """The gait table as a list of dicts (keys as in ``rhex-gym gaits --json``)."""
+    return json.loads(_rhex.gait_table_json(config, strides, lo_rule))
+
+
+def format_table(table: list[dict]) -> str:
+    head = (
+        f"{'gait':<16}{'LO rule':<16}{'periodic':>9}{'period':>7}{'mean v':>9}{'robot v':>9}"
+        f"{'stride T':>10}{'flight':>8}{'single':>8}{'double':>8}  end"
+    )
+    lines = [head, "-" * len(head)]
+    for r in table:
+        period = "-" if r["period_strides"] is None else str(r["period_strides"])
+        robot = "-" if r["robot_speed"] is None else f"{r['robot_speed']:.2f}"
+        f = r["fractions"]
+        lines.append(
+            f"{r['gait']:<16}{r['lo_rule']:<16}{('yes' if r['periodic'] else 'no'):>9}{period:>7}"
+            f"{r['mean_speed']:>9.3f}{robot:>9}{r['stride_period']:>10.3f}"
+            f"{f['flight']:>8.2f}{f['single']:>8.2f}{f['double']:>8.2f}  {r['end']} ({r['strides']} strides)"
+        )
+    lines.append("speeds in m/s, stride period in s; fractions of the stride time (last period, or last quarter).")
+    return "\n".join(lines)
+
+
+def main(args) -> int:
+    table = rows(args.config, args.strides, args.lo_rule)
+    print(json.dumps(table, indent=2) if args.json else format_table(table))
+    return 0

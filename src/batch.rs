@@ -1,0 +1,206 @@
+//! Many independent robots stepped together on a thread pool. Each env owns its state and RNG, so a
+//! result never depends on the batch size, the env's neighbours or the thread count.
+
+use rayon::prelude::*;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use crate::env::{RobotEnv, StepResult};
+use crate::error::{Result, SimError};
+use crate::params::{Config, Gait, GAIT_BOUNDS, GAIT_FIELDS};
+use crate::task::TaskSpec;
+
+pub struct Batch {
+    pub envs: Vec<RobotEnv>,
+    pool: Option<rayon::ThreadPool>,
+    threads: usize,
+}
+
+fn build_pool(threads: usize) -> Result<Option<rayon::ThreadPool>> {
+    if threads <= 1 {
+        return Ok(None);
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map(Some)
+        .map_err(|e| {
+            SimError::Config(format!(
+                "num_threads = {threads}: cannot start the thread pool: {e}"
+            ))
+        })
+}
+
+/// Seed of env `i` for a batch seed: `seed + i`, Gymnasium's convention for vector envs, so env `i`
+/// equals a single env seeded with `seed + i`. Each seed is expanded by ChaCha8's `seed_from_u64`
+/// into an independent stream.
+pub fn env_seed(seed: u64, i: usize) -> u64 {
+    seed.wrapping_add(i as u64)
+}
+
+impl Batch {
+    pub fn new(
+        n: usize,
+        base: Config,
+        task: TaskSpec,
+        seeds: &[u64],
+        threads: usize,
+    ) -> Result<Batch> {
+        if n == 0 || n > 1 << 20 {
+            return Err(SimError::Config(format!(
+                "num_envs = {n} is outside the allowed range [1, 1048576]"
+            )));
+        }
+        if seeds.len() != n {
+            return Err(SimError::Config(format!(
+                "seed: {} seeds given for num_envs = {n}",
+                seeds.len()
+            )));
+        }
+        if threads == 0 || threads > 1024 {
+            return Err(SimError::Config(format!(
+                "num_threads = {threads} is outside the allowed range [1, 1024]"
+            )));
+        }
+        base.validate()?;
+        task.validate()?;
+        let pool = build_pool(threads)?;
+        let mut envs = Vec::with_capacity(n);
+        for s in seeds {
+            envs.push(RobotEnv::new(base.clone(), task.clone(), *s)?);
+        }
+        Ok(Batch {
+            envs,
+            pool,
+            threads,
+        })
+    }
+
+    pub fn from_envs(envs: Vec<RobotEnv>, threads: usize) -> Result<Batch> {
+        Ok(Batch {
+            envs,
+            pool: build_pool(threads)?,
+            threads,
+        })
+    }
+
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    /// Checks a flat `(N, 6)` row-major array of physical actions; every env is checked before any
+    /// moves, and the error names the env, the field, the value and the range.
+    pub fn validate_actions(&self, flat: &[f64]) -> Result<Vec<Gait>> {
+        let n = self.envs.len();
+        if flat.len() != n * 6 {
+            return Err(SimError::Action(format!(
+                "actions has {} values; expected shape ({n}, 6)",
+                flat.len()
+            )));
+        }
+        let mut out = Vec::with_capacity(n);
+        for (i, row) in flat.chunks_exact(6).enumerate() {
+            for (f, v) in row.iter().enumerate() {
+                let (lo, hi, ol, oh) = GAIT_BOUNDS[f];
+                let ok = v.is_finite()
+                    && (if ol { *v > lo } else { *v >= lo })
+                    && (if oh { *v < hi } else { *v <= hi });
+                if !ok {
+                    let (l, h) = (if ol { "(" } else { "[" }, if oh { ")" } else { "]" });
+                    return Err(SimError::Action(format!(
+                        "actions[{i}].{} = {v} is outside the allowed range {l}{lo}, {hi}{h}",
+                        GAIT_FIELDS[f]
+                    )));
+                }
+            }
+            out.push(Gait::from_array([
+                row[0], row[1], row[2], row[3], row[4], row[5],
+            ]));
+        }
+        Ok(out)
+    }
+
+    fn run<F>(&mut self, f: F) -> Vec<StepResult>
+    where
+        F: Fn(usize, &mut RobotEnv) -> StepResult + Sync + Send,
+    {
+        // A panic inside one env (a bug) ends that env's episode alone.
+        let guarded =
+            |(i, env): (usize, &mut RobotEnv)| match catch_unwind(AssertUnwindSafe(|| f(i, env))) {
+                Ok(r) => r,
+                Err(_) => env.fail_internal(),
+            };
+        let envs = &mut self.envs;
+        match &self.pool {
+            None => envs.iter_mut().enumerate().map(guarded).collect(),
+            Some(pool) => pool.install(|| envs.par_iter_mut().enumerate().map(guarded).collect()),
+        }
+    }
+
+    /// One stride of every env (a finished env repeats its last result until it is reset).
+    pub fn step(&mut self, gaits: &[Gait]) -> Vec<StepResult> {
+        self.run(|i, env| env.step(gaits[i]))
+    }
+
+    /// Resets the envs selected by `mask` (all when `None`), reseeding those with a seed.
+    pub fn reset(
+        &mut self,
+        seeds: Option<&[Option<u64>]>,
+        mask: Option<&[bool]>,
+    ) -> Result<Vec<StepResult>> {
+        let n = self.envs.len();
+        if let Some(s) = seeds {
+            if s.len() != n {
+                return Err(SimError::Config(format!(
+                    "seed: {} seeds given for num_envs = {n}",
+                    s.len()
+                )));
+            }
+        }
+        if let Some(m) = mask {
+            if m.len() != n {
+                return Err(SimError::Config(format!(
+                    "mask has {} entries; expected {n}",
+                    m.len()
+                )));
+            }
+        }
+        let errors = std::sync::Mutex::new(Vec::new());
+        let out = self.run(|i, env| {
+            if mask.is_some_and(|m| !m[i]) {
+                return env.last;
+            }
+            match env.reset(seeds.and_then(|s| s[i])) {
+                Ok(r) => r,
+                Err(e) => {
+                    if let Ok(mut v) = errors.lock() {
+                        v.push((i, e));
+                    }
+                    env.fail_internal()
+                }
+            }
+        });
+        let mut errs = errors.into_inner().unwrap_or_default();
+        errs.sort_by_key(|(i, _)| *i);
+        if let Some((i, e)) = errs.into_iter().next() {
+            return Err(SimError::Config(format!("env {i}: {e}")));
+        }
+        Ok(out)
+    }
+
+    /// Advances every env by `ticks` control ticks with its current gait (no rewards).
+    pub fn advance(&mut self, ticks: u64) {
+        let _ = self.run(|_, env| {
+            let t_end = env.sim.t + ticks as f64 * env.sim.dt();
+            let _ = env.sim.advance(t_end, Default::default());
+            env.last
+        });
+    }
+}

@@ -1,0 +1,496 @@
+//! One robot as an RL environment: one step is one stride between stride boundaries, the action is
+//! that stride's gait, the observation is built from the stride map's touchdown state. All randomness
+//! comes from the env's own RNG (ChaCha8, seeded once per `reset(seed)`).
+
+use rand::distr::weighted::WeightedIndex;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+use crate::error::Result;
+use crate::params::{preset, Config, Gait, LiftoffRule, GAIT_BOUNDS};
+use crate::sim::{Sim, Stop, StopAt, Termination, Touchdown};
+use crate::task::{Range, TaskSpec};
+
+/// Observation layout (documented in the env's docstring and the README).
+pub const OBS_NAMES: [&str; 22] = [
+    "td_speed",
+    "td_heading",
+    "td_phase",
+    "td_height",
+    "td_other_foot",
+    "td_double_stance",
+    "vy",
+    "vz",
+    "z",
+    "stance_1",
+    "stance_2",
+    "foot_1",
+    "foot_2",
+    "stride_mean_speed",
+    "stride_duration",
+    "t_c",
+    "duty",
+    "phi_s",
+    "phi_o",
+    "k_p",
+    "k_d",
+    "target_speed",
+];
+pub const OBS_DIM: usize = OBS_NAMES.len();
+
+/// Names of the per-env diagnostics, in `Diagnostics::to_array` order.
+pub const DIAG_NAMES: [&str; 26] = [
+    "x_position",
+    "x_velocity",
+    "stride_duration",
+    "td_speed",
+    "td_heading",
+    "td_phase",
+    "td_height",
+    "touchdowns",
+    "events",
+    "rhs_evals",
+    "electrical_energy",
+    "cost_of_transport",
+    "perturbed",
+    "perturb_speed",
+    "perturb_heading",
+    "perturb_phase",
+    "c",
+    "k",
+    "mass",
+    "supply_voltage",
+    "lo_rule",
+    "clock_jitter",
+    "reason",
+    "strides",
+    "liftoff_below_ground",
+    "time",
+];
+pub const DIAG_DIM: usize = DIAG_NAMES.len();
+
+/// Reward terms in the order `speed, stability, energy, survive`.
+pub const REWARD_NAMES: [&str; 4] = [
+    "reward_speed",
+    "reward_stability",
+    "reward_energy",
+    "reward_survive",
+];
+
+/// Why an episode ended (0 = it did not).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Reason {
+    None = 0,
+    Fall = 1,
+    LegGeometry = 2,
+    NonFinite = 3,
+    EventStorm = 4,
+    TimeLimit = 5,
+    /// A bug caught at the boundary (a Rust panic inside this env's step); the env is ended alone.
+    Internal = 6,
+}
+
+pub const REASON_NAMES: [&str; 7] = [
+    "none",
+    "fall",
+    "leg_geometry",
+    "non_finite",
+    "event_storm",
+    "time_limit",
+    "internal",
+];
+
+impl Reason {
+    fn from_termination(t: Termination) -> Reason {
+        match t {
+            Termination::Fall => Reason::Fall,
+            Termination::LegGeometry => Reason::LegGeometry,
+            Termination::NonFinite => Reason::NonFinite,
+            Termination::EventStorm => Reason::EventStorm,
+        }
+    }
+    /// Terminated (an absorbing failure) rather than truncated.
+    pub fn is_terminal(self) -> bool {
+        matches!(
+            self,
+            Reason::Fall | Reason::LegGeometry | Reason::NonFinite | Reason::Internal
+        )
+    }
+}
+
+/// Plant parameters in force for the episode.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DomainParams {
+    pub c: f64,
+    pub k: f64,
+    pub mass: f64,
+    pub supply_voltage: f64,
+    pub lo_rule: LiftoffRule,
+    pub clock_jitter: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepResult {
+    pub obs: [f64; OBS_DIM],
+    pub rewards: [f64; 4],
+    pub terminated: bool,
+    pub truncated: bool,
+    pub diag: [f64; DIAG_DIM],
+}
+
+impl StepResult {
+    pub fn reward(&self) -> f64 {
+        self.rewards.iter().sum()
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RobotEnv {
+    pub base: Config,
+    pub task: TaskSpec,
+    pub rng: ChaCha8Rng,
+    pub sim: Sim,
+    pub domain: DomainParams,
+    /// Values forced by the user for the next resets (override the randomisation).
+    pub overrides: Option<DomainParams>,
+    pub target_speed: f64,
+    pub strides: u32,
+    /// Touchdown state after any perturbation, at the previous stride.
+    prev_td: Option<Touchdown>,
+    pub last: StepResult,
+    pub done: bool,
+}
+
+fn sample(rng: &mut ChaCha8Rng, r: Range) -> f64 {
+    if r.0 == r.1 {
+        r.0
+    } else {
+        rng.random_range(r.0..=r.1)
+    }
+}
+
+impl RobotEnv {
+    pub fn new(base: Config, task: TaskSpec, seed: u64) -> Result<RobotEnv> {
+        base.validate()?;
+        task.validate()?;
+        let domain = DomainParams {
+            c: base.robot.c,
+            k: base.robot.k,
+            mass: base.robot.mass,
+            supply_voltage: base.motor.supply_voltage,
+            lo_rule: base.plant.lo_rule,
+            clock_jitter: 0.0,
+        };
+        let sim = Sim::new(&base)?;
+        let mut env = RobotEnv {
+            base,
+            task,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            sim,
+            domain,
+            overrides: None,
+            target_speed: 0.0,
+            strides: 0,
+            prev_td: None,
+            last: StepResult::default(),
+            done: false,
+        };
+        env.reset(None)?;
+        Ok(env)
+    }
+
+    fn sample_domain(&mut self) -> Result<DomainParams> {
+        if let Some(o) = self.overrides {
+            return Ok(o);
+        }
+        let d = self.task.domain.clone();
+        let mut pick = |r: Option<Range>, v: f64| r.map_or(v, |r| sample(&mut self.rng, r));
+        let c = pick(d.c, self.base.robot.c);
+        let k = pick(d.k, self.base.robot.k);
+        let mass = pick(d.mass, self.base.robot.mass);
+        let supply_voltage = pick(d.supply_voltage, self.base.motor.supply_voltage);
+        let clock_jitter = pick(d.clock_jitter, 0.0);
+        let lo_rule = match d.lo_rule_weights()? {
+            Some(w) => {
+                let idx = WeightedIndex::new(w)
+                    .map(|dist| dist.sample(&mut self.rng))
+                    .unwrap_or(0);
+                LiftoffRule::ALL[idx]
+            }
+            None => self.base.plant.lo_rule,
+        };
+        Ok(DomainParams {
+            c,
+            k,
+            mass,
+            supply_voltage,
+            lo_rule,
+            clock_jitter,
+        })
+    }
+
+    /// Starts an episode: a new seed reseeds the env's RNG; then domain, target and starting state are
+    /// drawn, and the robot runs from its starting touchdown to the first stride boundary.
+    pub fn reset(&mut self, seed: Option<u64>) -> Result<StepResult> {
+        if let Some(s) = seed {
+            self.rng = ChaCha8Rng::seed_from_u64(s);
+        }
+        self.domain = self.sample_domain()?;
+        self.target_speed = sample(&mut self.rng, self.task.target_speed);
+        let mut cfg = self.base.clone();
+        cfg.robot.c = self.domain.c;
+        cfg.robot.k = self.domain.k;
+        cfg.robot.mass = self.domain.mass;
+        cfg.motor.supply_voltage = self.domain.supply_voltage;
+        cfg.plant.lo_rule = self.domain.lo_rule;
+        cfg.plant.min_height = cfg.plant.min_height.max(self.task.fall_height);
+        cfg.validate()?;
+        let gait = preset(&self.task.initial_gait)?.gait;
+        let v = sample(&mut self.rng, self.task.initial_speed);
+        let heading = sample(&mut self.rng, self.task.initial_heading);
+        let phase = sample(&mut self.rng, self.task.initial_phase)
+            .clamp(-(gait.t_c - gait.t_s()) + 1e-6, gait.t_s() - 1e-6);
+        self.sim = Sim::at_touchdown(&cfg, gait, v, heading, phase, None)?;
+        self.strides = 0;
+        self.done = false;
+        self.prev_td = self.sim.last_touchdown;
+        let mut r = self.run_stride(None);
+        self.strides = 0;
+        r.rewards = [0.0; 4];
+        r.diag[23] = 0.0;
+        self.last = r;
+        Ok(r)
+    }
+
+    /// Applies a perturbation at tripod 1's touchdown: speed and heading of the COM, and a clock shift.
+    fn perturb(&mut self, dv: f64, dh: f64, dt: f64) {
+        let (vy, vz) = (self.sim.x[2], self.sim.x[3]);
+        let v = (vy.hypot(vz) + dv).max(0.0);
+        let h = vz.atan2(vy) + dh;
+        self.sim.x[2] = v * h.cos();
+        self.sim.x[3] = v * h.sin();
+        self.sim.clock.shift(dt);
+        if let Some(td) = self.sim.last_touchdown.as_mut() {
+            td.v = v;
+            td.delta = h;
+            td.tau += dt;
+        }
+    }
+
+    /// One stride with `gait` commanded (or the current gait when `None`, for the reset warm-up).
+    fn run_stride(&mut self, gait: Option<Gait>) -> StepResult {
+        let mut pert = [0.0; 4];
+        if let Some(mut g) = gait {
+            if self.domain.clock_jitter > 0.0 {
+                let xi: f64 = StandardNormal.sample(&mut self.rng);
+                let (lo, hi, _, _) = GAIT_BOUNDS[0];
+                g.t_c = (g.t_c * (1.0 + self.domain.clock_jitter * xi.clamp(-3.0, 3.0)))
+                    .clamp(lo + 1e-3, hi);
+            }
+            // The gait was validated by the caller; jitter stays inside the bounds.
+            let _ = self.sim.command(g);
+        }
+        let p = self.task.perturbation;
+        let will_perturb =
+            gait.is_some() && p.probability > 0.0 && self.rng.random::<f64>() < p.probability;
+        if will_perturb {
+            pert = [
+                1.0,
+                sample(&mut self.rng, p.speed),
+                sample(&mut self.rng, p.heading),
+                sample(&mut self.rng, p.phase),
+            ];
+        }
+        let (t0, y0, e0) = (self.sim.t, self.sim.x[0], self.sim.x[6]);
+        let c0 = self.sim.counters;
+        let mut td_pre: Option<Touchdown> = None;
+        let t_end = self.sim.t
+            + 10.0
+                * self
+                    .sim
+                    .clock
+                    .commanded
+                    .t_c
+                    .max(self.sim.clock.active[0].t_c);
+        let stop = loop {
+            match self.sim.advance(
+                t_end,
+                StopAt {
+                    touchdown_1: true,
+                    stride_boundary: true,
+                },
+            ) {
+                Stop::Touchdown1 => {
+                    if td_pre.is_none() {
+                        td_pre = self.sim.last_touchdown;
+                        if pert[0] > 0.0 {
+                            self.perturb(pert[1], pert[2], pert[3]);
+                        }
+                    }
+                }
+                other => break other,
+            }
+        };
+        self.strides += 1;
+        let reason = match stop {
+            Stop::Terminated(t) => Reason::from_termination(t),
+            Stop::StrideBoundary if self.strides >= self.task.max_strides => Reason::TimeLimit,
+            Stop::StrideBoundary => Reason::None,
+            // The boundary always comes within 10 periods unless the plant terminated.
+            _ => Reason::EventStorm,
+        };
+        self.finish(t0, y0, e0, c0, td_pre, pert, reason)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        &mut self,
+        t0: f64,
+        y0: f64,
+        e0: f64,
+        c0: crate::sim::Counters,
+        td_pre: Option<Touchdown>,
+        pert: [f64; 4],
+        reason: Reason,
+    ) -> StepResult {
+        let sim = &self.sim;
+        let dur = (sim.t - t0).max(0.0);
+        let dist = sim.x[0] - y0;
+        let speed = if dur > 0.0 { dist / dur } else { 0.0 };
+        let energy = sim.x[6] - e0;
+        let mg = self.domain.mass * sim.robot.gravity;
+        let cot = (energy / (mg * dist.max(0.01))).clamp(-10.0, 10.0);
+        let td = sim.last_touchdown.unwrap_or(Touchdown {
+            t: t0,
+            v: 0.0,
+            delta: 0.0,
+            tau: 0.0,
+            p_rel: None,
+            y: y0,
+            z: sim.x[1],
+        });
+        let period = sim.clock.active[0].t_c;
+        // Steadiness: the unperturbed touchdown state of this stride against the previous stride's.
+        let deviation = match (td_pre, self.prev_td) {
+            (Some(a), Some(b)) => {
+                (a.v - b.v).abs() + (a.delta - b.delta).abs() + ((a.tau - b.tau) / period).abs()
+            }
+            _ => 1.0,
+        };
+        self.prev_td = sim.last_touchdown;
+        let terminal = reason.is_terminal();
+        let t = &self.task;
+        let rewards = [
+            -t.speed_weight * (speed - self.target_speed).abs(),
+            -t.stability_weight * deviation.min(10.0),
+            -t.energy_weight * cot.max(0.0),
+            if terminal { 0.0 } else { t.survive_bonus },
+        ];
+        let obs = self.observation(&td, speed, dur);
+        let c = sim.counters;
+        let touchdowns = (c.touchdowns - c0.touchdowns) as f64;
+        let diag = [
+            sim.x[0],
+            speed,
+            dur,
+            td.v,
+            td.delta,
+            td.tau,
+            td.z,
+            touchdowns,
+            (c.events - c0.events) as f64,
+            (c.rhs_evals - c0.rhs_evals) as f64,
+            energy,
+            cot,
+            pert[0],
+            pert[1],
+            pert[2],
+            pert[3],
+            self.domain.c,
+            self.domain.k,
+            self.domain.mass,
+            self.domain.supply_voltage,
+            self.domain.lo_rule.index() as f64,
+            self.domain.clock_jitter,
+            reason as u8 as f64,
+            self.strides as f64,
+            (c.liftoff_below_ground - c0.liftoff_below_ground) as f64,
+            sim.t,
+        ];
+        let r = StepResult {
+            obs,
+            rewards,
+            terminated: terminal,
+            truncated: reason != Reason::None && !terminal,
+            diag,
+        };
+        self.done = r.terminated || r.truncated;
+        self.last = r;
+        r
+    }
+
+    fn observation(&self, td: &Touchdown, speed: f64, dur: f64) -> [f64; OBS_DIM] {
+        let sim = &self.sim;
+        let [y, z, vy, vz, ..] = sim.x;
+        let foot = |j: usize| match sim.contact[j] {
+            crate::sim::Contact::Stance { foot_y, .. } => (1.0, foot_y - y),
+            crate::sim::Contact::Flight { .. } => (0.0, 0.0),
+        };
+        let ((s1, f1), (s2, f2)) = (foot(0), foot(1));
+        let g = sim.clock.commanded;
+        let mut o = [
+            td.v,
+            td.delta,
+            td.tau,
+            td.z,
+            td.p_rel.unwrap_or(0.0),
+            if td.p_rel.is_some() { 1.0 } else { 0.0 },
+            vy,
+            vz,
+            z,
+            s1,
+            s2,
+            f1,
+            f2,
+            speed,
+            dur,
+            g.t_c,
+            g.duty,
+            g.phi_s,
+            g.phi_o,
+            g.k_p,
+            g.k_d,
+            self.target_speed,
+        ];
+        // A diverged state never leaks a NaN into an observation (the episode is terminated).
+        for v in o.iter_mut() {
+            if !v.is_finite() {
+                *v = 0.0;
+            }
+        }
+        o
+    }
+
+    /// One env step. `gait` must have been validated.
+    pub fn step(&mut self, gait: Gait) -> StepResult {
+        if self.done {
+            // Stepping a finished episode repeats its last result (the vector envs reset first).
+            return self.last;
+        }
+        self.run_stride(Some(gait))
+    }
+
+    /// Ends this env's episode after an internal error, leaving the others untouched.
+    pub fn fail_internal(&mut self) -> StepResult {
+        let mut r = self.last;
+        r.terminated = true;
+        r.truncated = false;
+        r.rewards = [0.0; 4];
+        r.diag[22] = Reason::Internal as u8 as f64;
+        self.done = true;
+        self.last = r;
+        r
+    }
+}

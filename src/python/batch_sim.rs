@@ -1,0 +1,569 @@
+//! `rhex_gym._rhex.BatchSim`: N robots in Rust, stepped one stride per call with the GIL released.
+
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
+
+use super::convert::{config_from, task_from};
+use super::errors::{to_py, ActionError, ConfigError};
+use crate::batch::{env_seed, Batch};
+use crate::env::{
+    DomainParams, RobotEnv, StepResult, DIAG_DIM, DIAG_NAMES, OBS_DIM, OBS_NAMES, REWARD_NAMES,
+};
+use crate::params::LiftoffRule;
+use crate::sim::Sample;
+
+#[pyclass(module = "rhex_gym._rhex", name = "BatchSim")]
+pub struct PyBatchSim {
+    batch: Batch,
+}
+
+fn entropy_seed() -> u64 {
+    use rand::Rng;
+    rand::rng().random()
+}
+
+/// Reads a seed argument: None, an int (env i gets seed + i) or a list of ints/None per env.
+fn seeds_arg(seed: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Option<Vec<Option<u64>>>> {
+    let Some(s) = seed.filter(|s| !s.is_none()) else {
+        return Ok(None);
+    };
+    if let Ok(v) = s.extract::<u64>() {
+        return Ok(Some((0..n).map(|i| Some(env_seed(v, i))).collect()));
+    }
+    if let Ok(list) = s.extract::<Vec<Option<u64>>>() {
+        if list.len() != n {
+            return Err(ConfigError::new_err(format!(
+                "seed: a list of {} seeds for num_envs = {n}",
+                list.len()
+            )));
+        }
+        return Ok(Some(list));
+    }
+    Err(ConfigError::new_err(format!(
+        "seed = {} must be None, a non-negative int, or a list of {n} ints or None",
+        s.repr()?
+    )))
+}
+
+/// Reads `(N, 6)` actions of float dtype, any strides.
+fn actions_arg(actions: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<f64>> {
+    let describe = || -> String {
+        let dt = actions
+            .getattr("dtype")
+            .map(|d| d.to_string())
+            .unwrap_or_else(|_| actions.get_type().to_string());
+        let sh = actions
+            .getattr("shape")
+            .map(|d| d.to_string())
+            .unwrap_or_else(|_| "?".into());
+        format!("dtype {dt}, shape {sh}")
+    };
+    let flat = if let Ok(a) = actions.extract::<PyReadonlyArray2<f64>>() {
+        check_shape(a.shape(), n, &describe)?;
+        a.as_array().iter().copied().collect::<Vec<f64>>()
+    } else if let Ok(a) = actions.extract::<PyReadonlyArray2<f32>>() {
+        check_shape(a.shape(), n, &describe)?;
+        a.as_array().iter().map(|v| *v as f64).collect()
+    } else {
+        return Err(ActionError::new_err(format!(
+            "actions must be a float32 or float64 numpy array of shape ({n}, 6); got {}",
+            describe()
+        )));
+    };
+    Ok(flat)
+}
+
+fn check_shape(shape: &[usize], n: usize, describe: &dyn Fn() -> String) -> PyResult<()> {
+    if shape != [n, 6] {
+        return Err(ActionError::new_err(format!(
+            "actions must have shape ({n}, 6); got {}",
+            describe()
+        )));
+    }
+    Ok(())
+}
+
+fn rows<'py>(py: Python<'py>, n: usize, d: usize, v: Vec<f64>) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_vec((n, d), v)
+        .map(|a| a.into_pyarray(py))
+        .unwrap_or_else(|_| PyArray2::zeros(py, [n, d], false))
+}
+
+/// Packs step results into numpy arrays (moved into numpy, not copied) and an info dict.
+fn pack<'py>(py: Python<'py>, res: &[StepResult]) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+    let n = res.len();
+    let mut obs = Vec::with_capacity(n * OBS_DIM);
+    let mut rew = Vec::with_capacity(n);
+    let mut terms = vec![Vec::with_capacity(n); 4];
+    let mut term = Vec::with_capacity(n);
+    let mut trunc = Vec::with_capacity(n);
+    let mut diag = Vec::with_capacity(n * DIAG_DIM);
+    for r in res {
+        obs.extend(r.obs.iter().map(|v| *v as f32));
+        rew.push(r.reward());
+        for k in 0..4 {
+            terms[k].push(r.rewards[k]);
+        }
+        term.push(r.terminated);
+        trunc.push(r.truncated);
+        diag.extend_from_slice(&r.diag);
+    }
+    let info = PyDict::new(py);
+    for (k, t) in terms.into_iter().enumerate() {
+        info.set_item(REWARD_NAMES[k], t.into_pyarray(py))?;
+    }
+    let d = Array2::from_shape_vec((n, DIAG_DIM), diag)
+        .map_err(|e| ConfigError::new_err(e.to_string()))?;
+    for (k, name) in DIAG_NAMES.iter().enumerate() {
+        info.set_item(*name, d.column(k).to_owned().into_pyarray(py))?;
+    }
+    let obs = Array2::from_shape_vec((n, OBS_DIM), obs)
+        .map_err(|e| ConfigError::new_err(e.to_string()))?;
+    (
+        obs.into_pyarray(py),
+        rew.into_pyarray(py),
+        term.into_pyarray(py),
+        trunc.into_pyarray(py),
+        info,
+    )
+        .into_pyobject(py)
+}
+
+/// Domain parameter overrides from a dict (`c`, `k`, `mass`, `supply_voltage`, `lo_rule`, `clock_jitter`).
+fn domain_from(base: DomainParams, d: &Bound<'_, PyDict>) -> PyResult<DomainParams> {
+    let mut p = base;
+    for (k, v) in d.iter() {
+        let key: String = k.extract()?;
+        let num = || -> PyResult<f64> {
+            let x: f64 = v.extract().map_err(|_| {
+                ConfigError::new_err(format!(
+                    "{key} = {} must be a number",
+                    v.repr().map(|r| r.to_string()).unwrap_or_default()
+                ))
+            })?;
+            Ok(x)
+        };
+        let (lo, hi, x) = match key.as_str() {
+            "c" => (0.0, 1e4, num().map(|x| p.c = x).map(|_| p.c)?),
+            "k" => (1.0, 1e6, num().map(|x| p.k = x).map(|_| p.k)?),
+            "mass" => (0.1, 100.0, num().map(|x| p.mass = x).map(|_| p.mass)?),
+            "supply_voltage" => (0.1, 100.0, num().map(|x| p.supply_voltage = x).map(|_| p.supply_voltage)?),
+            "clock_jitter" => (0.0, 0.2, num().map(|x| p.clock_jitter = x).map(|_| p.clock_jitter)?),
+            "lo_rule" => {
+                let name: String = v.extract().map_err(|_| ConfigError::new_err("lo_rule must be a string"))?;
+                p.lo_rule = LiftoffRule::parse(&name).map_err(to_py)?;
+                continue;
+            }
+            other => {
+                return Err(ConfigError::new_err(format!(
+                    "unknown domain parameter {other:?}; allowed: c, k, mass, supply_voltage, lo_rule, clock_jitter"
+                )))
+            }
+        };
+        if !(x.is_finite() && x >= lo && x <= hi) {
+            return Err(ConfigError::new_err(format!(
+                "{key} = {x} is outside the allowed range [{lo}, {hi}]"
+            )));
+        }
+    }
+    Ok(p)
+}
+
+fn domain_dict<'py>(py: Python<'py>, p: &DomainParams) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("c", p.c)?;
+    d.set_item("k", p.k)?;
+    d.set_item("mass", p.mass)?;
+    d.set_item("supply_voltage", p.supply_voltage)?;
+    d.set_item("lo_rule", p.lo_rule.name())?;
+    d.set_item("clock_jitter", p.clock_jitter)?;
+    Ok(d)
+}
+
+fn samples_dict<'py>(py: Python<'py>, s: &[Sample]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let col = |f: &dyn Fn(&Sample) -> f64| s.iter().map(f).collect::<Vec<f64>>();
+    d.set_item("t", col(&|x| x.t).into_pyarray(py))?;
+    d.set_item("y", col(&|x| x.y).into_pyarray(py))?;
+    d.set_item("z", col(&|x| x.z).into_pyarray(py))?;
+    d.set_item("vy", col(&|x| x.vy).into_pyarray(py))?;
+    d.set_item("vz", col(&|x| x.vz).into_pyarray(py))?;
+    d.set_item("power", col(&|x| x.power).into_pyarray(py))?;
+    let two = |f: &dyn Fn(&Sample, usize) -> f64| {
+        rows(
+            py,
+            s.len(),
+            2,
+            s.iter().flat_map(|x| [f(x, 0), f(x, 1)]).collect(),
+        )
+    };
+    d.set_item("phi", two(&|x, j| x.phi[j]))?;
+    d.set_item("zeta", two(&|x, j| x.zeta[j]))?;
+    d.set_item("stance", two(&|x, j| x.stance[j] as u8 as f64))?;
+    d.set_item("tau", two(&|x, j| x.tau[j]))?;
+    Ok(d)
+}
+
+impl PyBatchSim {
+    fn index(&self, i: usize) -> PyResult<usize> {
+        if i >= self.batch.len() {
+            return Err(ConfigError::new_err(format!(
+                "index = {i} is outside the allowed range [0, {})",
+                self.batch.len()
+            )));
+        }
+        Ok(i)
+    }
+}
+
+#[pymethods]
+impl PyBatchSim {
+    #[new]
+    #[pyo3(signature = (num_envs, config=None, seed=None, num_threads=None, task=None))]
+    fn new(
+        py: Python<'_>,
+        num_envs: i64,
+        config: Option<&Bound<'_, PyAny>>,
+        seed: Option<&Bound<'_, PyAny>>,
+        num_threads: Option<i64>,
+        task: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        if !(1..=(1 << 20)).contains(&num_envs) {
+            return Err(ConfigError::new_err(format!(
+                "num_envs = {num_envs} is outside the allowed range [1, 1048576]"
+            )));
+        }
+        let n = num_envs as usize;
+        let threads = match num_threads {
+            None => std::thread::available_parallelism()
+                .map(|v| v.get())
+                .unwrap_or(1),
+            Some(t) if (1..=1024).contains(&t) => t as usize,
+            Some(t) => {
+                return Err(ConfigError::new_err(format!(
+                    "num_threads = {t} is outside the allowed range [1, 1024]"
+                )))
+            }
+        };
+        let cfg = config_from(config)?;
+        let task = task_from(task)?;
+        let seeds: Vec<u64> = match seeds_arg(seed, n)? {
+            Some(s) => {
+                let base = entropy_seed();
+                s.into_iter()
+                    .enumerate()
+                    .map(|(i, v)| v.unwrap_or_else(|| env_seed(base, i)))
+                    .collect()
+            }
+            None => {
+                let base = entropy_seed();
+                (0..n).map(|i| env_seed(base, i)).collect()
+            }
+        };
+        let batch = py
+            .detach(|| Batch::new(n, cfg, task, &seeds, threads))
+            .map_err(to_py)?;
+        Ok(PyBatchSim { batch })
+    }
+
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.batch.len()
+    }
+
+    #[getter]
+    fn num_threads(&self) -> usize {
+        self.batch.threads()
+    }
+
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        OBS_DIM
+    }
+
+    #[classattr]
+    fn obs_names() -> Vec<&'static str> {
+        OBS_NAMES.to_vec()
+    }
+
+    #[classattr]
+    fn info_names() -> Vec<&'static str> {
+        DIAG_NAMES.to_vec()
+    }
+
+    #[classattr]
+    fn reward_names() -> Vec<&'static str> {
+        REWARD_NAMES.to_vec()
+    }
+
+    /// Resets the selected envs; returns `(obs, info)`.
+    #[pyo3(signature = (seed=None, mask=None, options=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<&Bound<'py, PyAny>>,
+        mask: Option<Vec<bool>>,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let n = self.batch.len();
+        let seeds = seeds_arg(seed, n)?;
+        if let Some(m) = &mask {
+            if m.len() != n {
+                return Err(ConfigError::new_err(format!(
+                    "mask has {} entries; expected {n}",
+                    m.len()
+                )));
+            }
+        }
+        // One-shot domain overrides for this reset.
+        let mut saved = Vec::new();
+        if let Some(opts) = options {
+            let domain = PyDict::new(py);
+            let mut target = None;
+            for (k, v) in opts.iter() {
+                let key: String = k.extract()?;
+                if key == "target_speed" {
+                    let x: f64 = v.extract()?;
+                    if !(x.is_finite() && (0.0..=10.0).contains(&x)) {
+                        return Err(ConfigError::new_err(format!(
+                            "target_speed = {x} is outside the allowed range [0, 10]"
+                        )));
+                    }
+                    target = Some(x);
+                } else {
+                    domain.set_item(k, v)?;
+                }
+            }
+            for (i, env) in self.batch.envs.iter_mut().enumerate() {
+                if mask.as_ref().is_some_and(|m| !m[i]) {
+                    continue;
+                }
+                let over = if domain.is_empty() {
+                    env.overrides
+                } else {
+                    Some(domain_from(env.overrides.unwrap_or(env.domain), &domain)?)
+                };
+                saved.push((i, env.overrides, env.task.target_speed));
+                env.overrides = over;
+                if let Some(x) = target {
+                    env.task.target_speed = crate::task::Range::fixed(x);
+                }
+            }
+        }
+        let out = py.detach(|| self.batch.reset(seeds.as_deref(), mask.as_deref()));
+        for (i, o, t) in saved {
+            self.batch.envs[i].overrides = o;
+            self.batch.envs[i].task.target_speed = t;
+        }
+        let res = out.map_err(to_py)?;
+        let packed = pack(py, &res)?;
+        let obs = packed.get_item(0)?;
+        let info = packed.get_item(4)?;
+        (obs, info).into_pyobject(py)
+    }
+
+    /// One stride of every env; returns `(obs, reward, terminated, truncated, info)`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let flat = actions_arg(actions, self.batch.len())?;
+        let gaits = self.batch.validate_actions(&flat).map_err(to_py)?;
+        let res = py.detach(|| self.batch.step(&gaits));
+        pack(py, &res)
+    }
+
+    /// Advances every env by `ticks` control ticks with its current gait.
+    fn advance(&mut self, py: Python<'_>, ticks: i64) -> PyResult<()> {
+        if !(0..=10_000_000).contains(&ticks) {
+            return Err(ConfigError::new_err(format!(
+                "ticks = {ticks} is outside the allowed range [0, 10000000]"
+            )));
+        }
+        py.detach(|| self.batch.advance(ticks as u64));
+        Ok(())
+    }
+
+    /// The body state of every env: `t`, `y`, `z`, `vy`, `vz`, `stance` (N, 2), `foot` (N, 2).
+    fn get_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let e = &self.batch.envs;
+        let col = |k: usize| {
+            e.iter()
+                .map(|v| v.sim.x[k])
+                .collect::<Vec<f64>>()
+                .into_pyarray(py)
+        };
+        d.set_item(
+            "t",
+            e.iter()
+                .map(|v| v.sim.t)
+                .collect::<Vec<f64>>()
+                .into_pyarray(py),
+        )?;
+        for (k, name) in ["y", "z", "vy", "vz"].iter().enumerate() {
+            d.set_item(*name, col(k))?;
+        }
+        let contact = |f: &dyn Fn(&crate::sim::Contact, f64) -> f64| {
+            rows(
+                py,
+                e.len(),
+                2,
+                e.iter()
+                    .flat_map(|v| {
+                        [
+                            f(&v.sim.contact[0], v.sim.x[0]),
+                            f(&v.sim.contact[1], v.sim.x[0]),
+                        ]
+                    })
+                    .collect(),
+            )
+        };
+        d.set_item("stance", contact(&|c, _| c.in_stance() as u8 as f64))?;
+        d.set_item(
+            "foot",
+            contact(&|c, y| match c {
+                crate::sim::Contact::Stance { foot_y, .. } => foot_y - y,
+                _ => 0.0,
+            }),
+        )?;
+        Ok(d)
+    }
+
+    /// Sets the COM state of env `index` (keys among `y`, `z`, `vy`, `vz`).
+    fn set_state(&mut self, index: usize, state: &Bound<'_, PyDict>) -> PyResult<()> {
+        let i = self.index(index)?;
+        let mut x = self.batch.envs[i].sim.x;
+        for (k, v) in state.iter() {
+            let key: String = k.extract()?;
+            let val: f64 = v.extract()?;
+            if !val.is_finite() {
+                return Err(ConfigError::new_err(format!(
+                    "state.{key} = {val} must be finite"
+                )));
+            }
+            match key.as_str() {
+                "y" => x[0] = val,
+                "z" if val > 0.0 => x[1] = val,
+                "z" => {
+                    return Err(ConfigError::new_err(format!(
+                        "state.z = {val} is outside the allowed range (0, inf)"
+                    )))
+                }
+                "vy" => x[2] = val,
+                "vz" => x[3] = val,
+                other => {
+                    return Err(ConfigError::new_err(format!(
+                        "unknown state key {other:?}; allowed: y, z, vy, vz"
+                    )))
+                }
+            }
+        }
+        self.batch.envs[i].sim.x = x;
+        Ok(())
+    }
+
+    /// The plant parameters in force in env `index`.
+    fn get_params<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
+        let i = self.index(index)?;
+        domain_dict(py, &self.batch.envs[i].domain)
+    }
+
+    /// Fixes plant parameters of env `index` for its following episodes (overrides randomisation).
+    /// `None` clears the override.
+    #[pyo3(signature = (index, params=None))]
+    fn set_params(&mut self, index: usize, params: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+        let i = self.index(index)?;
+        let env = &mut self.batch.envs[i];
+        env.overrides = match params {
+            None => None,
+            Some(p) => Some(domain_from(env.overrides.unwrap_or(env.domain), p)?),
+        };
+        Ok(())
+    }
+
+    /// Starts (or with `enabled=False` stops) trajectory capture at the control rate for `indices`.
+    #[pyo3(signature = (indices, enabled=true))]
+    fn capture(&mut self, indices: Vec<usize>, enabled: bool) -> PyResult<()> {
+        for i in indices {
+            let i = self.index(i)?;
+            self.batch.envs[i].sim.record = if enabled { Some(Vec::new()) } else { None };
+        }
+        Ok(())
+    }
+
+    /// The captured trajectory of env `index` since capture started (or the last call with
+    /// `clear=True`): `t`, `y`, `z`, `vy`, `vz`, `power` (N,), `phi`, `zeta`, `stance`, `tau` (N, 2).
+    #[pyo3(signature = (index, clear=true))]
+    fn trajectory<'py>(
+        &mut self,
+        py: Python<'py>,
+        index: usize,
+        clear: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let i = self.index(index)?;
+        let rec = &mut self.batch.envs[i].sim.record;
+        let samples = match rec {
+            Some(v) if clear => std::mem::take(v),
+            Some(v) => v.clone(),
+            None => {
+                return Err(ConfigError::new_err(format!(
+                    "env {i} is not capturing; call capture([{i}]) first"
+                )))
+            }
+        };
+        samples_dict(py, &samples)
+    }
+
+    /// The plant config shared by the envs, as TOML.
+    #[getter]
+    fn config_toml(&self) -> String {
+        self.batch
+            .envs
+            .first()
+            .map(|e| e.base.to_toml_string())
+            .unwrap_or_default()
+    }
+
+    /// The task spec, as JSON.
+    #[getter]
+    fn task_json(&self) -> String {
+        self.batch
+            .envs
+            .first()
+            .and_then(|e| serde_json::to_string(&e.task).ok())
+            .unwrap_or_default()
+    }
+
+    fn __getstate__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let s = serde_json::to_vec(&(&self.batch.envs, self.batch.threads()))
+            .map_err(|e| ConfigError::new_err(e.to_string()))?;
+        Ok(PyBytes::new(py, &s))
+    }
+
+    fn __setstate__(&mut self, state: &Bound<'_, PyBytes>) -> PyResult<()> {
+        let (envs, threads): (Vec<RobotEnv>, usize) = serde_json::from_slice(state.as_bytes())
+            .map_err(|e| ConfigError::new_err(format!("bad BatchSim state: {e}")))?;
+        self.batch = Batch::from_envs(envs, threads).map_err(to_py)?;
+        Ok(())
+    }
+
+    fn __getnewargs__(&self) -> (usize,) {
+        (1,)
+    }
+
+    fn __len__(&self) -> usize {
+        self.batch.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "BatchSim(num_envs={}, num_threads={})",
+            self.batch.len(),
+            self.batch.threads()
+        )
+    }
+}

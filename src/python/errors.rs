@@ -1,0 +1,40 @@
+//! The exception tree: `RhexError`, with `ConfigError`, `ActionError` and `IntegrationError` below it.
+
+use pyo3::create_exception;
+use pyo3::exceptions::PyException;
+use pyo3::PyErr;
+
+use crate::error::SimError;
+
+create_exception!(
+    _rhex,
+    RhexError,
+    PyException,
+    "Root of every error raised by rhex-gym's core."
+);
+create_exception!(
+    _rhex,
+    ConfigError,
+    RhexError,
+    "A configuration value is unknown, of the wrong type or out of range."
+);
+create_exception!(
+    _rhex,
+    ActionError,
+    RhexError,
+    "An action is malformed or outside its allowed range."
+);
+create_exception!(
+    _rhex,
+    IntegrationError,
+    RhexError,
+    "The simulation could not continue."
+);
+
+pub fn to_py(e: SimError) -> PyErr {
+    match e {
+        SimError::Config(m) => ConfigError::new_err(m),
+        SimError::Action(m) => ActionError::new_err(m),
+        SimError::Integration(m) => IntegrationError::new_err(m),
+    }
+}

@@ -1,0 +1,63 @@
+//! Module-level functions: presets, configs and the gait table.
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use super::convert::config_from;
+use super::errors::{to_py, ConfigError};
+use crate::gaits::gait_table;
+use crate::params::{Config, LiftoffRule, PRESETS};
+
+/// The preset gaits (Table 3): a list of dicts with `name`, the six parameters, `robot_speed`, `note`.
+#[pyfunction]
+pub fn presets<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    PRESETS
+        .iter()
+        .map(|p| {
+            let d = PyDict::new(py);
+            d.set_item("name", p.name)?;
+            for (k, v) in crate::params::GAIT_FIELDS.iter().zip(p.gait.to_array()) {
+                d.set_item(*k, v)?;
+            }
+            d.set_item("robot_speed", p.robot_speed)?;
+            d.set_item("note", p.note)?;
+            Ok(d)
+        })
+        .collect()
+}
+
+/// Parses and validates a config (path, dict or object with `to_dict()`); returns it as TOML with
+/// every default filled in.
+#[pyfunction]
+#[pyo3(signature = (config=None))]
+pub fn load_config(config: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
+    Ok(config_from(config)?.to_toml_string())
+}
+
+pub fn with_rule(mut cfg: Config, lo_rule: Option<&str>) -> PyResult<Config> {
+    if let Some(r) = lo_rule {
+        cfg.plant.lo_rule = LiftoffRule::parse(r).map_err(to_py)?;
+    }
+    Ok(cfg)
+}
+
+/// Simulates every preset gait for `strides` strides; returns the rows as JSON.
+#[pyfunction]
+#[pyo3(signature = (config=None, strides=100, lo_rule=None))]
+pub fn gait_table_json(
+    py: Python<'_>,
+    config: Option<&Bound<'_, PyAny>>,
+    strides: i64,
+    lo_rule: Option<&str>,
+) -> PyResult<String> {
+    if !(1..=1_000_000).contains(&strides) {
+        return Err(ConfigError::new_err(format!(
+            "strides = {strides} is outside the allowed range [1, 1000000]"
+        )));
+    }
+    let cfg = with_rule(config_from(config)?, lo_rule)?;
+    let rows = py
+        .detach(|| gait_table(&cfg, strides as usize))
+        .map_err(to_py)?;
+    serde_json::to_string(&rows).map_err(|e| ConfigError::new_err(e.to_string()))
+}

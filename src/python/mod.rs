@@ -1,0 +1,26 @@
+//! The Python binding (`rhex_gym._rhex`), built only with the `python` feature.
+
+mod batch_sim;
+mod convert;
+mod errors;
+mod functions;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add_class::<batch_sim::PyBatchSim>()?;
+    m.add_function(wrap_pyfunction!(functions::presets, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::load_config, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::gait_table_json, m)?)?;
+    m.add("RhexError", py.get_type::<errors::RhexError>())?;
+    m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
+    m.add("ActionError", py.get_type::<errors::ActionError>())?;
+    m.add(
+        "IntegrationError",
+        py.get_type::<errors::IntegrationError>(),
+    )?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,211 @@
+//! The RL task over the plant: target speed, reward weights, perturbations, episode limits, starting
+//! states, and the domain randomisation spec. Plain serde data, validated with named errors.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+use crate::error::{check_range, Result, SimError};
+use crate::params::{preset, LiftoffRule};
+
+/// A closed interval `[lo, hi]`, sampled uniformly; `lo == hi` is a fixed value.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Range(pub f64, pub f64);
+
+impl Range {
+    pub fn fixed(v: f64) -> Range {
+        Range(v, v)
+    }
+    pub fn check(&self, field: &str, lo: f64, hi: f64) -> Result<()> {
+        check_range(&format!("{field}[0]"), self.0, lo, hi, false, false)?;
+        check_range(&format!("{field}[1]"), self.1, lo, hi, false, false)?;
+        if self.0 > self.1 {
+            return Err(SimError::Config(format!(
+                "{field} = [{}, {}] has lo > hi",
+                self.0, self.1
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Random touchdown perturbations (Sec. 3: 0.4 m/s, 0.4 rad, 0.04 s are the paper's magnitudes).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Perturbation {
+    /// Probability per stride of perturbing the state at tripod 1's touchdown (default `0`).
+    pub probability: f64,
+    /// Speed change, m/s, uniform in the range (default `[-0.4, 0.4]`).
+    pub speed: Range,
+    /// Heading change, rad (default `[-0.4, 0.4]`).
+    pub heading: Range,
+    /// Clock shift, s (default `[-0.04, 0.04]`).
+    pub phase: Range,
+}
+
+impl Default for Perturbation {
+    fn default() -> Self {
+        Perturbation {
+            probability: 0.0,
+            speed: Range(-0.4, 0.4),
+            heading: Range(-0.4, 0.4),
+            phase: Range(-0.04, 0.04),
+        }
+    }
+}
+
+/// Per-episode domain randomisation; `None` keeps the config's value.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DomainSpec {
+    /// Leg damping c, N s/m.
+    pub c: Option<Range>,
+    /// Leg stiffness k, N/m.
+    pub k: Option<Range>,
+    /// Body mass, kg.
+    pub mass: Option<Range>,
+    /// Motor supply voltage V_s, V.
+    pub supply_voltage: Option<Range>,
+    /// Liftoff rule mix: weights by rule name (e.g. `{vertical_force = 0.7, leg_force = 0.3}`).
+    pub lo_rule: Option<BTreeMap<String, f64>>,
+    /// Per-stride relative jitter of t_c: its standard deviation, sampled per episode from the range.
+    pub clock_jitter: Option<Range>,
+}
+
+impl DomainSpec {
+    pub fn validate(&self) -> Result<()> {
+        let opt =
+            |r: &Option<Range>, f: &str, lo: f64, hi: f64| r.map_or(Ok(()), |r| r.check(f, lo, hi));
+        opt(&self.c, "domain.c", 0.0, 1e4)?;
+        opt(&self.k, "domain.k", 1.0, 1e6)?;
+        opt(&self.mass, "domain.mass", 0.1, 100.0)?;
+        opt(&self.supply_voltage, "domain.supply_voltage", 0.1, 100.0)?;
+        opt(&self.clock_jitter, "domain.clock_jitter", 0.0, 0.2)?;
+        self.lo_rule_weights()?;
+        Ok(())
+    }
+
+    /// The rule mix as weights in `LiftoffRule::ALL` order, or `None`.
+    pub fn lo_rule_weights(&self) -> Result<Option<[f64; 4]>> {
+        let Some(m) = &self.lo_rule else {
+            return Ok(None);
+        };
+        let mut w = [0.0; 4];
+        for (name, v) in m {
+            let r = LiftoffRule::parse(name).map_err(|_| {
+                SimError::Config(format!(
+                    "domain.lo_rule key {name:?} is unknown; allowed: vertical_force, leg_force, literal_eq14, rest_length"
+                ))
+            })?;
+            check_range(
+                &format!("domain.lo_rule.{name}"),
+                *v,
+                0.0,
+                1e6,
+                false,
+                false,
+            )?;
+            w[r.index()] = *v;
+        }
+        if w.iter().sum::<f64>() <= 0.0 {
+            return Err(SimError::Config(
+                "domain.lo_rule weights must not all be zero".into(),
+            ));
+        }
+        Ok(Some(w))
+    }
+}
+
+/// Everything about the task except the plant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TaskSpec {
+    /// Target forward speed, m/s, sampled per episode (default `[0.8, 0.8]`).
+    pub target_speed: Range,
+    /// Weight of `reward_speed = -w |mean speed - target|` (default `1.0`).
+    pub speed_weight: f64,
+    /// Weight of `reward_stability = -w |x_k - x_{k-1}|`, the stride-to-stride change of the
+    /// touchdown state (speed m/s, heading rad, phase in clock periods) (default `0.5`).
+    pub stability_weight: f64,
+    /// Weight of `reward_energy = -w CoT`, the cost of transport of the stride (default `0.05`).
+    pub energy_weight: f64,
+    /// `reward_survive` per stride survived (default `1.0`).
+    pub survive_bonus: f64,
+    /// A COM height below this ends the episode as a fall, m (default `0.05`).
+    pub fall_height: f64,
+    /// Strides before the episode is truncated (default `200`).
+    pub max_strides: u32,
+    pub perturbation: Perturbation,
+    pub domain: DomainSpec,
+    /// Gait of the warm-up from the starting touchdown to the first stride boundary (default
+    /// `"jogging"`).
+    pub initial_gait: String,
+    /// Starting speed at tripod 1's touchdown, m/s (default `[0.6, 1.0]`).
+    pub initial_speed: Range,
+    /// Starting heading, rad (default `[-0.3, 0.0]`).
+    pub initial_heading: Range,
+    /// Starting touchdown phase, s (default `[-0.01, 0.01]`).
+    pub initial_phase: Range,
+}
+
+impl Default for TaskSpec {
+    fn default() -> Self {
+        TaskSpec {
+            target_speed: Range::fixed(0.8),
+            speed_weight: 1.0,
+            stability_weight: 0.5,
+            energy_weight: 0.05,
+            survive_bonus: 1.0,
+            fall_height: 0.05,
+            max_strides: 200,
+            perturbation: Perturbation::default(),
+            domain: DomainSpec::default(),
+            initial_gait: "jogging".into(),
+            initial_speed: Range(0.6, 1.0),
+            initial_heading: Range(-0.3, 0.0),
+            initial_phase: Range(-0.01, 0.01),
+        }
+    }
+}
+
+impl TaskSpec {
+    pub fn validate(&self) -> Result<()> {
+        self.target_speed.check("task.target_speed", 0.0, 10.0)?;
+        for (f, v) in [
+            ("task.speed_weight", self.speed_weight),
+            ("task.stability_weight", self.stability_weight),
+            ("task.energy_weight", self.energy_weight),
+            ("task.survive_bonus", self.survive_bonus),
+        ] {
+            check_range(f, v, 0.0, 1e6, false, false)?;
+        }
+        check_range("task.fall_height", self.fall_height, 0.0, 0.17, false, true)?;
+        check_range(
+            "task.max_strides",
+            self.max_strides as f64,
+            1.0,
+            1e9,
+            false,
+            false,
+        )?;
+        let p = &self.perturbation;
+        check_range(
+            "task.perturbation.probability",
+            p.probability,
+            0.0,
+            1.0,
+            false,
+            false,
+        )?;
+        p.speed.check("task.perturbation.speed", -5.0, 5.0)?;
+        p.heading.check("task.perturbation.heading", -1.5, 1.5)?;
+        p.phase.check("task.perturbation.phase", -1.0, 1.0)?;
+        self.domain.validate()?;
+        preset(&self.initial_gait)
+            .map_err(|e| SimError::Config(format!("task.initial_gait: {e}")))?;
+        self.initial_speed.check("task.initial_speed", 0.0, 10.0)?;
+        self.initial_heading
+            .check("task.initial_heading", -1.5, 1.5)?;
+        self.initial_phase.check("task.initial_phase", -0.5, 0.5)?;
+        Ok(())
+    }
+}
