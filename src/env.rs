@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
 use crate::params::{preset, Config, Gait, LiftoffRule, GAIT_BOUNDS};
-use crate::sim::{Sim, Stop, StopAt, Termination, Touchdown};
+use crate::sim::{Sim, Stop, StopAt, Termination, Touchdown, Tripod2};
 use crate::task::{Range, TaskSpec};
 
 /// Observation layout (documented in the env's docstring and the README).
@@ -252,7 +252,7 @@ impl RobotEnv {
         let heading = sample(&mut self.rng, self.task.initial_heading);
         let phase = sample(&mut self.rng, self.task.initial_phase)
             .clamp(-(gait.t_c - gait.t_s()) + 1e-6, gait.t_s() - 1e-6);
-        self.sim = Sim::at_touchdown(&cfg, gait, v, heading, phase, None)?;
+        self.sim = Sim::at_touchdown(&cfg, gait, v, heading, phase, Tripod2::Auto)?;
         self.strides = 0;
         self.done = false;
         self.prev_td = self.sim.last_touchdown;

@@ -21,5 +21,6 @@ pub mod env;
 pub mod gaits;
 pub mod task;
 
+pub mod analysis;
 #[cfg(feature = "python")]
 mod python;

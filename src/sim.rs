@@ -111,6 +111,17 @@ pub struct Sample {
     pub power: f64,
 }
 
+/// Tripod 2 at a starting touchdown of tripod 1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Tripod2 {
+    /// In stance where its clock foot is below the ground (foot where the clock direction meets the
+    /// ground), otherwise in flight: the `[initial]` rule of docs/MODEL.md.
+    Auto,
+    Flight,
+    /// In stance with its foot at this fore-aft offset from the COM, m.
+    Stance(f64),
+}
+
 /// Why `advance` returned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stop {
@@ -171,19 +182,19 @@ impl Sim {
             cfg.initial_speed(),
             cfg.initial.heading,
             cfg.initial.phase,
-            None,
+            Tripod2::Auto,
         )
     }
 
-    /// A robot at a tripod-1 touchdown with section coordinates `(v, delta, tau[, p_rel])`, clock with
-    /// constant `gait` and tripod 1's cycle starting at t = 0.
+    /// A robot at a tripod-1 touchdown with section coordinates `(v, delta, tau)` and tripod 2 as
+    /// given, clock with constant `gait` and tripod 1's cycle starting at t = 0.
     pub fn at_touchdown(
         cfg: &Config,
         gait: Gait,
         v: f64,
         delta: f64,
         tau: f64,
-        p_rel: Option<f64>,
+        tripod2: Tripod2,
     ) -> Result<Sim> {
         gait.validate("gait")?;
         for (name, val) in [("speed", v), ("heading", delta), ("phase", tau)] {
@@ -205,12 +216,12 @@ impl Sim {
         let x: State = [0.0, z, v * delta.cos(), v * delta.sin(), 0.0, 0.0, 0.0];
         let foot1 = -robot.leg_length * phi1.sin();
         let phi2 = flight_angle(1);
-        let c2 = match (p_rel, plant.touchdown) {
-            (Some(p), _) => Contact::Stance {
+        let c2 = match (tripod2, plant.touchdown) {
+            (Tripod2::Stance(p), _) => Contact::Stance {
                 foot_y: p,
                 armed: false,
             },
-            (None, TouchdownRule::Clock)
+            (Tripod2::Auto, TouchdownRule::Clock)
                 if z - robot.leg_length * phi2.cos() <= 0.0 && phi2.cos() > 0.0 =>
             {
                 Contact::Stance {
