@@ -23,11 +23,7 @@ fn build_pool(threads: usize) -> Result<Option<rayon::ThreadPool>> {
         .num_threads(threads)
         .build()
         .map(Some)
-        .map_err(|e| {
-            SimError::Config(format!(
-                "num_threads = {threads}: cannot start the thread pool: {e}"
-            ))
-        })
+        .map_err(|e| SimError::Config(format!("num_threads = {threads}: cannot start the thread pool: {e}")))
 }
 
 /// Seed of env `i` for a batch seed: `seed + i`, Gymnasium's convention for vector envs, so env `i`
@@ -38,28 +34,15 @@ pub fn env_seed(seed: u64, i: usize) -> u64 {
 }
 
 impl Batch {
-    pub fn new(
-        n: usize,
-        base: Config,
-        task: TaskSpec,
-        seeds: &[u64],
-        threads: usize,
-    ) -> Result<Batch> {
+    pub fn new(n: usize, base: Config, task: TaskSpec, seeds: &[u64], threads: usize) -> Result<Batch> {
         if n == 0 || n > 1 << 20 {
-            return Err(SimError::Config(format!(
-                "num_envs = {n} is outside the allowed range [1, 1048576]"
-            )));
+            return Err(SimError::Config(format!("num_envs = {n} is outside the allowed range [1, 1048576]")));
         }
         if seeds.len() != n {
-            return Err(SimError::Config(format!(
-                "seed: {} seeds given for num_envs = {n}",
-                seeds.len()
-            )));
+            return Err(SimError::Config(format!("seed: {} seeds given for num_envs = {n}", seeds.len())));
         }
         if threads == 0 || threads > 1024 {
-            return Err(SimError::Config(format!(
-                "num_threads = {threads} is outside the allowed range [1, 1024]"
-            )));
+            return Err(SimError::Config(format!("num_threads = {threads} is outside the allowed range [1, 1024]")));
         }
         base.validate()?;
         task.validate()?;
@@ -68,19 +51,11 @@ impl Batch {
         for s in seeds {
             envs.push(RobotEnv::new(base.clone(), task.clone(), *s)?);
         }
-        Ok(Batch {
-            envs,
-            pool,
-            threads,
-        })
+        Ok(Batch { envs, pool, threads })
     }
 
     pub fn from_envs(envs: Vec<RobotEnv>, threads: usize) -> Result<Batch> {
-        Ok(Batch {
-            envs,
-            pool: build_pool(threads)?,
-            threads,
-        })
+        Ok(Batch { envs, pool: build_pool(threads)?, threads })
     }
 
     pub fn threads(&self) -> usize {
@@ -100,18 +75,14 @@ impl Batch {
     pub fn validate_actions(&self, flat: &[f64]) -> Result<Vec<Gait>> {
         let n = self.envs.len();
         if flat.len() != n * 6 {
-            return Err(SimError::Action(format!(
-                "actions has {} values; expected shape ({n}, 6)",
-                flat.len()
-            )));
+            return Err(SimError::Action(format!("actions has {} values; expected shape ({n}, 6)", flat.len())));
         }
         let mut out = Vec::with_capacity(n);
         for (i, row) in flat.chunks_exact(6).enumerate() {
             for (f, v) in row.iter().enumerate() {
                 let (lo, hi, ol, oh) = GAIT_BOUNDS[f];
-                let ok = v.is_finite()
-                    && (if ol { *v > lo } else { *v >= lo })
-                    && (if oh { *v < hi } else { *v <= hi });
+                let ok =
+                    v.is_finite() && (if ol { *v > lo } else { *v >= lo }) && (if oh { *v < hi } else { *v <= hi });
                 if !ok {
                     let (l, h) = (if ol { "(" } else { "[" }, if oh { ")" } else { "]" });
                     return Err(SimError::Action(format!(
@@ -120,9 +91,7 @@ impl Batch {
                     )));
                 }
             }
-            out.push(Gait::from_array([
-                row[0], row[1], row[2], row[3], row[4], row[5],
-            ]));
+            out.push(Gait::from_array([row[0], row[1], row[2], row[3], row[4], row[5]]));
         }
         Ok(out)
     }
@@ -132,11 +101,10 @@ impl Batch {
         F: Fn(usize, &mut RobotEnv) -> StepResult + Sync + Send,
     {
         // A panic inside one env (a bug) ends that env's episode alone.
-        let guarded =
-            |(i, env): (usize, &mut RobotEnv)| match catch_unwind(AssertUnwindSafe(|| f(i, env))) {
-                Ok(r) => r,
-                Err(_) => env.fail_internal(),
-            };
+        let guarded = |(i, env): (usize, &mut RobotEnv)| match catch_unwind(AssertUnwindSafe(|| f(i, env))) {
+            Ok(r) => r,
+            Err(_) => env.fail_internal(),
+        };
         let envs = &mut self.envs;
         match &self.pool {
             None => envs.iter_mut().enumerate().map(guarded).collect(),
@@ -150,26 +118,16 @@ impl Batch {
     }
 
     /// Resets the envs selected by `mask` (all when `None`), reseeding those with a seed.
-    pub fn reset(
-        &mut self,
-        seeds: Option<&[Option<u64>]>,
-        mask: Option<&[bool]>,
-    ) -> Result<Vec<StepResult>> {
+    pub fn reset(&mut self, seeds: Option<&[Option<u64>]>, mask: Option<&[bool]>) -> Result<Vec<StepResult>> {
         let n = self.envs.len();
         if let Some(s) = seeds {
             if s.len() != n {
-                return Err(SimError::Config(format!(
-                    "seed: {} seeds given for num_envs = {n}",
-                    s.len()
-                )));
+                return Err(SimError::Config(format!("seed: {} seeds given for num_envs = {n}", s.len())));
             }
         }
         if let Some(m) = mask {
             if m.len() != n {
-                return Err(SimError::Config(format!(
-                    "mask has {} entries; expected {n}",
-                    m.len()
-                )));
+                return Err(SimError::Config(format!("mask has {} entries; expected {n}", m.len())));
             }
         }
         let errors = std::sync::Mutex::new(Vec::new());

@@ -64,23 +64,13 @@ impl Clock {
     /// The clock for constant parameters at time `t`, with tripod 1's cycle `k` on
     /// `[origin + k t_c, origin + (k+1) t_c)` (recirculation first) and tripod 2 half a period later.
     pub fn new(gait: Gait, t: f64, origin: f64) -> Clock {
-        let seg = [0, 1].map(|j| {
-            steady_segment(
-                &gait,
-                t - origin - 0.5 * j as f64 * gait.t_c,
-                origin + 0.5 * j as f64 * gait.t_c,
-            )
-        });
+        let seg = [0, 1]
+            .map(|j| steady_segment(&gait, t - origin - 0.5 * j as f64 * gait.t_c, origin + 0.5 * j as f64 * gait.t_c));
         let sweep_start_1 = match seg[0].kind {
             SegmentKind::SlowSweep => seg[0].t0,
             SegmentKind::Recirculation => seg[0].t1,
         };
-        Clock {
-            commanded: gait,
-            active: [gait; 2],
-            seg,
-            sweep_start_1,
-        }
+        Clock { commanded: gait, active: [gait; 2], seg, sweep_start_1 }
     }
 
     /// Reference angle of tripod `j` at `t` (unwrapped), eq. (4)'s phi_r.
@@ -172,13 +162,7 @@ impl Clock {
         if a1 <= angle {
             a1 += TAU;
         }
-        Segment {
-            kind: SegmentKind::Recirculation,
-            t0: t,
-            t1,
-            a0: angle,
-            a1,
-        }
+        Segment { kind: SegmentKind::Recirculation, t0: t, t1, a0: angle, a1 }
     }
 }
 
@@ -190,21 +174,9 @@ fn steady_segment(g: &Gait, u: f64, origin: f64) -> Segment {
     let recirc = g.t_c - g.t_s();
     let lo = g.phi_o - 0.5 * g.phi_s + TAU * k;
     if tau < recirc {
-        Segment {
-            kind: SegmentKind::Recirculation,
-            t0: start,
-            t1: start + recirc,
-            a0: lo - TAU + g.phi_s,
-            a1: lo,
-        }
+        Segment { kind: SegmentKind::Recirculation, t0: start, t1: start + recirc, a0: lo - TAU + g.phi_s, a1: lo }
     } else {
-        Segment {
-            kind: SegmentKind::SlowSweep,
-            t0: start + recirc,
-            t1: start + g.t_c,
-            a0: lo,
-            a1: lo + g.phi_s,
-        }
+        Segment { kind: SegmentKind::SlowSweep, t0: start + recirc, t1: start + g.t_c, a0: lo, a1: lo + g.phi_s }
     }
 }
 
@@ -254,9 +226,7 @@ mod tests {
                 if c.seg[0].kind == SegmentKind::SlowSweep {
                     assert!((c.seg[0].a1 - c.seg[0].a0 - g.phi_s).abs() < 1e-12);
                     assert!((c.seg[0].t1 - c.seg[0].t0 - g.t_s()).abs() < 1e-12);
-                    assert!(
-                        (wrap_angle(0.5 * (c.seg[0].a0 + c.seg[0].a1)) - g.phi_o).abs() < 1e-12
-                    );
+                    assert!((wrap_angle(0.5 * (c.seg[0].a0 + c.seg[0].a1)) - g.phi_o).abs() < 1e-12);
                 }
             });
             let c1 = Clock::new(g, 0.3, 0.0);

@@ -72,12 +72,7 @@ pub const DIAG_NAMES: [&str; 26] = [
 pub const DIAG_DIM: usize = DIAG_NAMES.len();
 
 /// Reward terms in the order `speed, stability, energy, survive`.
-pub const REWARD_NAMES: [&str; 4] = [
-    "reward_speed",
-    "reward_stability",
-    "reward_energy",
-    "reward_survive",
-];
+pub const REWARD_NAMES: [&str; 4] = ["reward_speed", "reward_stability", "reward_energy", "reward_survive"];
 
 /// Why an episode ended (0 = it did not).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -92,15 +87,8 @@ pub enum Reason {
     Internal = 6,
 }
 
-pub const REASON_NAMES: [&str; 7] = [
-    "none",
-    "fall",
-    "leg_geometry",
-    "non_finite",
-    "event_storm",
-    "time_limit",
-    "internal",
-];
+pub const REASON_NAMES: [&str; 7] =
+    ["none", "fall", "leg_geometry", "non_finite", "event_storm", "time_limit", "internal"];
 
 impl Reason {
     fn from_termination(t: Termination) -> Reason {
@@ -113,10 +101,7 @@ impl Reason {
     }
     /// Terminated (an absorbing failure) rather than truncated.
     pub fn is_terminal(self) -> bool {
-        matches!(
-            self,
-            Reason::Fall | Reason::LegGeometry | Reason::NonFinite | Reason::Internal
-        )
+        matches!(self, Reason::Fall | Reason::LegGeometry | Reason::NonFinite | Reason::Internal)
     }
 }
 
@@ -214,21 +199,12 @@ impl RobotEnv {
         let clock_jitter = pick(d.clock_jitter, 0.0);
         let lo_rule = match d.lo_rule_weights()? {
             Some(w) => {
-                let idx = WeightedIndex::new(w)
-                    .map(|dist| dist.sample(&mut self.rng))
-                    .unwrap_or(0);
+                let idx = WeightedIndex::new(w).map(|dist| dist.sample(&mut self.rng)).unwrap_or(0);
                 LiftoffRule::ALL[idx]
             }
             None => self.base.plant.lo_rule,
         };
-        Ok(DomainParams {
-            c,
-            k,
-            mass,
-            supply_voltage,
-            lo_rule,
-            clock_jitter,
-        })
+        Ok(DomainParams { c, k, mass, supply_voltage, lo_rule, clock_jitter })
     }
 
     /// Starts an episode: a new seed reseeds the env's RNG; then domain, target and starting state are
@@ -250,8 +226,8 @@ impl RobotEnv {
         let gait = preset(&self.task.initial_gait)?.gait;
         let v = sample(&mut self.rng, self.task.initial_speed);
         let heading = sample(&mut self.rng, self.task.initial_heading);
-        let phase = sample(&mut self.rng, self.task.initial_phase)
-            .clamp(-(gait.t_c - gait.t_s()) + 1e-6, gait.t_s() - 1e-6);
+        let phase =
+            sample(&mut self.rng, self.task.initial_phase).clamp(-(gait.t_c - gait.t_s()) + 1e-6, gait.t_s() - 1e-6);
         self.sim = Sim::at_touchdown(&cfg, gait, v, heading, phase, Tripod2::Auto)?;
         self.strides = 0;
         self.done = false;
@@ -286,42 +262,23 @@ impl RobotEnv {
             if self.domain.clock_jitter > 0.0 {
                 let xi: f64 = StandardNormal.sample(&mut self.rng);
                 let (lo, hi, _, _) = GAIT_BOUNDS[0];
-                g.t_c = (g.t_c * (1.0 + self.domain.clock_jitter * xi.clamp(-3.0, 3.0)))
-                    .clamp(lo + 1e-3, hi);
+                g.t_c = (g.t_c * (1.0 + self.domain.clock_jitter * xi.clamp(-3.0, 3.0))).clamp(lo + 1e-3, hi);
             }
             // The gait was validated by the caller; jitter stays inside the bounds.
             let _ = self.sim.command(g);
         }
         let p = self.task.perturbation;
-        let will_perturb =
-            gait.is_some() && p.probability > 0.0 && self.rng.random::<f64>() < p.probability;
+        let will_perturb = gait.is_some() && p.probability > 0.0 && self.rng.random::<f64>() < p.probability;
         if will_perturb {
-            pert = [
-                1.0,
-                sample(&mut self.rng, p.speed),
-                sample(&mut self.rng, p.heading),
-                sample(&mut self.rng, p.phase),
-            ];
+            pert =
+                [1.0, sample(&mut self.rng, p.speed), sample(&mut self.rng, p.heading), sample(&mut self.rng, p.phase)];
         }
         let (t0, y0, e0) = (self.sim.t, self.sim.x[0], self.sim.x[6]);
         let c0 = self.sim.counters;
         let mut td_pre: Option<Touchdown> = None;
-        let t_end = self.sim.t
-            + 10.0
-                * self
-                    .sim
-                    .clock
-                    .commanded
-                    .t_c
-                    .max(self.sim.clock.active[0].t_c);
+        let t_end = self.sim.t + 10.0 * self.sim.clock.commanded.t_c.max(self.sim.clock.active[0].t_c);
         let stop = loop {
-            match self.sim.advance(
-                t_end,
-                StopAt {
-                    touchdown_1: true,
-                    stride_boundary: true,
-                },
-            ) {
+            match self.sim.advance(t_end, StopAt { touchdown_1: true, stride_boundary: true }) {
                 Stop::Touchdown1 => {
                     if td_pre.is_none() {
                         td_pre = self.sim.last_touchdown;
@@ -374,9 +331,7 @@ impl RobotEnv {
         let period = sim.clock.active[0].t_c;
         // Steadiness: the unperturbed touchdown state of this stride against the previous stride's.
         let deviation = match (td_pre, self.prev_td) {
-            (Some(a), Some(b)) => {
-                (a.v - b.v).abs() + (a.delta - b.delta).abs() + ((a.tau - b.tau) / period).abs()
-            }
+            (Some(a), Some(b)) => (a.v - b.v).abs() + (a.delta - b.delta).abs() + ((a.tau - b.tau) / period).abs(),
             _ => 1.0,
         };
         self.prev_td = sim.last_touchdown;
@@ -419,13 +374,7 @@ impl RobotEnv {
             (c.liftoff_below_ground - c0.liftoff_below_ground) as f64,
             sim.t,
         ];
-        let r = StepResult {
-            obs,
-            rewards,
-            terminated: terminal,
-            truncated: reason != Reason::None && !terminal,
-            diag,
-        };
+        let r = StepResult { obs, rewards, terminated: terminal, truncated: reason != Reason::None && !terminal, diag };
         self.done = r.terminated || r.truncated;
         self.last = r;
         r

@@ -18,14 +18,7 @@ pub enum SimError {
 pub type Result<T> = std::result::Result<T, SimError>;
 
 /// Checks `lo <= value <= hi` (with open ends where asked) and names the field in the error.
-pub fn check_range(
-    field: &str,
-    value: f64,
-    lo: f64,
-    hi: f64,
-    open_lo: bool,
-    open_hi: bool,
-) -> Result<()> {
+pub fn check_range(field: &str, value: f64, lo: f64, hi: f64, open_lo: bool, open_hi: bool) -> Result<()> {
     let ok_lo = if open_lo { value > lo } else { value >= lo };
     let ok_hi = if open_hi { value < hi } else { value <= hi };
     if value.is_finite() && ok_lo && ok_hi {
@@ -33,7 +26,5 @@ pub fn check_range(
     }
     let l = if open_lo { "(" } else { "[" };
     let h = if open_hi { ")" } else { "]" };
-    Err(SimError::Config(format!(
-        "{field} = {value} is outside the allowed range {l}{lo}, {hi}{h}"
-    )))
+    Err(SimError::Config(format!("{field} = {value} is outside the allowed range {l}{lo}, {hi}{h}")))
 }

@@ -31,12 +31,7 @@ pub struct GaitRow {
 }
 
 /// Simulates one configuration for `strides` strides from its `[initial]` state.
-pub fn gait_row(
-    cfg: &Config,
-    name: &str,
-    robot_speed: Option<f64>,
-    strides: usize,
-) -> Result<GaitRow> {
+pub fn gait_row(cfg: &Config, name: &str, robot_speed: Option<f64>, strides: usize) -> Result<GaitRow> {
     let mut sim = Sim::new(cfg)?;
     let (s, end) = run_strides(&mut sim, strides);
     let g = summarise(&s, end, PERIODIC_TOL);
@@ -65,17 +60,12 @@ pub fn gait_table(base: &Config, strides: usize) -> Result<Vec<GaitRow>> {
     let mut rows = Vec::new();
     for p in PRESETS.iter() {
         let mut cfg = base.clone();
-        cfg.gait = GaitSpec {
-            preset: Some(p.name.to_string()),
-            ..Default::default()
-        };
+        cfg.gait = GaitSpec { preset: Some(p.name.to_string()), ..Default::default() };
         cfg.validate()?;
         rows.push(gait_row(&cfg, p.name, Some(p.robot_speed), strides)?);
     }
     let g = &base.gait;
-    let explicit = [g.t_c, g.duty, g.phi_s, g.phi_o, g.k_p, g.k_d]
-        .iter()
-        .any(|v| v.is_some());
+    let explicit = [g.t_c, g.duty, g.phi_s, g.phi_o, g.k_p, g.k_d].iter().any(|v| v.is_some());
     if explicit {
         rows.push(gait_row(base, "config", None, strides)?);
     }

@@ -32,22 +32,14 @@ pub struct StanceLeg {
 /// Motor torque from the PD voltage, eqs. (9)-(10). Returns (tau, electrical power per motor).
 pub fn motor_torque(m: &Motor, voltage: f64, phi_dot: f64) -> (f64, f64) {
     let d = voltage.signum() * (voltage.abs() / m.supply_voltage).min(1.0); // eq. (9), 25 V = V_s
-    let current = (d * m.supply_voltage - m.speed_constant * phi_dot)
-        / (m.armature_resistance + d * d * m.amplifier_resistance);
+    let current =
+        (d * m.supply_voltage - m.speed_constant * phi_dot) / (m.armature_resistance + d * d * m.amplifier_resistance);
     let tau = m.efficiency * m.gear_ratio * m.torque_constant * current; // eq. (10)
     (tau, d * m.supply_voltage * current)
 }
 
 /// PD voltage of eq. (8) with the chosen sign; `phi_r - phi` is wrapped to (-pi, pi].
-pub fn pd_voltage(
-    sign: PdSign,
-    k_p: f64,
-    k_d: f64,
-    phi_r: f64,
-    phi_r_dot: f64,
-    phi: f64,
-    phi_dot: f64,
-) -> f64 {
+pub fn pd_voltage(sign: PdSign, k_p: f64, k_d: f64, phi_r: f64, phi_r_dot: f64, phi: f64, phi_dot: f64) -> f64 {
     let v = k_p * wrap_angle(phi_r - phi) + k_d * (phi_r_dot - phi_dot);
     match sign {
         PdSign::Restoring => v,
@@ -94,27 +86,16 @@ pub fn stance(robot: &Robot, motor: &Motor, drive: Drive, foot_y: f64, x: &[f64]
     let f_k = robot.k * (robot.leg_length - zeta) - robot.c * zeta_dot; // eq. (5)
     let (tau, p_el) = match drive {
         Drive::Off => (0.0, 0.0),
-        Drive::Pd {
-            sign,
-            k_p,
-            k_d,
-            phi_r,
-            phi_r_dot,
-        } => motor_torque(
-            motor,
-            pd_voltage(sign, k_p, k_d, phi_r, phi_r_dot, phi, phi_dot),
-            phi_dot,
-        ),
+        Drive::Pd { sign, k_p, k_d, phi_r, phi_r_dot } => {
+            motor_torque(motor, pd_voltage(sign, k_p, k_d, phi_r, phi_r_dot, phi, phi_dot), phi_dot)
+        }
         Drive::Held { voltage } => motor_torque(motor, voltage, phi_dot),
     };
     let n = robot.legs_per_tripod;
     // eq. (11): 3 (f_k q/zeta + tau/zeta^2 (q_z, -q_y)), eqs. (6)-(7).
     let radial = f_k / zeta;
     let tangential = tau / zeta2;
-    let force = [
-        n * (radial * qy + tangential * qz),
-        n * (radial * qz - tangential * qy),
-    ];
+    let force = [n * (radial * qy + tangential * qz), n * (radial * qz - tangential * qy)];
     let stretch = robot.leg_length - zeta;
     StanceLeg {
         zeta,
@@ -158,40 +139,22 @@ mod tests {
         let (r, m) = (Robot::default(), Motor::default());
         let x = [0.02, 0.16, 0.0, 0.0]; // foot at 0: phi > 0 small
         let phi = (0.02f64).atan2(0.16);
-        let drive = Drive::Pd {
-            sign: PdSign::Restoring,
-            k_p: 30.0,
-            k_d: 0.0,
-            phi_r: phi + 0.2,
-            phi_r_dot: 0.0,
-        };
+        let drive = Drive::Pd { sign: PdSign::Restoring, k_p: 30.0, k_d: 0.0, phi_r: phi + 0.2, phi_r_dot: 0.0 };
         let leg = stance(&r, &m, drive, 0.0, &x);
         assert!(leg.tau > 0.0);
         // A positive torque's force component along d(phi)/dq is positive: the generalised force is tau.
         let dphi_dq = [x[1] / leg.zeta.powi(2), -x[0] / leg.zeta.powi(2)];
-        let f_tan = [
-            leg.force[0] - 3.0 * leg.f_k * x[0] / leg.zeta,
-            leg.force[1] - 3.0 * leg.f_k * x[1] / leg.zeta,
-        ];
+        let f_tan = [leg.force[0] - 3.0 * leg.f_k * x[0] / leg.zeta, leg.force[1] - 3.0 * leg.f_k * x[1] / leg.zeta];
         let gen = (f_tan[0] * dphi_dq[0] + f_tan[1] * dphi_dq[1]) * leg.zeta.powi(2);
         assert!((gen - 3.0 * leg.tau).abs() < 1e-9);
         let printed = stance(
             &r,
             &m,
-            Drive::Pd {
-                sign: PdSign::AsPrinted,
-                k_p: 30.0,
-                k_d: 0.0,
-                phi_r: phi + 0.2,
-                phi_r_dot: 0.0,
-            },
+            Drive::Pd { sign: PdSign::AsPrinted, k_p: 30.0, k_d: 0.0, phi_r: phi + 0.2, phi_r_dot: 0.0 },
             0.0,
             &x,
         );
-        assert!(
-            printed.tau < 0.0,
-            "eq. (8) as printed pushes away from the reference"
-        );
+        assert!(printed.tau < 0.0, "eq. (8) as printed pushes away from the reference");
     }
 
     #[test]

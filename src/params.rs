@@ -27,14 +27,7 @@ pub struct Robot {
 
 impl Default for Robot {
     fn default() -> Self {
-        Robot {
-            gravity: 9.8,
-            mass: 7.0,
-            leg_length: 0.17,
-            k: 1500.0,
-            c: 17.5,
-            legs_per_tripod: 3.0,
-        }
+        Robot { gravity: 9.8, mass: 7.0, leg_length: 0.17, k: 1500.0, c: 17.5, legs_per_tripod: 3.0 }
     }
 }
 
@@ -108,19 +101,10 @@ impl Gait {
         self.duty * self.t_c
     }
     pub fn to_array(&self) -> [f64; 6] {
-        [
-            self.t_c, self.duty, self.phi_s, self.phi_o, self.k_p, self.k_d,
-        ]
+        [self.t_c, self.duty, self.phi_s, self.phi_o, self.k_p, self.k_d]
     }
     pub fn from_array(a: [f64; 6]) -> Gait {
-        Gait {
-            t_c: a[0],
-            duty: a[1],
-            phi_s: a[2],
-            phi_o: a[3],
-            k_p: a[4],
-            k_d: a[5],
-        }
+        Gait { t_c: a[0], duty: a[1], phi_s: a[2], phi_o: a[3], k_p: a[4], k_d: a[5] }
     }
     /// Validates every field; `prefix` names the place (e.g. `gait` or `action[3]`).
     pub fn validate(&self, prefix: &str) -> Result<()> {
@@ -145,14 +129,7 @@ pub struct Preset {
 const fn make_preset(name: &'static str, g: [f64; 6], v: f64, note: &'static str) -> Preset {
     Preset {
         name,
-        gait: Gait {
-            t_c: g[0],
-            duty: g[1],
-            phi_s: g[2],
-            phi_o: g[3],
-            k_p: g[4],
-            k_d: g[5],
-        },
+        gait: Gait { t_c: g[0], duty: g[1], phi_s: g[2], phi_o: g[3], k_p: g[4], k_d: g[5] },
         robot_speed: v,
         note,
     }
@@ -166,36 +143,16 @@ const fn make_preset(name: &'static str, g: [f64; 6], v: f64, note: &'static str
 /// (0.44 s). We read 0.23 as a misprint of 0.53 (`jogging`) and keep the printed value as
 /// `jogging_table3`.
 pub const PRESETS: [Preset; 5] = [
-    make_preset(
-        "slow_walking",
-        [0.9, 0.69, 0.60, -0.15, 24.0, 0.67],
-        0.34,
-        "Table 3",
-    ),
-    make_preset(
-        "medium_walking",
-        [0.80, 0.69, 0.61, -0.15, 24.0, 0.67],
-        0.36,
-        "Table 3",
-    ),
+    make_preset("slow_walking", [0.9, 0.69, 0.60, -0.15, 24.0, 0.67], 0.34, "Table 3"),
+    make_preset("medium_walking", [0.80, 0.69, 0.61, -0.15, 24.0, 0.67], 0.36, "Table 3"),
     make_preset(
         "jogging",
         [0.53, 0.32, 0.70, 0.22, 34.2, 1.19],
         0.58,
         "Table 3 with t_c = 0.53 s (0.23 read as a misprint)",
     ),
-    make_preset(
-        "running",
-        [0.44, 0.39, 0.84, 0.10, 18.4, 0.42],
-        1.47,
-        "Table 3",
-    ),
-    make_preset(
-        "jogging_table3",
-        [0.23, 0.32, 0.70, 0.22, 34.2, 1.19],
-        0.58,
-        "Table 3 as printed, t_c = 0.23 s",
-    ),
+    make_preset("running", [0.44, 0.39, 0.84, 0.10, 18.4, 0.42], 1.47, "Table 3"),
+    make_preset("jogging_table3", [0.23, 0.32, 0.70, 0.22, 34.2, 1.19], 0.58, "Table 3 as printed, t_c = 0.23 s"),
 ];
 
 /// The four gaits the paper analyses (Fig. 10, 11), in Table 3's order.
@@ -204,10 +161,7 @@ pub const PAPER_GAITS: [&str; 4] = ["slow_walking", "medium_walking", "jogging",
 pub fn preset(name: &str) -> Result<&'static Preset> {
     PRESETS.iter().find(|p| p.name == name).ok_or_else(|| {
         let names: Vec<&str> = PRESETS.iter().map(|p| p.name).collect();
-        SimError::Config(format!(
-            "gait preset = {name:?} is unknown; allowed: {}",
-            names.join(", ")
-        ))
+        SimError::Config(format!("gait preset = {name:?} is unknown; allowed: {}", names.join(", ")))
     })
 }
 
@@ -244,12 +198,8 @@ pub enum LiftoffRule {
 }
 
 impl LiftoffRule {
-    pub const ALL: [LiftoffRule; 4] = [
-        LiftoffRule::VerticalForce,
-        LiftoffRule::LegForce,
-        LiftoffRule::LiteralEq14,
-        LiftoffRule::RestLength,
-    ];
+    pub const ALL: [LiftoffRule; 4] =
+        [LiftoffRule::VerticalForce, LiftoffRule::LegForce, LiftoffRule::LiteralEq14, LiftoffRule::RestLength];
     pub fn name(self) -> &'static str {
         match self {
             LiftoffRule::VerticalForce => "vertical_force",
@@ -266,10 +216,7 @@ impl LiftoffRule {
         })
     }
     pub fn index(self) -> usize {
-        LiftoffRule::ALL
-            .iter()
-            .position(|r| *r == self)
-            .unwrap_or(0)
+        LiftoffRule::ALL.iter().position(|r| *r == self).unwrap_or(0)
     }
 }
 
@@ -369,11 +316,7 @@ pub struct Initial {
 
 impl Default for Initial {
     fn default() -> Self {
-        Initial {
-            speed: None,
-            heading: 0.0,
-            phase: 0.0,
-        }
+        Initial { speed: None, heading: 0.0, phase: 0.0 }
     }
 }
 
@@ -424,15 +367,13 @@ pub struct Config {
 
 impl Config {
     pub fn from_toml_str(s: &str) -> Result<Config> {
-        let c: Config =
-            toml::from_str(s).map_err(|e| SimError::Config(e.to_string().trim().to_string()))?;
+        let c: Config = toml::from_str(s).map_err(|e| SimError::Config(e.to_string().trim().to_string()))?;
         c.validate()?;
         Ok(c)
     }
 
     pub fn from_file(path: &str) -> Result<Config> {
-        let s = std::fs::read_to_string(path)
-            .map_err(|e| SimError::Config(format!("config file {path:?}: {e}")))?;
+        let s = std::fs::read_to_string(path).map_err(|e| SimError::Config(format!("config file {path:?}: {e}")))?;
         Config::from_toml_str(&s).map_err(|e| match e {
             SimError::Config(m) => SimError::Config(format!("{path}: {m}")),
             other => other,
@@ -450,150 +391,47 @@ impl Config {
         check_range("robot.leg_length", r.leg_length, 0.0, 10.0, true, false)?;
         check_range("robot.k", r.k, 0.0, 1e7, true, false)?;
         check_range("robot.c", r.c, 0.0, 1e5, false, false)?;
-        check_range(
-            "robot.legs_per_tripod",
-            r.legs_per_tripod,
-            0.0,
-            10.0,
-            true,
-            false,
-        )?;
+        check_range("robot.legs_per_tripod", r.legs_per_tripod, 0.0, 10.0, true, false)?;
         let m = &self.motor;
         check_range("motor.gear_ratio", m.gear_ratio, 0.0, 1e4, true, false)?;
         check_range("motor.efficiency", m.efficiency, 0.0, 1.0, true, false)?;
-        check_range(
-            "motor.supply_voltage",
-            m.supply_voltage,
-            0.0,
-            1e3,
-            true,
-            false,
-        )?;
-        check_range(
-            "motor.armature_resistance",
-            m.armature_resistance,
-            0.0,
-            1e3,
-            true,
-            false,
-        )?;
-        check_range(
-            "motor.amplifier_resistance",
-            m.amplifier_resistance,
-            0.0,
-            1e3,
-            false,
-            false,
-        )?;
-        check_range(
-            "motor.torque_constant",
-            m.torque_constant,
-            0.0,
-            10.0,
-            false,
-            false,
-        )?;
-        check_range(
-            "motor.speed_constant",
-            m.speed_constant,
-            0.0,
-            100.0,
-            false,
-            false,
-        )?;
+        check_range("motor.supply_voltage", m.supply_voltage, 0.0, 1e3, true, false)?;
+        check_range("motor.armature_resistance", m.armature_resistance, 0.0, 1e3, true, false)?;
+        check_range("motor.amplifier_resistance", m.amplifier_resistance, 0.0, 1e3, false, false)?;
+        check_range("motor.torque_constant", m.torque_constant, 0.0, 10.0, false, false)?;
+        check_range("motor.speed_constant", m.speed_constant, 0.0, 100.0, false, false)?;
         let p = &self.plant;
-        check_range(
-            "plant.touchdown_angle",
-            p.touchdown_angle,
-            -PI / 2.0,
-            PI / 2.0,
-            true,
-            true,
-        )?;
+        check_range("plant.touchdown_angle", p.touchdown_angle, -PI / 2.0, PI / 2.0, true, true)?;
         check_range("plant.control_rate", p.control_rate, 1.0, 1e6, false, false)?;
-        check_range(
-            "plant.substeps",
-            p.substeps as f64,
-            1.0,
-            1000.0,
-            false,
-            false,
-        )?;
-        check_range(
-            "plant.max_events_per_stride",
-            p.max_events_per_stride as f64,
-            4.0,
-            1e6,
-            false,
-            false,
-        )?;
-        check_range(
-            "plant.min_height",
-            p.min_height,
-            0.0,
-            r.leg_length,
-            false,
-            true,
-        )?;
-        check_range(
-            "plant.min_leg_fraction",
-            p.min_leg_fraction,
-            0.0,
-            1.0,
-            false,
-            true,
-        )?;
+        check_range("plant.substeps", p.substeps as f64, 1.0, 1000.0, false, false)?;
+        check_range("plant.max_events_per_stride", p.max_events_per_stride as f64, 4.0, 1e6, false, false)?;
+        check_range("plant.min_height", p.min_height, 0.0, r.leg_length, false, true)?;
+        check_range("plant.min_leg_fraction", p.min_leg_fraction, 0.0, 1.0, false, true)?;
         let (g, _) = self.gait.resolve()?;
         if let Some(v) = self.initial.speed {
             check_range("initial.speed", v, 0.0, 20.0, false, false)?;
         }
-        check_range(
-            "initial.heading",
-            self.initial.heading,
-            -PI / 2.0,
-            PI / 2.0,
-            true,
-            true,
-        )?;
-        check_range(
-            "initial.phase",
-            self.initial.phase,
-            -(g.t_c - g.t_s()),
-            g.t_s(),
-            false,
-            true,
-        )?;
+        check_range("initial.heading", self.initial.heading, -PI / 2.0, PI / 2.0, true, true)?;
+        check_range("initial.phase", self.initial.phase, -(g.t_c - g.t_s()), g.t_s(), false, true)?;
         Ok(())
     }
 
     pub fn gait(&self) -> Gait {
-        self.gait
-            .resolve()
-            .map(|(g, _)| g)
-            .unwrap_or(PRESETS[2].gait)
+        self.gait.resolve().map(|(g, _)| g).unwrap_or(PRESETS[2].gait)
     }
 
     /// Initial speed: the configured one, or the preset's robot speed.
     pub fn initial_speed(&self) -> f64 {
-        self.initial.speed.unwrap_or_else(|| {
-            self.gait
-                .resolve()
-                .ok()
-                .and_then(|(_, p)| p)
-                .map_or(0.5, |p| p.robot_speed)
-        })
+        self.initial
+            .speed
+            .unwrap_or_else(|| self.gait.resolve().ok().and_then(|(_, p)| p).map_or(0.5, |p| p.robot_speed))
     }
 
     /// A config for a named preset with every other value at its default.
     pub fn for_preset(name: &str) -> Result<Config> {
         preset(name)?;
-        let c = Config {
-            gait: GaitSpec {
-                preset: Some(name.to_string()),
-                ..Default::default()
-            },
-            ..Default::default()
-        };
+        let c =
+            Config { gait: GaitSpec { preset: Some(name.to_string()), ..Default::default() }, ..Default::default() };
         c.validate()?;
         Ok(c)
     }
@@ -611,16 +449,9 @@ mod tests {
 
     #[test]
     fn out_of_range_names_field_value_and_range() {
-        let e = Config::from_toml_str("[robot]\nmass = -1.0\n")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("robot.mass") && e.contains("-1") && e.contains("(0, 1000]"),
-            "{e}"
-        );
-        let e = Config::from_toml_str("[gait]\nduty = 1.0\n")
-            .unwrap_err()
-            .to_string();
+        let e = Config::from_toml_str("[robot]\nmass = -1.0\n").unwrap_err().to_string();
+        assert!(e.contains("robot.mass") && e.contains("-1") && e.contains("(0, 1000]"), "{e}");
+        let e = Config::from_toml_str("[gait]\nduty = 1.0\n").unwrap_err().to_string();
         assert!(e.contains("gait.duty") && e.contains("(0, 1)"), "{e}");
     }
 
@@ -640,15 +471,9 @@ mod tests {
     #[test]
     fn defaults_are_the_papers_tables() {
         let r = Robot::default();
-        assert_eq!(
-            (r.mass, r.leg_length, r.k, r.c, r.gravity),
-            (7.0, 0.17, 1500.0, 17.5, 9.8)
-        );
+        assert_eq!((r.mass, r.leg_length, r.k, r.c, r.gravity), (7.0, 0.17, 1500.0, 17.5, 9.8));
         let m = Motor::default();
-        assert_eq!(
-            (m.gear_ratio, m.supply_voltage, m.speed_constant),
-            (33.0, 25.0, 0.625)
-        );
+        assert_eq!((m.gear_ratio, m.supply_voltage, m.speed_constant), (33.0, 25.0, 0.625));
         assert_eq!(preset("running").unwrap().gait.k_p, 18.4);
         assert_eq!(preset("jogging_table3").unwrap().gait.t_c, 0.23);
     }

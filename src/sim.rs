@@ -7,9 +7,7 @@ use crate::clock::{wrap_angle, Clock, SegmentKind};
 use crate::error::{Result, SimError};
 use crate::integrator::{self, State, DIM};
 use crate::leg::{pd_voltage, stance, Drive, StanceLeg};
-use crate::params::{
-    Config, Gait, LiftoffRule, Motor, PdMode, Plant, Robot, TorqueModel, TouchdownRule,
-};
+use crate::params::{Config, Gait, LiftoffRule, Motor, PdMode, Plant, Robot, TorqueModel, TouchdownRule};
 
 /// Contact state of one tripod. `armed`: the tripod's guard has been positive since the last switch,
 /// so a crossing to `<= 0` is an event (a direction filter that also stops chattering at a touch).
@@ -176,32 +174,16 @@ impl Sim {
     pub fn new(cfg: &Config) -> Result<Sim> {
         cfg.validate()?;
         let gait = cfg.gait();
-        Sim::at_touchdown(
-            cfg,
-            gait,
-            cfg.initial_speed(),
-            cfg.initial.heading,
-            cfg.initial.phase,
-            Tripod2::Auto,
-        )
+        Sim::at_touchdown(cfg, gait, cfg.initial_speed(), cfg.initial.heading, cfg.initial.phase, Tripod2::Auto)
     }
 
     /// A robot at a tripod-1 touchdown with section coordinates `(v, delta, tau)` and tripod 2 as
     /// given, clock with constant `gait` and tripod 1's cycle starting at t = 0.
-    pub fn at_touchdown(
-        cfg: &Config,
-        gait: Gait,
-        v: f64,
-        delta: f64,
-        tau: f64,
-        tripod2: Tripod2,
-    ) -> Result<Sim> {
+    pub fn at_touchdown(cfg: &Config, gait: Gait, v: f64, delta: f64, tau: f64, tripod2: Tripod2) -> Result<Sim> {
         gait.validate("gait")?;
         for (name, val) in [("speed", v), ("heading", delta), ("phase", tau)] {
             if !val.is_finite() {
-                return Err(SimError::Config(format!(
-                    "initial.{name} = {val} must be finite"
-                )));
+                return Err(SimError::Config(format!("initial.{name} = {val} must be finite")));
             }
         }
         let t0 = gait.t_c - gait.t_s() + tau;
@@ -217,17 +199,9 @@ impl Sim {
         let foot1 = -robot.leg_length * phi1.sin();
         let phi2 = flight_angle(1);
         let c2 = match (tripod2, plant.touchdown) {
-            (Tripod2::Stance(p), _) => Contact::Stance {
-                foot_y: p,
-                armed: false,
-            },
-            (Tripod2::Auto, TouchdownRule::Clock)
-                if z - robot.leg_length * phi2.cos() <= 0.0 && phi2.cos() > 0.0 =>
-            {
-                Contact::Stance {
-                    foot_y: -z * phi2.tan(),
-                    armed: false,
-                }
+            (Tripod2::Stance(p), _) => Contact::Stance { foot_y: p, armed: false },
+            (Tripod2::Auto, TouchdownRule::Clock) if z - robot.leg_length * phi2.cos() <= 0.0 && phi2.cos() > 0.0 => {
+                Contact::Stance { foot_y: -z * phi2.tan(), armed: false }
             }
             _ => Contact::Flight { armed: false },
         };
@@ -237,13 +211,7 @@ impl Sim {
             plant,
             t: t0,
             x,
-            contact: [
-                Contact::Stance {
-                    foot_y: foot1,
-                    armed: false,
-                },
-                c2,
-            ],
+            contact: [Contact::Stance { foot_y: foot1, armed: false }, c2],
             clock,
             guard: [0.0; NG],
             anchor: t0,
@@ -277,8 +245,7 @@ impl Sim {
     /// Mechanical energy: kinetic + gravitational + elastic in stance legs, J.
     pub fn mechanical_energy(&self) -> f64 {
         let [_, z, vy, vz, ..] = self.x;
-        let mut e =
-            0.5 * self.robot.mass * (vy * vy + vz * vz) + self.robot.mass * self.robot.gravity * z;
+        let mut e = 0.5 * self.robot.mass * (vy * vy + vz * vz) + self.robot.mass * self.robot.gravity * z;
         for j in 0..2 {
             if let Some(leg) = self.stance_leg(j, self.t, &self.x) {
                 e += leg.spring_energy;
@@ -291,13 +258,7 @@ impl Sim {
     pub fn stance_leg(&self, j: usize, t: f64, x: &State) -> Option<StanceLeg> {
         match self.contact[j] {
             Contact::Flight { .. } => None,
-            Contact::Stance { foot_y, .. } => Some(stance(
-                &self.robot,
-                &self.motor,
-                self.drive(j, t),
-                foot_y,
-                &x[..4],
-            )),
+            Contact::Stance { foot_y, .. } => Some(stance(&self.robot, &self.motor, self.drive(j, t), foot_y, &x[..4])),
         }
     }
 
@@ -306,9 +267,7 @@ impl Sim {
             return Drive::Off;
         }
         match self.plant.pd_mode {
-            PdMode::ZeroOrderHold => Drive::Held {
-                voltage: self.held_voltage[j],
-            },
+            PdMode::ZeroOrderHold => Drive::Held { voltage: self.held_voltage[j] },
             PdMode::Continuous => {
                 let g = &self.clock.active[j];
                 Drive::Pd {
@@ -344,15 +303,7 @@ impl Sim {
             }
         }
         let m = self.robot.mass;
-        *d = [
-            x[2],
-            x[3],
-            f[0] / m,
-            f[1] / m - self.robot.gravity,
-            pw,
-            pd,
-            pe,
-        ];
+        *d = [x[2], x[3], f[0] / m, f[1] / m - self.robot.gravity, pw, pd, pe];
     }
 
     /// Switching function of tripod `j` (eqs. 13-14): foot height in flight, the liftoff rule in stance.
@@ -411,9 +362,7 @@ impl Sim {
 
     /// May tripod `j`'s guard fire now?
     fn live(&self, j: usize) -> bool {
-        let turn_ok = self.plant.touchdown == TouchdownRule::Clock
-            || self.contact[j].in_stance()
-            || self.td_turn == j;
+        let turn_ok = self.plant.touchdown == TouchdownRule::Clock || self.contact[j].in_stance() || self.td_turn == j;
         turn_ok && self.contact[j].armed()
     }
 
@@ -427,9 +376,8 @@ impl Sim {
         let (t, x) = (self.t, self.x);
         self.guard = self.guards(t, &x);
         for j in 0..2 {
-            let turn_ok = self.plant.touchdown == TouchdownRule::Clock
-                || self.contact[j].in_stance()
-                || self.td_turn == j;
+            let turn_ok =
+                self.plant.touchdown == TouchdownRule::Clock || self.contact[j].in_stance() || self.td_turn == j;
             if self.guard[j] > 0.0 && turn_ok {
                 self.contact[j].arm();
             }
@@ -463,15 +411,7 @@ impl Sim {
             Contact::Stance { foot_y, .. } => Some(foot_y - y),
             Contact::Flight { .. } => None,
         };
-        Touchdown {
-            t: self.t,
-            v: vy.hypot(vz),
-            delta: vz.atan2(vy),
-            tau: self.clock.phase_1(self.t),
-            p_rel,
-            y,
-            z,
-        }
+        Touchdown { t: self.t, v: vy.hypot(vz), delta: vz.atan2(vy), tau: self.clock.phase_1(self.t), p_rel, y, z }
     }
 
     /// Applies tripod `j`'s event at the current point. Returns true for a tripod-1 touchdown.
@@ -481,10 +421,8 @@ impl Sim {
         match self.contact[j] {
             Contact::Flight { .. } => {
                 let phi = self.flight_angle(j, self.t);
-                self.contact[j] = Contact::Stance {
-                    foot_y: self.x[0] - self.robot.leg_length * phi.sin(),
-                    armed: false,
-                };
+                self.contact[j] =
+                    Contact::Stance { foot_y: self.x[0] - self.robot.leg_length * phi.sin(), armed: false };
                 self.counters.touchdowns += 1;
                 if self.plant.touchdown == TouchdownRule::FixedAngle {
                     self.td_turn = 1 - j;
@@ -653,11 +591,7 @@ impl Sim {
                 self.counters.steps += 1;
                 if crossed.iter().any(|&c| c) {
                     let h_ev = self.locate(h, &k1, g_end, crossed);
-                    let x_ev = if h_ev == h {
-                        x_new
-                    } else {
-                        self.step(h_ev, &k1)
-                    };
+                    let x_ev = if h_ev == h { x_new } else { self.step(h_ev, &k1) };
                     self.accumulate_mode_time(h_ev);
                     self.t += h_ev;
                     if h_ev == h {
@@ -692,8 +626,7 @@ impl Sim {
             if target >= corner {
                 // Stop before rolling at a stride boundary, so that a gait commanded now is the one
                 // tripod 1's recirculation takes.
-                let at_boundary = self.clock.seg[0].kind == SegmentKind::SlowSweep
-                    && self.clock.seg[0].t1 <= self.t;
+                let at_boundary = self.clock.seg[0].kind == SegmentKind::SlowSweep && self.clock.seg[0].t1 <= self.t;
                 if td1 && stop.touchdown_1 {
                     return Stop::Touchdown1;
                 }
@@ -727,14 +660,8 @@ impl Sim {
 
     /// A trajectory sample of the current point.
     pub fn sample(&self) -> Sample {
-        let mut s = Sample {
-            t: self.t,
-            y: self.x[0],
-            z: self.x[1],
-            vy: self.x[2],
-            vz: self.x[3],
-            ..Default::default()
-        };
+        let mut s =
+            Sample { t: self.t, y: self.x[0], z: self.x[1], vy: self.x[2], vz: self.x[3], ..Default::default() };
         for j in 0..2 {
             match self.stance_leg(j, self.t, &self.x) {
                 Some(leg) => {
@@ -765,24 +692,12 @@ impl Sim {
     /// Runs to the next tripod-1 touchdown (the stride map's section), at most `max_time` seconds.
     pub fn to_next_touchdown(&mut self, max_time: f64) -> Stop {
         let t_end = self.t + max_time;
-        self.advance(
-            t_end,
-            StopAt {
-                touchdown_1: true,
-                stride_boundary: false,
-            },
-        )
+        self.advance(t_end, StopAt { touchdown_1: true, stride_boundary: false })
     }
 
     /// Runs to the next stride boundary (start of tripod 1's recirculation).
     pub fn to_next_boundary(&mut self) -> Stop {
         let t_end = self.t + 10.0 * self.clock.commanded.t_c.max(self.clock.active[0].t_c);
-        self.advance(
-            t_end,
-            StopAt {
-                touchdown_1: false,
-                stride_boundary: true,
-            },
-        )
+        self.advance(t_end, StopAt { touchdown_1: false, stride_boundary: true })
     }
 }

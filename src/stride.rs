@@ -64,9 +64,7 @@ impl RunEnd {
 
 /// Runs one stride map step from the current tripod-1 touchdown.
 pub fn next_stride(sim: &mut Sim) -> Result<Stride, RunEnd> {
-    let start = sim
-        .last_touchdown
-        .unwrap_or_else(|| panic!("a stride starts at a touchdown"));
+    let start = sim.last_touchdown.unwrap_or_else(|| panic!("a stride starts at a touchdown"));
     let c0 = sim.counters;
     let e0 = sim.mechanical_energy();
     let max_time = MAX_STRIDE_PERIODS * sim.clock.active[0].t_c.max(sim.clock.commanded.t_c);
@@ -76,12 +74,7 @@ pub fn next_stride(sim: &mut Sim) -> Result<Stride, RunEnd> {
         _ => return Err(RunEnd::NoTouchdown),
     }
     let end = sim.last_touchdown.unwrap_or(start);
-    Ok(Stride {
-        start,
-        end,
-        counters: diff(&c0, &sim.counters),
-        energy_change: sim.mechanical_energy() - e0,
-    })
+    Ok(Stride { start, end, counters: diff(&c0, &sim.counters), energy_change: sim.mechanical_energy() - e0 })
 }
 
 /// Runs up to `n` strides; stops at the first failure.
@@ -111,10 +104,7 @@ pub fn section_distance(a: &Touchdown, b: &Touchdown) -> f64 {
     if sa.len() != sb.len() {
         return f64::INFINITY;
     }
-    sa.iter()
-        .zip(&sb)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
+    sa.iter().zip(&sb).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
 
 /// What a run of strides says about a gait.
@@ -152,9 +142,7 @@ pub fn detect_period(strides: &[Stride], tol: f64) -> (Option<usize>, f64) {
         if n < 2 * k {
             break;
         }
-        let r = (n - k..n)
-            .map(|i| section_distance(&strides[i].end, &strides[i - k].end))
-            .fold(0.0, f64::max);
+        let r = (n - k..n).map(|i| section_distance(&strides[i].end, &strides[i - k].end)).fold(0.0, f64::max);
         if k == 1 {
             first_residual = r;
         }
@@ -168,20 +156,12 @@ pub fn detect_period(strides: &[Stride], tol: f64) -> (Option<usize>, f64) {
 /// Summarises a run: periodicity and, over the last period (or the last quarter of the run when not
 /// periodic), mean speed, stride period and time fractions.
 pub fn summarise(strides: &[Stride], end: RunEnd, tol: f64) -> GaitSummary {
-    let (period, residual) = if end == RunEnd::Completed {
-        detect_period(strides, tol)
-    } else {
-        (None, f64::INFINITY)
-    };
+    let (period, residual) = if end == RunEnd::Completed { detect_period(strides, tol) } else { (None, f64::INFINITY) };
     let n = strides.len();
     let window = period.unwrap_or((n / 4).max(1)).min(n.max(1));
     let tail = &strides[n.saturating_sub(window)..];
-    let (time, dist) = tail
-        .iter()
-        .fold((0.0, 0.0), |(t, d), s| (t + s.duration(), d + s.distance()));
-    let mode = tail.iter().fold([0.0; 3], |m, s| {
-        [0, 1, 2].map(|i| m[i] + s.counters.mode_time[i])
-    });
+    let (time, dist) = tail.iter().fold((0.0, 0.0), |(t, d), s| (t + s.duration(), d + s.distance()));
+    let mode = tail.iter().fold([0.0; 3], |m, s| [0, 1, 2].map(|i| m[i] + s.counters.mode_time[i]));
     let total = mode.iter().sum::<f64>().max(f64::MIN_POSITIVE);
     let all_events: u64 = strides.iter().map(|s| s.counters.events).sum();
     let all_rhs: u64 = strides.iter().map(|s| s.counters.rhs_evals).sum();
@@ -191,16 +171,8 @@ pub fn summarise(strides: &[Stride], end: RunEnd, tol: f64) -> GaitSummary {
         period_strides: period,
         residual,
         mean_speed: if time > 0.0 { dist / time } else { 0.0 },
-        stride_period: if tail.is_empty() {
-            0.0
-        } else {
-            time / tail.len() as f64
-        },
-        fractions: Fractions {
-            flight: mode[0] / total,
-            single: mode[1] / total,
-            double: mode[2] / total,
-        },
+        stride_period: if tail.is_empty() { 0.0 } else { time / tail.len() as f64 },
+        fractions: Fractions { flight: mode[0] / total, single: mode[1] / total, double: mode[2] / total },
         strides: n,
         end: end.name().to_string(),
         events_per_stride: per(all_events),

@@ -19,10 +19,7 @@ impl Range {
         check_range(&format!("{field}[0]"), self.0, lo, hi, false, false)?;
         check_range(&format!("{field}[1]"), self.1, lo, hi, false, false)?;
         if self.0 > self.1 {
-            return Err(SimError::Config(format!(
-                "{field} = [{}, {}] has lo > hi",
-                self.0, self.1
-            )));
+            return Err(SimError::Config(format!("{field} = [{}, {}] has lo > hi", self.0, self.1)));
         }
         Ok(())
     }
@@ -44,12 +41,7 @@ pub struct Perturbation {
 
 impl Default for Perturbation {
     fn default() -> Self {
-        Perturbation {
-            probability: 0.0,
-            speed: Range(-0.4, 0.4),
-            heading: Range(-0.4, 0.4),
-            phase: Range(-0.04, 0.04),
-        }
+        Perturbation { probability: 0.0, speed: Range(-0.4, 0.4), heading: Range(-0.4, 0.4), phase: Range(-0.04, 0.04) }
     }
 }
 
@@ -73,8 +65,7 @@ pub struct DomainSpec {
 
 impl DomainSpec {
     pub fn validate(&self) -> Result<()> {
-        let opt =
-            |r: &Option<Range>, f: &str, lo: f64, hi: f64| r.map_or(Ok(()), |r| r.check(f, lo, hi));
+        let opt = |r: &Option<Range>, f: &str, lo: f64, hi: f64| r.map_or(Ok(()), |r| r.check(f, lo, hi));
         opt(&self.c, "domain.c", 0.0, 1e4)?;
         opt(&self.k, "domain.k", 1.0, 1e6)?;
         opt(&self.mass, "domain.mass", 0.1, 100.0)?;
@@ -96,20 +87,11 @@ impl DomainSpec {
                     "domain.lo_rule key {name:?} is unknown; allowed: vertical_force, leg_force, literal_eq14, rest_length"
                 ))
             })?;
-            check_range(
-                &format!("domain.lo_rule.{name}"),
-                *v,
-                0.0,
-                1e6,
-                false,
-                false,
-            )?;
+            check_range(&format!("domain.lo_rule.{name}"), *v, 0.0, 1e6, false, false)?;
             w[r.index()] = *v;
         }
         if w.iter().sum::<f64>() <= 0.0 {
-            return Err(SimError::Config(
-                "domain.lo_rule weights must not all be zero".into(),
-            ));
+            return Err(SimError::Config("domain.lo_rule weights must not all be zero".into()));
         }
         Ok(Some(w))
     }
@@ -179,32 +161,16 @@ impl TaskSpec {
             check_range(f, v, 0.0, 1e6, false, false)?;
         }
         check_range("task.fall_height", self.fall_height, 0.0, 0.17, false, true)?;
-        check_range(
-            "task.max_strides",
-            self.max_strides as f64,
-            1.0,
-            1e9,
-            false,
-            false,
-        )?;
+        check_range("task.max_strides", self.max_strides as f64, 1.0, 1e9, false, false)?;
         let p = &self.perturbation;
-        check_range(
-            "task.perturbation.probability",
-            p.probability,
-            0.0,
-            1.0,
-            false,
-            false,
-        )?;
+        check_range("task.perturbation.probability", p.probability, 0.0, 1.0, false, false)?;
         p.speed.check("task.perturbation.speed", -5.0, 5.0)?;
         p.heading.check("task.perturbation.heading", -1.5, 1.5)?;
         p.phase.check("task.perturbation.phase", -1.0, 1.0)?;
         self.domain.validate()?;
-        preset(&self.initial_gait)
-            .map_err(|e| SimError::Config(format!("task.initial_gait: {e}")))?;
+        preset(&self.initial_gait).map_err(|e| SimError::Config(format!("task.initial_gait: {e}")))?;
         self.initial_speed.check("task.initial_speed", 0.0, 10.0)?;
-        self.initial_heading
-            .check("task.initial_heading", -1.5, 1.5)?;
+        self.initial_heading.check("task.initial_heading", -1.5, 1.5)?;
         self.initial_phase.check("task.initial_phase", -0.5, 0.5)?;
         Ok(())
     }

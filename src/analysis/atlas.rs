@@ -81,8 +81,5 @@ pub fn cell(base: &Config, xn: &str, x: f64, yn: &str, y: f64) -> Result<Cell> {
 
 /// Many cells in parallel on the current rayon pool (one result per `(x, y)`, in order).
 pub fn cells(base: &Config, xn: &str, yn: &str, points: &[(f64, f64)]) -> Result<Vec<Cell>> {
-    points
-        .par_iter()
-        .map(|(x, y)| cell(base, xn, *x, yn, *y))
-        .collect()
+    points.par_iter().map(|(x, y)| cell(base, xn, *x, yn, *y)).collect()
 }

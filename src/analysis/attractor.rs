@@ -103,17 +103,10 @@ pub fn attractor(setup: &MapSetup, strides: usize) -> Attractor {
     }
     let n = states.len();
     let tail = &states[n.saturating_sub(TAIL)..];
-    let mut keys: Vec<Vec<i64>> = tail
-        .iter()
-        .map(|x| x.iter().map(|c| (c * 1e6).round() as i64).collect())
-        .collect();
+    let mut keys: Vec<Vec<i64>> = tail.iter().map(|x| x.iter().map(|c| (c * 1e6).round() as i64).collect()).collect();
     keys.sort();
     keys.dedup();
-    let period = if end == RunEnd::Completed {
-        detect_period(tail, 1e-6)
-    } else {
-        None
-    };
+    let period = if end == RunEnd::Completed { detect_period(tail, 1e-6) } else { None };
     let lyap = if end == RunEnd::Completed && period.is_none() {
         lyapunov(setup, &tail[tail.len().saturating_sub(300)..])
     } else {
@@ -126,8 +119,7 @@ pub fn attractor(setup: &MapSetup, strides: usize) -> Attractor {
         _ => "fell",
     };
     let mean_speed = if n >= 2 {
-        (y[n - 1] - y[n.saturating_sub(TAIL).min(n - 2)])
-            / (t[n - 1] - t[n.saturating_sub(TAIL).min(n - 2)])
+        (y[n - 1] - y[n.saturating_sub(TAIL).min(n - 2)]) / (t[n - 1] - t[n.saturating_sub(TAIL).min(n - 2)])
     } else {
         0.0
     };

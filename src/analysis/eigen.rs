@@ -46,24 +46,13 @@ pub fn jacobian(setup: &MapSetup, x: &[f64], k: usize, h: f64) -> Result<DMatrix
 
 /// Eigenvalues sorted by magnitude (largest first), then by imaginary part.
 pub fn eigenvalues(j: &DMatrix<f64>) -> Vec<[f64; 2]> {
-    let mut ev: Vec<[f64; 2]> = j
-        .complex_eigenvalues()
-        .iter()
-        .map(|c| [c.re, c.im])
-        .collect();
-    ev.sort_by(|a, b| {
-        b[0].hypot(b[1])
-            .total_cmp(&a[0].hypot(a[1]))
-            .then(a[1].total_cmp(&b[1]))
-    });
+    let mut ev: Vec<[f64; 2]> = j.complex_eigenvalues().iter().map(|c| [c.re, c.im]).collect();
+    ev.sort_by(|a, b| b[0].hypot(b[1]).total_cmp(&a[0].hypot(a[1])).then(a[1].total_cmp(&b[1])));
     ev
 }
 
 fn max_change(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
-        .fold(0.0, f64::max)
+    a.iter().zip(b).map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1])).fold(0.0, f64::max)
 }
 
 pub fn eigen(setup: &MapSetup, x: &[f64], k: usize, h: f64) -> Result<Eigen, RunEnd> {
@@ -72,11 +61,5 @@ pub fn eigen(setup: &MapSetup, x: &[f64], k: usize, h: f64) -> Result<Eigen, Run
     let precision = max_change(&ev, &half);
     let abs: Vec<f64> = ev.iter().map(|c| c[0].hypot(c[1])).collect();
     let stable = abs.first().is_some_and(|m| m + precision < 1.0);
-    Ok(Eigen {
-        eigenvalues: ev,
-        eigenvalues_abs: abs,
-        precision,
-        stable,
-        step: h,
-    })
+    Ok(Eigen { eigenvalues: ev, eigenvalues_abs: abs, precision, stable, step: h })
 }

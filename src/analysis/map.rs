@@ -29,24 +29,17 @@ pub struct MapStep {
 
 impl MapSetup {
     pub fn new(cfg: &Config) -> MapSetup {
-        MapSetup {
-            cfg: cfg.clone(),
-            gait: cfg.gait(),
-        }
+        MapSetup { cfg: cfg.clone(), gait: cfg.gait() }
     }
 
     /// Does the clock phase matter (and so belong in the section)?
     pub fn clock_driven(&self) -> bool {
-        self.cfg.plant.touchdown == TouchdownRule::Clock
-            || self.cfg.plant.torque == TorqueModel::Motor
+        self.cfg.plant.touchdown == TouchdownRule::Clock || self.cfg.plant.torque == TorqueModel::Motor
     }
 
     pub fn labels(&self, dim: usize) -> Vec<&'static str> {
-        let all: &[&'static str] = if self.clock_driven() {
-            &["v", "delta", "tau", "p_rel"]
-        } else {
-            &["v", "delta", "p_rel"]
-        };
+        let all: &[&'static str] =
+            if self.clock_driven() { &["v", "delta", "tau", "p_rel"] } else { &["v", "delta", "p_rel"] };
         all[..dim].to_vec()
     }
 
@@ -69,28 +62,19 @@ impl MapSetup {
 
     /// A robot at the touchdown with section coordinates `x`.
     pub fn start(&self, x: &[f64]) -> Result<Sim, RunEnd> {
-        let (tau, rest) = if self.clock_driven() {
-            (x[2], &x[3..])
-        } else {
-            (self.cfg.initial.phase, &x[2..])
-        };
+        let (tau, rest) = if self.clock_driven() { (x[2], &x[3..]) } else { (self.cfg.initial.phase, &x[2..]) };
         let t2 = match rest.first() {
             Some(p) => Tripod2::Stance(*p),
             None => Tripod2::Flight,
         };
-        Sim::at_touchdown(&self.cfg, self.gait, x[0], x[1], tau, t2)
-            .map_err(|_| RunEnd::NoTouchdown)
+        Sim::at_touchdown(&self.cfg, self.gait, x[0], x[1], tau, t2).map_err(|_| RunEnd::NoTouchdown)
     }
 
     /// P(x): one stride from the touchdown `x`.
     pub fn step(&self, x: &[f64]) -> Result<MapStep, RunEnd> {
         let mut sim = self.start(x)?;
         let s = next_stride(&mut sim)?;
-        let dtau = if self.clock_driven() {
-            s.end.tau - s.start.tau
-        } else {
-            0.0
-        };
+        let dtau = if self.clock_driven() { s.end.tau - s.start.tau } else { 0.0 };
         let cycles = ((s.duration() - dtau) / self.gait.t_c).round() as i64;
         Ok(MapStep {
             x: self.section(&s.end),
@@ -123,8 +107,5 @@ pub fn distance(a: &[f64], b: &[f64]) -> f64 {
     if a.len() != b.len() {
         return f64::INFINITY;
     }
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }

@@ -50,12 +50,7 @@ pub struct Analysis {
 /// The full analysis of one configuration.
 pub fn analyze(cfg: &Config, name: &str) -> Analysis {
     let setup = MapSetup::new(cfg);
-    let robot_speed = cfg
-        .gait
-        .preset
-        .as_deref()
-        .and_then(|p| preset(p).ok())
-        .map(|p| p.robot_speed);
+    let robot_speed = cfg.gait.preset.as_deref().and_then(|p| preset(p).ok()).map(|p| p.robot_speed);
     let mut a = Analysis {
         gait: name.to_string(),
         lo_rule: cfg.plant.lo_rule.name().into(),
@@ -88,10 +83,7 @@ pub fn analyze(cfg: &Config, name: &str) -> Analysis {
     a.stride_period = Some(orbit.stride_period);
     a.residual = Some(orbit.residual);
     a.newton_iters = Some(orbit.newton_iters);
-    a.fixed_point = Some(FixedPointReport {
-        labels: setup.labels(x.len()),
-        values: x.clone(),
-    });
+    a.fixed_point = Some(FixedPointReport { labels: setup.labels(x.len()), values: x.clone() });
     match eigen::eigen(&setup, &x, orbit.period, EIGEN_FD_STEP) {
         Ok(e) => {
             a.eigenvalues = e.eigenvalues;
@@ -101,9 +93,6 @@ pub fn analyze(cfg: &Config, name: &str) -> Analysis {
         }
         Err(e) => a.note = format!("eigenvalues: a perturbed stride failed ({})", e.name()),
     }
-    a.recovery = paper_perturbations()
-        .into_iter()
-        .map(|p| recover(&setup, &orbit, p))
-        .collect();
+    a.recovery = paper_perturbations().into_iter().map(|p| recover(&setup, &orbit, p)).collect();
     a
 }

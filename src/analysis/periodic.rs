@@ -30,15 +30,8 @@ pub struct Orbit {
 
 /// Section states at the first `strides` touchdowns of a run from the config's `[initial]` state.
 pub fn settle(setup: &MapSetup, strides: usize) -> (Vec<Vec<f64>>, RunEnd) {
-    let mut cfg = setup.cfg.clone();
-    cfg.gait.t_c = Some(setup.gait.t_c);
-    cfg.gait.duty = Some(setup.gait.duty);
-    cfg.gait.phi_s = Some(setup.gait.phi_s);
-    cfg.gait.phi_o = Some(setup.gait.phi_o);
-    cfg.gait.k_p = Some(setup.gait.k_p);
-    cfg.gait.k_d = Some(setup.gait.k_d);
     let mut out = Vec::with_capacity(strides);
-    let mut sim = match Sim::new(&cfg) {
+    let mut sim = match Sim::new(&setup.cfg) {
         Ok(s) => s,
         Err(_) => return (out, RunEnd::NoTouchdown),
     };
@@ -51,21 +44,20 @@ pub fn settle(setup: &MapSetup, strides: usize) -> (Vec<Vec<f64>>, RunEnd) {
     (out, RunEnd::Completed)
 }
 
+/// The touchdown a run from the config's `[initial]` table starts at.
+fn start_touchdown(setup: &MapSetup) -> crate::error::Result<crate::sim::Touchdown> {
+    let sim = Sim::new(&setup.cfg)?;
+    sim.last_touchdown.ok_or_else(|| crate::error::SimError::Integration("no starting touchdown".into()))
+}
+
 /// The smallest k with the last k states each within `tol` of the state k strides before.
 pub fn detect_period(points: &[Vec<f64>], tol: f64) -> Option<usize> {
     let n = points.len();
-    (1..=MAX_PERIOD)
-        .find(|&k| n >= 2 * k && (n - k..n).all(|i| distance(&points[i], &points[i - k]) <= tol))
+    (1..=MAX_PERIOD).find(|&k| n >= 2 * k && (n - k..n).all(|i| distance(&points[i], &points[i - k]) <= tol))
 }
 
 /// Forward-difference Jacobian of P^k at `x` (P^k(x) given), column by column.
-fn fd_jacobian(
-    setup: &MapSetup,
-    x: &[f64],
-    px: &[f64],
-    k: usize,
-    h: f64,
-) -> Result<DMatrix<f64>, RunEnd> {
+fn fd_jacobian(setup: &MapSetup, x: &[f64], px: &[f64], k: usize, h: f64) -> Result<DMatrix<f64>, RunEnd> {
     let d = x.len();
     let mut j = DMatrix::zeros(d, d);
     for c in 0..d {
@@ -91,34 +83,25 @@ fn residual(setup: &MapSetup, x: &[f64], k: usize) -> Result<(Vec<f64>, f64), Ru
 /// Damped Newton on P^k(x) - x from `x0`. Returns the point, the residual and the iterations.
 pub fn newton(setup: &MapSetup, x0: &[f64], k: usize) -> Result<(Vec<f64>, f64, usize), String> {
     let mut x = x0.to_vec();
-    let (mut px, mut res) =
-        residual(setup, &x, k).map_err(|e| format!("map failed: {}", e.name()))?;
+    let (mut px, mut res) = residual(setup, &x, k).map_err(|e| format!("map failed: {}", e.name()))?;
     for it in 0..NEWTON_MAX_ITER {
         if res <= NEWTON_TOL {
             return Ok((x, res, it));
         }
         if px.len() != x.len() {
-            return Err(
-                "the section changes dimension along the orbit (tripod 2's contact differs)".into(),
-            );
+            return Err("the section changes dimension along the orbit (tripod 2's contact differs)".into());
         }
-        let j = fd_jacobian(setup, &x, &px, k, NEWTON_FD_STEP)
-            .map_err(|e| format!("Jacobian failed: {}", e.name()))?;
+        let j = fd_jacobian(setup, &x, &px, k, NEWTON_FD_STEP).map_err(|e| format!("Jacobian failed: {}", e.name()))?;
         let d = x.len();
         let a = j - DMatrix::identity(d, d);
         let r = DVector::from_iterator(d, px.iter().zip(&x).map(|(p, xi)| p - xi));
-        let dx = a
-            .lu()
-            .solve(&(-r))
-            .ok_or("singular Newton matrix (an eigenvalue 1)")?;
+        // Minimum-norm step: where P has an eigenvalue 1 (the conservative SLIP's energy direction)
+        // the orbit is one of a family and the step does not move along it.
+        let dx = a.svd(true, true).solve(&(-r), 1e-9).map_err(|e| format!("Newton step: {e}"))?;
         // Damping: halve the step until the residual falls.
         let mut lambda = 1.0;
         loop {
-            let xt: Vec<f64> = x
-                .iter()
-                .zip(dx.iter())
-                .map(|(xi, di)| xi + lambda * di)
-                .collect();
+            let xt: Vec<f64> = x.iter().zip(dx.iter()).map(|(xi, di)| xi + lambda * di).collect();
             if let Ok((pt, rt)) = residual(setup, &xt, k) {
                 if rt < res {
                     x = xt;
@@ -141,20 +124,12 @@ pub fn newton(setup: &MapSetup, x0: &[f64], k: usize) -> Result<(Vec<f64>, f64, 
 }
 
 /// The orbit through `x` of period `k`, with its mean speed.
-pub fn orbit(
-    setup: &MapSetup,
-    x: &[f64],
-    k: usize,
-    residual: f64,
-    iters: usize,
-) -> Result<Orbit, String> {
+pub fn orbit(setup: &MapSetup, x: &[f64], k: usize, residual: f64, iters: usize) -> Result<Orbit, String> {
     let mut points = vec![x.to_vec()];
     let (mut dur, mut dist, mut cycles) = (0.0, 0.0, 0);
     let mut cur = x.to_vec();
     for i in 0..k {
-        let s = setup
-            .step(&cur)
-            .map_err(|e| format!("orbit stride failed: {}", e.name()))?;
+        let s = setup.step(&cur).map_err(|e| format!("orbit stride failed: {}", e.name()))?;
         dur += s.duration;
         dist += s.distance;
         cycles += s.cycles;
@@ -179,11 +154,20 @@ pub fn orbit(
 pub fn find_orbit(setup: &MapSetup, settle_strides: usize) -> Result<Orbit, String> {
     let (points, end) = settle(setup, settle_strides);
     if end != RunEnd::Completed {
-        return Err(format!(
-            "the settling run ended after {} strides: {}",
-            points.len(),
-            end.name()
-        ));
+        // An unstable gait (the classic SLIP) never settles: look for a period-1 orbit by Newton
+        // from the last touchdown reached, or from the starting touchdown.
+        let start = match points.last() {
+            Some(p) => p.clone(),
+            None => setup.section(&start_touchdown(setup).map_err(|e| format!("start: {e}"))?),
+        };
+        return match newton(setup, &start, 1) {
+            Ok((x, r, it)) => orbit(setup, &x, 1, r, it),
+            Err(e) => Err(format!(
+                "the settling run ended after {} strides ({}) and Newton from there failed: {e}",
+                points.len(),
+                end.name()
+            )),
+        };
     }
     let mut candidates: Vec<(f64, usize)> = Vec::new();
     if let Some(k) = detect_period(&points, 1e-6) {
@@ -197,8 +181,7 @@ pub fn find_orbit(setup: &MapSetup, settle_strides: usize) -> Result<Orbit, Stri
         .collect();
     rest.sort_by(|a, b| a.0.total_cmp(&b.0));
     candidates.extend(rest);
-    let mut last_err =
-        "no candidate period: the settled run does not repeat within 12 strides".to_string();
+    let mut last_err = "no candidate period: the settled run does not repeat within 12 strides".to_string();
     for (_, k) in candidates {
         match newton(setup, &points[n - 1], k) {
             Ok((x, r, it)) => {
@@ -206,10 +189,7 @@ pub fn find_orbit(setup: &MapSetup, settle_strides: usize) -> Result<Orbit, Stri
                 let k_min = (1..=k)
                     .find(|&j| {
                         k % j == 0
-                            && setup
-                                .step_k(&x, j)
-                                .map(|s| distance(&s.x, &x) <= 1e3 * NEWTON_TOL)
-                                .unwrap_or(false)
+                            && setup.step_k(&x, j).map(|s| distance(&s.x, &x) <= 1e3 * NEWTON_TOL).unwrap_or(false)
                     })
                     .unwrap_or(k);
                 return orbit(setup, &x, k_min, r, it);

@@ -35,11 +35,7 @@ pub struct Recovery {
 /// The paper's perturbations: the combined case (0.4 m/s, 0.4 rad, 0.04 s) of both signs, and
 /// each component alone.
 pub fn paper_perturbations() -> Vec<Perturbation> {
-    let p = |speed, heading, phase| Perturbation {
-        speed,
-        heading,
-        phase,
-    };
+    let p = |speed, heading, phase| Perturbation { speed, heading, phase };
     vec![
         p(0.4, 0.4, 0.04),
         p(-0.4, -0.4, -0.04),
@@ -75,11 +71,7 @@ pub fn orbit_error(setup: &MapSetup, orbit: &Orbit, x: &[f64]) -> f64 {
                 return f64::INFINITY;
             }
             let s = scales(setup, p);
-            x.iter()
-                .zip(p)
-                .zip(&s)
-                .map(|((a, b), c)| (a - b).abs() / c)
-                .fold(0.0, f64::max)
+            x.iter().zip(p).zip(&s).map(|((a, b), c)| (a - b).abs() / c).fold(0.0, f64::max)
         })
         .fold(f64::INFINITY, f64::min)
 }
@@ -104,35 +96,17 @@ pub fn recover(setup: &MapSetup, orbit: &Orbit, p: Perturbation) -> Recovery {
                 errors.push(orbit_error(setup, orbit, &x));
             }
             Err(e) => {
-                return Recovery {
-                    perturbation: p,
-                    strides: None,
-                    outcome: format!("fell ({})", e.name()),
-                    errors,
-                };
+                return Recovery { perturbation: p, strides: None, outcome: format!("fell ({})", e.name()), errors };
             }
         }
     }
     // The first stride after which every error stays within tolerance.
     let last_bad = errors.iter().rposition(|e| *e > RECOVERY_TOL);
     match last_bad {
-        None => Recovery {
-            perturbation: p,
-            strides: Some(1.min(errors.len())),
-            outcome: "recovered".into(),
-            errors,
-        },
-        Some(i) if i + 1 < errors.len() => Recovery {
-            perturbation: p,
-            strides: Some(i + 2),
-            outcome: "recovered".into(),
-            errors,
-        },
-        Some(_) => Recovery {
-            perturbation: p,
-            strides: None,
-            outcome: "not_within_horizon".into(),
-            errors,
-        },
+        None => Recovery { perturbation: p, strides: Some(1.min(errors.len())), outcome: "recovered".into(), errors },
+        Some(i) if i + 1 < errors.len() => {
+            Recovery { perturbation: p, strides: Some(i + 2), outcome: "recovered".into(), errors }
+        }
+        Some(_) => Recovery { perturbation: p, strides: None, outcome: "not_within_horizon".into(), errors },
     }
 }

@@ -8,9 +8,7 @@ use pyo3::types::{PyBytes, PyDict};
 use super::convert::{config_from, task_from};
 use super::errors::{to_py, ActionError, ConfigError};
 use crate::batch::{env_seed, Batch};
-use crate::env::{
-    DomainParams, RobotEnv, StepResult, DIAG_DIM, DIAG_NAMES, OBS_DIM, OBS_NAMES, REWARD_NAMES,
-};
+use crate::env::{DomainParams, RobotEnv, StepResult, DIAG_DIM, DIAG_NAMES, OBS_DIM, OBS_NAMES, REWARD_NAMES};
 use crate::params::LiftoffRule;
 use crate::sim::Sample;
 
@@ -34,10 +32,7 @@ fn seeds_arg(seed: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Option<Vec<O
     }
     if let Ok(list) = s.extract::<Vec<Option<u64>>>() {
         if list.len() != n {
-            return Err(ConfigError::new_err(format!(
-                "seed: a list of {} seeds for num_envs = {n}",
-                list.len()
-            )));
+            return Err(ConfigError::new_err(format!("seed: a list of {} seeds for num_envs = {n}", list.len())));
         }
         return Ok(Some(list));
     }
@@ -50,14 +45,8 @@ fn seeds_arg(seed: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Option<Vec<O
 /// Reads `(N, 6)` actions of float dtype, any strides.
 fn actions_arg(actions: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<f64>> {
     let describe = || -> String {
-        let dt = actions
-            .getattr("dtype")
-            .map(|d| d.to_string())
-            .unwrap_or_else(|_| actions.get_type().to_string());
-        let sh = actions
-            .getattr("shape")
-            .map(|d| d.to_string())
-            .unwrap_or_else(|_| "?".into());
+        let dt = actions.getattr("dtype").map(|d| d.to_string()).unwrap_or_else(|_| actions.get_type().to_string());
+        let sh = actions.getattr("shape").map(|d| d.to_string()).unwrap_or_else(|_| "?".into());
         format!("dtype {dt}, shape {sh}")
     };
     let flat = if let Ok(a) = actions.extract::<PyReadonlyArray2<f64>>() {
@@ -77,18 +66,13 @@ fn actions_arg(actions: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<f64>> {
 
 fn check_shape(shape: &[usize], n: usize, describe: &dyn Fn() -> String) -> PyResult<()> {
     if shape != [n, 6] {
-        return Err(ActionError::new_err(format!(
-            "actions must have shape ({n}, 6); got {}",
-            describe()
-        )));
+        return Err(ActionError::new_err(format!("actions must have shape ({n}, 6); got {}", describe())));
     }
     Ok(())
 }
 
 fn rows<'py>(py: Python<'py>, n: usize, d: usize, v: Vec<f64>) -> Bound<'py, PyArray2<f64>> {
-    Array2::from_shape_vec((n, d), v)
-        .map(|a| a.into_pyarray(py))
-        .unwrap_or_else(|_| PyArray2::zeros(py, [n, d], false))
+    Array2::from_shape_vec((n, d), v).map(|a| a.into_pyarray(py)).unwrap_or_else(|_| PyArray2::zeros(py, [n, d], false))
 }
 
 /// Packs step results into numpy arrays (moved into numpy, not copied) and an info dict.
@@ -114,21 +98,12 @@ fn pack<'py>(py: Python<'py>, res: &[StepResult]) -> PyResult<Bound<'py, pyo3::t
     for (k, t) in terms.into_iter().enumerate() {
         info.set_item(REWARD_NAMES[k], t.into_pyarray(py))?;
     }
-    let d = Array2::from_shape_vec((n, DIAG_DIM), diag)
-        .map_err(|e| ConfigError::new_err(e.to_string()))?;
+    let d = Array2::from_shape_vec((n, DIAG_DIM), diag).map_err(|e| ConfigError::new_err(e.to_string()))?;
     for (k, name) in DIAG_NAMES.iter().enumerate() {
         info.set_item(*name, d.column(k).to_owned().into_pyarray(py))?;
     }
-    let obs = Array2::from_shape_vec((n, OBS_DIM), obs)
-        .map_err(|e| ConfigError::new_err(e.to_string()))?;
-    (
-        obs.into_pyarray(py),
-        rew.into_pyarray(py),
-        term.into_pyarray(py),
-        trunc.into_pyarray(py),
-        info,
-    )
-        .into_pyobject(py)
+    let obs = Array2::from_shape_vec((n, OBS_DIM), obs).map_err(|e| ConfigError::new_err(e.to_string()))?;
+    (obs.into_pyarray(py), rew.into_pyarray(py), term.into_pyarray(py), trunc.into_pyarray(py), info).into_pyobject(py)
 }
 
 /// Domain parameter overrides from a dict (`c`, `k`, `mass`, `supply_voltage`, `lo_rule`, `clock_jitter`).
@@ -163,9 +138,7 @@ fn domain_from(base: DomainParams, d: &Bound<'_, PyDict>) -> PyResult<DomainPara
             }
         };
         if !(x.is_finite() && x >= lo && x <= hi) {
-            return Err(ConfigError::new_err(format!(
-                "{key} = {x} is outside the allowed range [{lo}, {hi}]"
-            )));
+            return Err(ConfigError::new_err(format!("{key} = {x} is outside the allowed range [{lo}, {hi}]")));
         }
     }
     Ok(p)
@@ -191,14 +164,8 @@ fn samples_dict<'py>(py: Python<'py>, s: &[Sample]) -> PyResult<Bound<'py, PyDic
     d.set_item("vy", col(&|x| x.vy).into_pyarray(py))?;
     d.set_item("vz", col(&|x| x.vz).into_pyarray(py))?;
     d.set_item("power", col(&|x| x.power).into_pyarray(py))?;
-    let two = |f: &dyn Fn(&Sample, usize) -> f64| {
-        rows(
-            py,
-            s.len(),
-            2,
-            s.iter().flat_map(|x| [f(x, 0), f(x, 1)]).collect(),
-        )
-    };
+    let two =
+        |f: &dyn Fn(&Sample, usize) -> f64| rows(py, s.len(), 2, s.iter().flat_map(|x| [f(x, 0), f(x, 1)]).collect());
     d.set_item("phi", two(&|x, j| x.phi[j]))?;
     d.set_item("zeta", two(&|x, j| x.zeta[j]))?;
     d.set_item("stance", two(&|x, j| x.stance[j] as u8 as f64))?;
@@ -237,14 +204,10 @@ impl PyBatchSim {
         }
         let n = num_envs as usize;
         let threads = match num_threads {
-            None => std::thread::available_parallelism()
-                .map(|v| v.get())
-                .unwrap_or(1),
+            None => std::thread::available_parallelism().map(|v| v.get()).unwrap_or(1),
             Some(t) if (1..=1024).contains(&t) => t as usize,
             Some(t) => {
-                return Err(ConfigError::new_err(format!(
-                    "num_threads = {t} is outside the allowed range [1, 1024]"
-                )))
+                return Err(ConfigError::new_err(format!("num_threads = {t} is outside the allowed range [1, 1024]")))
             }
         };
         let cfg = config_from(config)?;
@@ -252,19 +215,14 @@ impl PyBatchSim {
         let seeds: Vec<u64> = match seeds_arg(seed, n)? {
             Some(s) => {
                 let base = entropy_seed();
-                s.into_iter()
-                    .enumerate()
-                    .map(|(i, v)| v.unwrap_or_else(|| env_seed(base, i)))
-                    .collect()
+                s.into_iter().enumerate().map(|(i, v)| v.unwrap_or_else(|| env_seed(base, i))).collect()
             }
             None => {
                 let base = entropy_seed();
                 (0..n).map(|i| env_seed(base, i)).collect()
             }
         };
-        let batch = py
-            .detach(|| Batch::new(n, cfg, task, &seeds, threads))
-            .map_err(to_py)?;
+        let batch = py.detach(|| Batch::new(n, cfg, task, &seeds, threads)).map_err(to_py)?;
         Ok(PyBatchSim { batch })
     }
 
@@ -311,10 +269,7 @@ impl PyBatchSim {
         let seeds = seeds_arg(seed, n)?;
         if let Some(m) = &mask {
             if m.len() != n {
-                return Err(ConfigError::new_err(format!(
-                    "mask has {} entries; expected {n}",
-                    m.len()
-                )));
+                return Err(ConfigError::new_err(format!("mask has {} entries; expected {n}", m.len())));
             }
         }
         // One-shot domain overrides for this reset.
@@ -379,9 +334,7 @@ impl PyBatchSim {
     /// Advances every env by `ticks` control ticks with its current gait.
     fn advance(&mut self, py: Python<'_>, ticks: i64) -> PyResult<()> {
         if !(0..=10_000_000).contains(&ticks) {
-            return Err(ConfigError::new_err(format!(
-                "ticks = {ticks} is outside the allowed range [0, 10000000]"
-            )));
+            return Err(ConfigError::new_err(format!("ticks = {ticks} is outside the allowed range [0, 10000000]")));
         }
         py.detach(|| self.batch.advance(ticks as u64));
         Ok(())
@@ -391,19 +344,8 @@ impl PyBatchSim {
     fn get_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         let e = &self.batch.envs;
-        let col = |k: usize| {
-            e.iter()
-                .map(|v| v.sim.x[k])
-                .collect::<Vec<f64>>()
-                .into_pyarray(py)
-        };
-        d.set_item(
-            "t",
-            e.iter()
-                .map(|v| v.sim.t)
-                .collect::<Vec<f64>>()
-                .into_pyarray(py),
-        )?;
+        let col = |k: usize| e.iter().map(|v| v.sim.x[k]).collect::<Vec<f64>>().into_pyarray(py);
+        d.set_item("t", e.iter().map(|v| v.sim.t).collect::<Vec<f64>>().into_pyarray(py))?;
         for (k, name) in ["y", "z", "vy", "vz"].iter().enumerate() {
             d.set_item(*name, col(k))?;
         }
@@ -412,14 +354,7 @@ impl PyBatchSim {
                 py,
                 e.len(),
                 2,
-                e.iter()
-                    .flat_map(|v| {
-                        [
-                            f(&v.sim.contact[0], v.sim.x[0]),
-                            f(&v.sim.contact[1], v.sim.x[0]),
-                        ]
-                    })
-                    .collect(),
+                e.iter().flat_map(|v| [f(&v.sim.contact[0], v.sim.x[0]), f(&v.sim.contact[1], v.sim.x[0])]).collect(),
             )
         };
         d.set_item("stance", contact(&|c, _| c.in_stance() as u8 as f64))?;
@@ -441,24 +376,18 @@ impl PyBatchSim {
             let key: String = k.extract()?;
             let val: f64 = v.extract()?;
             if !val.is_finite() {
-                return Err(ConfigError::new_err(format!(
-                    "state.{key} = {val} must be finite"
-                )));
+                return Err(ConfigError::new_err(format!("state.{key} = {val} must be finite")));
             }
             match key.as_str() {
                 "y" => x[0] = val,
                 "z" if val > 0.0 => x[1] = val,
                 "z" => {
-                    return Err(ConfigError::new_err(format!(
-                        "state.z = {val} is outside the allowed range (0, inf)"
-                    )))
+                    return Err(ConfigError::new_err(format!("state.z = {val} is outside the allowed range (0, inf)")))
                 }
                 "vy" => x[2] = val,
                 "vz" => x[3] = val,
                 other => {
-                    return Err(ConfigError::new_err(format!(
-                        "unknown state key {other:?}; allowed: y, z, vy, vz"
-                    )))
+                    return Err(ConfigError::new_err(format!("unknown state key {other:?}; allowed: y, z, vy, vz")))
                 }
             }
         }
@@ -498,22 +427,13 @@ impl PyBatchSim {
     /// The captured trajectory of env `index` since capture started (or the last call with
     /// `clear=True`): `t`, `y`, `z`, `vy`, `vz`, `power` (N,), `phi`, `zeta`, `stance`, `tau` (N, 2).
     #[pyo3(signature = (index, clear=true))]
-    fn trajectory<'py>(
-        &mut self,
-        py: Python<'py>,
-        index: usize,
-        clear: bool,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    fn trajectory<'py>(&mut self, py: Python<'py>, index: usize, clear: bool) -> PyResult<Bound<'py, PyDict>> {
         let i = self.index(index)?;
         let rec = &mut self.batch.envs[i].sim.record;
         let samples = match rec {
             Some(v) if clear => std::mem::take(v),
             Some(v) => v.clone(),
-            None => {
-                return Err(ConfigError::new_err(format!(
-                    "env {i} is not capturing; call capture([{i}]) first"
-                )))
-            }
+            None => return Err(ConfigError::new_err(format!("env {i} is not capturing; call capture([{i}]) first"))),
         };
         samples_dict(py, &samples)
     }
@@ -521,21 +441,13 @@ impl PyBatchSim {
     /// The plant config shared by the envs, as TOML.
     #[getter]
     fn config_toml(&self) -> String {
-        self.batch
-            .envs
-            .first()
-            .map(|e| e.base.to_toml_string())
-            .unwrap_or_default()
+        self.batch.envs.first().map(|e| e.base.to_toml_string()).unwrap_or_default()
     }
 
     /// The task spec, as JSON.
     #[getter]
     fn task_json(&self) -> String {
-        self.batch
-            .envs
-            .first()
-            .and_then(|e| serde_json::to_string(&e.task).ok())
-            .unwrap_or_default()
+        self.batch.envs.first().and_then(|e| serde_json::to_string(&e.task).ok()).unwrap_or_default()
     }
 
     fn __getstate__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
@@ -560,10 +472,6 @@ impl PyBatchSim {
     }
 
     fn __repr__(&self) -> String {
-        format!(
-            "BatchSim(num_envs={}, num_threads={})",
-            self.batch.len(),
-            self.batch.threads()
-        )
+        format!("BatchSim(num_envs={}, num_threads={})", self.batch.len(), self.batch.threads())
     }
 }

@@ -6,30 +6,15 @@ use pyo3::PyErr;
 
 use crate::error::SimError;
 
-create_exception!(
-    _rhex,
-    RhexError,
-    PyException,
-    "Root of every error raised by rhex-gym's core."
-);
+create_exception!(_rhex, RhexError, PyException, "Root of every error raised by rhex-gym's core.");
 create_exception!(
     _rhex,
     ConfigError,
     RhexError,
     "A configuration value is unknown, of the wrong type or out of range."
 );
-create_exception!(
-    _rhex,
-    ActionError,
-    RhexError,
-    "An action is malformed or outside its allowed range."
-);
-create_exception!(
-    _rhex,
-    IntegrationError,
-    RhexError,
-    "The simulation could not continue."
-);
+create_exception!(_rhex, ActionError, RhexError, "An action is malformed or outside its allowed range.");
+create_exception!(_rhex, IntegrationError, RhexError, "The simulation could not continue.");
 
 pub fn to_py(e: SimError) -> PyErr {
     match e {

@@ -51,13 +51,9 @@ pub fn gait_table_json(
     lo_rule: Option<&str>,
 ) -> PyResult<String> {
     if !(1..=1_000_000).contains(&strides) {
-        return Err(ConfigError::new_err(format!(
-            "strides = {strides} is outside the allowed range [1, 1000000]"
-        )));
+        return Err(ConfigError::new_err(format!("strides = {strides} is outside the allowed range [1, 1000000]")));
     }
     let cfg = with_rule(config_from(config)?, lo_rule)?;
-    let rows = py
-        .detach(|| gait_table(&cfg, strides as usize))
-        .map_err(to_py)?;
+    let rows = py.detach(|| gait_table(&cfg, strides as usize)).map_err(to_py)?;
     serde_json::to_string(&rows).map_err(|e| ConfigError::new_err(e.to_string()))
 }

@@ -17,10 +17,7 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("RhexError", py.get_type::<errors::RhexError>())?;
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
     m.add("ActionError", py.get_type::<errors::ActionError>())?;
-    m.add(
-        "IntegrationError",
-        py.get_type::<errors::IntegrationError>(),
-    )?;
+    m.add("IntegrationError", py.get_type::<errors::IntegrationError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,0 +1,111 @@
+//! Stride-map analysis checks: the conservative limit's invariant, fixed points that a fresh
+//! simulation keeps, eigenvalues robust to the difference step and the tick, and decay rates that
+//! match the largest eigenvalue.
+
+use _rhex::analysis::eigen::{eigen, jacobian, EIGEN_FD_STEP};
+use _rhex::analysis::map::{distance, MapSetup};
+use _rhex::analysis::periodic::find_orbit;
+use _rhex::analysis::recovery::{perturbed, recover, Perturbation};
+use _rhex::params::{Config, TorqueModel, TouchdownRule, PAPER_GAITS};
+use _rhex::sim::Tripod2;
+use _rhex::stride::next_stride;
+use _rhex::Sim;
+
+fn slip() -> Config {
+    let mut c = Config::for_preset("jogging").unwrap();
+    c.plant.torque = TorqueModel::Off;
+    c.plant.touchdown = TouchdownRule::FixedAngle;
+    c.plant.touchdown_angle = -0.3;
+    c.robot.c = 0.0;
+    c.robot.k = 6000.0;
+    c.plant.substeps = 4;
+    c
+}
+
+#[test]
+fn conservative_map_conserves_touchdown_speed_and_has_an_eigenvalue_one() {
+    let setup = MapSetup::new(&slip());
+    assert!(!setup.clock_driven(), "the clock plays no part in the SLIP: tau is not a coordinate");
+    let x = [1.6, -0.25];
+    let p = setup.step(&x).unwrap();
+    // The touchdown height is fixed by the angle, so energy conservation fixes the speed.
+    assert!((p.x[0] - x[0]).abs() < 1e-9, "speed changed by {:e}", p.x[0] - x[0]);
+    let j = jacobian(&setup, &x, 1, 1e-6).unwrap();
+    assert!((j[(0, 0)] - 1.0).abs() < 1e-6 && j[(0, 1)].abs() < 1e-6, "{j}");
+    let ev = _rhex::analysis::eigen::eigenvalues(&j);
+    assert!(ev.iter().any(|e| (e[0] - 1.0).abs() < 1e-6 && e[1].abs() < 1e-9), "{ev:?}");
+}
+
+#[test]
+fn newton_fixed_points_are_fixed_points_of_a_fresh_simulation() {
+    for name in PAPER_GAITS {
+        let cfg = Config::for_preset(name).unwrap();
+        let setup = MapSetup::new(&cfg);
+        let orbit = find_orbit(&setup, 100).unwrap();
+        assert_eq!(orbit.period, 1, "{name}");
+        assert!(orbit.residual <= 1e-9);
+        let x = &orbit.points[0];
+        // A continuous run (not map restarts) from the fixed point, five strides.
+        let t2 = if x.len() == 4 { Tripod2::Stance(x[3]) } else { Tripod2::Flight };
+        let mut sim = Sim::at_touchdown(&cfg, cfg.gait(), x[0], x[1], x[2], t2).unwrap();
+        for _ in 0..5 {
+            let s = next_stride(&mut sim).unwrap();
+            let d = distance(&setup.section(&s.end), x);
+            assert!(d < 1e-8, "{name}: drifted {d:e} from the fixed point");
+            assert!((s.duration() - cfg.gait().t_c).abs() < 1e-8, "entrained to the clock");
+        }
+    }
+}
+
+#[test]
+fn eigenvalues_are_robust_to_the_difference_step_and_the_tick() {
+    for name in ["jogging", "medium_walking"] {
+        let mut cfg = Config::for_preset(name).unwrap();
+        let setup = MapSetup::new(&cfg);
+        let orbit = find_orbit(&setup, 100).unwrap();
+        let e = eigen(&setup, &orbit.points[0], 1, EIGEN_FD_STEP).unwrap();
+        assert!(e.precision < 1e-5, "{name}: precision {:e}", e.precision);
+        let quarter = eigen(&setup, &orbit.points[0], 1, EIGEN_FD_STEP / 4.0).unwrap();
+        for (a, b) in e.eigenvalues_abs.iter().zip(&quarter.eigenvalues_abs) {
+            assert!((a - b).abs() <= 4.0 * e.precision + 1e-9, "{name}: step/4 moved |lambda| by {:e}", a - b);
+        }
+        cfg.plant.control_rate = 2000.0;
+        let fine = MapSetup::new(&cfg);
+        let orbit2 = find_orbit(&fine, 100).unwrap();
+        let e2 = eigen(&fine, &orbit2.points[0], 1, EIGEN_FD_STEP).unwrap();
+        for (a, b) in e.eigenvalues_abs.iter().zip(&e2.eigenvalues_abs) {
+            assert!((a - b).abs() < 1e-4, "{name}: halving the tick moved |lambda| by {:e}", a - b);
+        }
+    }
+}
+
+#[test]
+fn a_small_perturbation_decays_at_the_rate_of_the_largest_eigenvalue() {
+    for name in ["jogging", "running", "slow_walking"] {
+        let cfg = Config::for_preset(name).unwrap();
+        let setup = MapSetup::new(&cfg);
+        let orbit = find_orbit(&setup, 100).unwrap();
+        let lam = eigen(&setup, &orbit.points[0], 1, EIGEN_FD_STEP).unwrap().eigenvalues_abs[0];
+        let mut x = perturbed(&setup, &orbit.points[0], &Perturbation { speed: 1e-4, heading: 1e-4, phase: 1e-5 });
+        let mut err = Vec::new();
+        for _ in 0..12 {
+            x = setup.step(&x).unwrap().x;
+            err.push(distance(&x, &orbit.points[0]));
+        }
+        // Strides 4 to 12: past the faster modes, above the integrator's noise floor.
+        let rate = (err[11] / err[3]).powf(1.0 / 8.0);
+        assert!((rate - lam).abs() < 0.05, "{name}: decay rate {rate} vs |lambda_max| {lam}");
+    }
+}
+
+#[test]
+fn recovery_counts_strides_back_within_one_percent() {
+    let cfg = Config::for_preset("jogging").unwrap();
+    let setup = MapSetup::new(&cfg);
+    let orbit = find_orbit(&setup, 100).unwrap();
+    let small = recover(&setup, &orbit, Perturbation { speed: 0.001, heading: 0.0, phase: 0.0 });
+    assert_eq!(small.strides, Some(1), "a 0.1% perturbation is within 1% at once");
+    let big = recover(&setup, &orbit, Perturbation { speed: 0.4, heading: 0.4, phase: 0.04 });
+    let n = big.strides.expect("jogging recovers from the paper's combined perturbation");
+    assert!(n > 1 && big.errors[n - 2] > 0.01 && big.errors[n - 1..].iter().all(|e| *e <= 0.01));
+}
