@@ -2,9 +2,7 @@
 //! flight parabola, work-energy balance, convergence under a smaller tick, and clock entrainment.
 #![allow(clippy::needless_range_loop)]
 
-use _rhex::params::{
-    Config, Integrator, LiftoffRule, PdSign, TorqueModel, TouchdownRule, PAPER_GAITS, PRESETS,
-};
+use _rhex::params::{Config, Integrator, LiftoffRule, PdSign, TorqueModel, TouchdownRule, PAPER_GAITS, PRESETS};
 use _rhex::sim::{Contact, Stop, StopAt};
 use _rhex::stride::{run_strides, summarise, RunEnd};
 use _rhex::Sim;
@@ -41,11 +39,7 @@ fn conservative_limit_conserves_energy_through_stance_flight_and_events() {
             // The conservative SLIP is unstable and may fall: what counts is that it ran through
             // several touchdowns and liftoffs first.
             let _ = end;
-            assert!(
-                sim.counters.touchdowns >= 3 && sim.counters.liftoffs >= 3,
-                "{td:?} {rule:?}: {:?}",
-                sim.counters
-            );
+            assert!(sim.counters.touchdowns >= 3 && sim.counters.liftoffs >= 3, "{td:?} {rule:?}: {:?}", sim.counters);
             let mut worst: f64 = 0.0;
             for s in &strides {
                 worst = worst.max(s.energy_change.abs() / e0);
@@ -61,14 +55,8 @@ fn conservative_limit_conserves_energy_through_stance_flight_and_events() {
                 }
                 worst = worst.max((e - e0).abs() / e0);
             }
-            assert!(
-                worst < 1e-8,
-                "{td:?} {rule:?}: relative energy drift {worst:e}"
-            );
-            assert!(
-                sim.counters.liftoff_spring_loss.abs() < 1e-9 * e0,
-                "liftoff at rest length loses nothing"
-            );
+            assert!(worst < 1e-8, "{td:?} {rule:?}: relative energy drift {worst:e}");
+            assert!(sim.counters.liftoff_spring_loss.abs() < 1e-9 * e0, "liftoff at rest length loses nothing");
         }
     }
 }
@@ -76,10 +64,7 @@ fn conservative_limit_conserves_energy_through_stance_flight_and_events() {
 #[test]
 fn flight_is_the_exact_parabola() {
     let mut sim = Sim::new(&slip_config(TouchdownRule::Clock)).unwrap();
-    sim.contact = [
-        Contact::Flight { armed: false },
-        Contact::Flight { armed: false },
-    ];
+    sim.contact = [Contact::Flight { armed: false }, Contact::Flight { armed: false }];
     sim.x[1] = 2.0;
     let (t0, y0, z0, vy, vz) = (sim.t, sim.x[0], sim.x[1], sim.x[2], 0.8);
     sim.x[3] = vz;
@@ -98,10 +83,7 @@ fn flight_touchdown_lands_where_the_parabola_meets_the_foot_height() {
     let mut c = slip_config(TouchdownRule::FixedAngle);
     c.plant.touchdown_angle = -0.2;
     let mut sim = Sim::new(&c).unwrap();
-    sim.contact = [
-        Contact::Flight { armed: true },
-        Contact::Flight { armed: true },
-    ];
+    sim.contact = [Contact::Flight { armed: true }, Contact::Flight { armed: true }];
     let z0 = 0.25;
     sim.x[1] = z0;
     sim.x[3] = 0.0;
@@ -113,22 +95,13 @@ fn flight_touchdown_lands_where_the_parabola_meets_the_foot_height() {
     assert_eq!(stop, Stop::Time);
     assert_eq!(sim.counters.touchdowns, 1);
     let mut sim2 = Sim::new(&c).unwrap();
-    sim2.contact = [
-        Contact::Flight { armed: true },
-        Contact::Flight { armed: true },
-    ];
+    sim2.contact = [Contact::Flight { armed: true }, Contact::Flight { armed: true }];
     sim2.x[1] = z0;
     sim2.x[3] = 0.0;
     sim2.advance(t0 + t_td - 1e-9, StopAt::default());
-    assert!(
-        !sim2.contact[1].in_stance(),
-        "no touchdown before the analytic time"
-    );
+    assert!(!sim2.contact[1].in_stance(), "no touchdown before the analytic time");
     sim2.advance(t0 + t_td + 1e-9, StopAt::default());
-    assert!(
-        sim2.contact[1].in_stance(),
-        "touchdown by the analytic time (to 1e-9 s)"
-    );
+    assert!(sim2.contact[1].in_stance(), "touchdown by the analytic time (to 1e-9 s)");
 }
 
 #[test]
@@ -146,10 +119,7 @@ fn work_energy_balance_with_motor_and_damper() {
         let balance = de - (w_motor - e_damper - loss);
         let scale = w_motor.abs() + e_damper + loss;
         assert!(e_damper > 0.0 && w_motor.abs() > 0.0 && strides.len() == 10);
-        assert!(
-            balance.abs() < 1e-7 * scale,
-            "{name}: imbalance {balance:e} of {scale}"
-        );
+        assert!(balance.abs() < 1e-7 * scale, "{name}: imbalance {balance:e} of {scale}");
     }
 }
 
@@ -157,10 +127,7 @@ fn touchdown_states(c: &Config, n: usize) -> Vec<[f64; 4]> {
     let mut sim = Sim::new(c).unwrap();
     let (strides, end) = run_strides(&mut sim, n);
     assert_eq!(end, RunEnd::Completed);
-    strides
-        .iter()
-        .map(|s| [s.end.t, s.end.v, s.end.delta, s.end.tau])
-        .collect()
+    strides.iter().map(|s| [s.end.t, s.end.v, s.end.delta, s.end.tau]).collect()
 }
 
 #[test]
@@ -174,16 +141,9 @@ fn event_times_converge_as_the_tick_shrinks() {
         let s = touchdown_states(&c, 3);
         errs.push((s[2][0] - reference[2][0]).abs());
     }
-    assert!(
-        errs[0] < 1e-6,
-        "touchdown time error at 1 kHz: {:e}",
-        errs[0]
-    );
+    assert!(errs[0] < 1e-6, "touchdown time error at 1 kHz: {:e}", errs[0]);
     assert!(errs[1] < errs[0] && errs[2] < errs[1], "{errs:?}");
-    assert!(
-        errs[0] / errs[2] > 20.0,
-        "fourth-order convergence expected: {errs:?}"
-    );
+    assert!(errs[0] / errs[2] > 20.0, "fourth-order convergence expected: {errs:?}");
 }
 
 #[test]
@@ -250,14 +210,8 @@ fn restoring_pd_sign_tracks_the_clock_and_the_printed_sign_does_not() {
     let restoring = run(PdSign::Restoring);
     let printed = run(PdSign::AsPrinted);
     eprintln!("tracking error: restoring {restoring}, as printed {printed}");
-    assert!(
-        restoring < 0.8,
-        "restoring sign: worst tracking error {restoring} rad"
-    );
-    assert!(
-        printed > 2.0 * restoring,
-        "printed sign: {printed} vs {restoring}"
-    );
+    assert!(restoring < 0.8, "restoring sign: worst tracking error {restoring} rad");
+    assert!(printed > 2.0 * restoring, "printed sign: {printed} vs {restoring}");
 }
 
 #[test]
@@ -275,8 +229,5 @@ fn zero_order_hold_approaches_continuous_pd_as_the_tick_shrinks() {
     let cont = speed(1000.0, false);
     let d1 = (speed(1000.0, true) - cont).abs();
     let d2 = (speed(8000.0, true) - cont).abs();
-    assert!(
-        d2 < d1,
-        "ZOH at 8 kHz ({d2}) is closer to continuous PD than at 1 kHz ({d1})"
-    );
+    assert!(d2 < d1, "ZOH at 8 kHz ({d2}) is closer to continuous PD than at 1 kHz ({d1})");
 }
