@@ -339,7 +339,7 @@ def run_hybrid(model, t, x, tripods, n_touchdowns, rtol, atol, max_step=None, re
         if t_b - t > CORNER_EPS:  # else an event landed on the corner: just process the corner
             events, tags = build_events(model, tripods, pieces)
             # (not solve_ivp's args=: it would be passed to the event functions too)
-            sol = solve_ivp(lambda s, xs: model.rhs(s, xs, tripods, pieces), (t, t_b), x,
+            sol = solve_ivp(lambda s, xs: model.rhs(s, xs, tripods, pieces), (t, t_b), x,  # noqa: B023 (used at once)
                             events=events, **step_opts)
             counts["nfev"] += sol.nfev
             counts["solve_ivp_calls"] += 1

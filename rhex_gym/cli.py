@@ -1,26 +1,22 @@
-"""The ``rhex-gym`` command line: one subcommand per job, each in its own module."""
+"""rhex-gym: the RHex-SLIP hexapod model (Seipel, Lin & Holmes) for analysis and RL."""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
 from rhex_gym import RhexError
 
-
-def _add_gaits(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("gaits", help="simulate every preset gait (Table 3) and report what it is")
-    p.add_argument("--lo-rule", help="liftoff rule: vertical_force, leg_force, literal_eq14, rest_length")
-    p.add_argument("--config", help="plant config TOML (robot, motor, plant, initial)")
-    p.add_argument("--strides", type=int, default=100, help="strides per gait (default 100)")
-    p.add_argument("--json", action="store_true", help="print a JSON list instead of a table")
-    p.set_defaults(run=lambda a: __import__("rhex_gym.gait_table", fromlist=["main"]).main(a))
+# Subcommand -> module in rhex_gym.commands (imported when used, so `gaits` never loads matplotlib).
+COMMANDS = ("gaits", "analyze", "attractor", "atlas")
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rhex-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    _add_gaits(sub)
+    for name in COMMANDS:
+        importlib.import_module(f"rhex_gym.commands.{name}").add_parser(sub)
     return parser
 
 
@@ -31,6 +27,9 @@ def main(argv: list[str] | None = None) -> int:
     except RhexError as e:
         print(f"rhex-gym {args.command}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"rhex-gym {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

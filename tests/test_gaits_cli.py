@@ -7,7 +7,8 @@ import sys
 
 import pytest
 
-from rhex_gym import ConfigError, gait_table
+from rhex_gym import ConfigError
+from rhex_gym.commands import gaits as gait_table
 
 KEYS = {"gait", "periodic", "period_strides", "mean_speed", "robot_speed", "stride_period", "fractions"}
 

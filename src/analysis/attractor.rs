@@ -32,6 +32,8 @@ pub struct Attractor {
     pub td_height: Vec<f64>,
     pub td_time: Vec<f64>,
     pub td_y: Vec<f64>,
+    /// Section state at the last touchdown (a start for a trajectory segment).
+    pub last_state: Vec<f64>,
 }
 
 /// Largest Lyapunov exponent of the stride map along the recorded states.
@@ -80,6 +82,7 @@ pub fn attractor(setup: &MapSetup, strides: usize) -> Attractor {
                 td_height: vec![],
                 td_time: vec![],
                 td_y: vec![],
+                last_state: vec![],
             }
         }
     };
@@ -135,5 +138,6 @@ pub fn attractor(setup: &MapSetup, strides: usize) -> Attractor {
         td_height: z,
         td_time: t,
         td_y: y,
+        last_state: states.last().cloned().unwrap_or_default(),
     }
 }

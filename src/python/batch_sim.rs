@@ -5,12 +5,11 @@ use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
-use super::convert::{config_from, task_from};
+use super::convert::{config_from, samples_dict, task_from};
 use super::errors::{to_py, ActionError, ConfigError};
 use crate::batch::{env_seed, Batch};
 use crate::env::{DomainParams, RobotEnv, StepResult, DIAG_DIM, DIAG_NAMES, OBS_DIM, OBS_NAMES, REWARD_NAMES};
 use crate::params::LiftoffRule;
-use crate::sim::Sample;
 
 #[pyclass(module = "rhex_gym._rhex", name = "BatchSim")]
 pub struct PyBatchSim {
@@ -152,24 +151,6 @@ fn domain_dict<'py>(py: Python<'py>, p: &DomainParams) -> PyResult<Bound<'py, Py
     d.set_item("supply_voltage", p.supply_voltage)?;
     d.set_item("lo_rule", p.lo_rule.name())?;
     d.set_item("clock_jitter", p.clock_jitter)?;
-    Ok(d)
-}
-
-fn samples_dict<'py>(py: Python<'py>, s: &[Sample]) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    let col = |f: &dyn Fn(&Sample) -> f64| s.iter().map(f).collect::<Vec<f64>>();
-    d.set_item("t", col(&|x| x.t).into_pyarray(py))?;
-    d.set_item("y", col(&|x| x.y).into_pyarray(py))?;
-    d.set_item("z", col(&|x| x.z).into_pyarray(py))?;
-    d.set_item("vy", col(&|x| x.vy).into_pyarray(py))?;
-    d.set_item("vz", col(&|x| x.vz).into_pyarray(py))?;
-    d.set_item("power", col(&|x| x.power).into_pyarray(py))?;
-    let two =
-        |f: &dyn Fn(&Sample, usize) -> f64| rows(py, s.len(), 2, s.iter().flat_map(|x| [f(x, 0), f(x, 1)]).collect());
-    d.set_item("phi", two(&|x, j| x.phi[j]))?;
-    d.set_item("zeta", two(&|x, j| x.zeta[j]))?;
-    d.set_item("stance", two(&|x, j| x.stance[j] as u8 as f64))?;
-    d.set_item("tau", two(&|x, j| x.tau[j]))?;
     Ok(d)
 }
 

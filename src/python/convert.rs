@@ -1,11 +1,14 @@
 //! Python values to core types: configs and tasks given as a path, a dict or an object with
 //! `to_dict()`, all parsed by the core's serde schema (unknown keys are errors).
 
+use numpy::ndarray::Array2;
+use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
 use super::errors::ConfigError;
 use crate::params::Config;
+use crate::sim::Sample;
 use crate::task::TaskSpec;
 
 fn to_json(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<String> {
@@ -53,4 +56,29 @@ pub fn task_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<TaskSpec> {
     let t: TaskSpec = serde_json::from_str(&s).map_err(|e| serde_err("task", e))?;
     t.validate().map_err(super::errors::to_py)?;
     Ok(t)
+}
+
+/// Trajectory samples as a dict of numpy arrays.
+pub fn samples_dict<'py>(py: Python<'py>, s: &[Sample]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let col = |f: &dyn Fn(&Sample) -> f64| s.iter().map(f).collect::<Vec<f64>>();
+    d.set_item("t", col(&|x| x.t).into_pyarray(py))?;
+    d.set_item("y", col(&|x| x.y).into_pyarray(py))?;
+    d.set_item("z", col(&|x| x.z).into_pyarray(py))?;
+    d.set_item("vy", col(&|x| x.vy).into_pyarray(py))?;
+    d.set_item("vz", col(&|x| x.vz).into_pyarray(py))?;
+    d.set_item("power", col(&|x| x.power).into_pyarray(py))?;
+    let two =
+        |f: &dyn Fn(&Sample, usize) -> f64| two_rows(py, s.len(), s.iter().flat_map(|x| [f(x, 0), f(x, 1)]).collect());
+    d.set_item("phi", two(&|x, j| x.phi[j]))?;
+    d.set_item("zeta", two(&|x, j| x.zeta[j]))?;
+    d.set_item("stance", two(&|x, j| x.stance[j] as u8 as f64))?;
+    d.set_item("tau", two(&|x, j| x.tau[j]))?;
+    Ok(d)
+}
+
+fn two_rows<'py>(py: Python<'py>, n: usize, v: Vec<f64>) -> Bound<'py, numpy::PyArray2<f64>> {
+    Array2::from_shape_vec((n, 2), v)
+        .map(|a| a.into_pyarray(py))
+        .unwrap_or_else(|_| numpy::PyArray2::zeros(py, [n, 2], false))
 }

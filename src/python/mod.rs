@@ -1,5 +1,6 @@
 //! The Python binding (`rhex_gym._rhex`), built only with the `python` feature.
 
+mod analysis;
 mod batch_sim;
 mod convert;
 mod errors;
@@ -14,6 +15,10 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(functions::presets, m)?)?;
     m.add_function(wrap_pyfunction!(functions::load_config, m)?)?;
     m.add_function(wrap_pyfunction!(functions::gait_table_json, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::analyze_json, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::attractor_json, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::atlas_json, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::section_trajectory, m)?)?;
     m.add("RhexError", py.get_type::<errors::RhexError>())?;
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
     m.add("ActionError", py.get_type::<errors::ActionError>())?;

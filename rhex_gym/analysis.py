@@ -1,0 +1,90 @@
+"""The paper's stride-map analysis (Sec. 3) from Python: periodic gaits and their eigenvalues,
+perturbation recovery, long-run attractors and the gait atlas. The work runs in the Rust core.
+
+Every function takes ``config`` (a plant TOML path, a dict, or None for the paper's values),
+``gait`` (a preset name that replaces the config's ``[gait]``; None keeps the config's) and
+``lo_rule`` (None keeps the config's).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rhex_gym import _rhex
+
+PAPER_GAITS = ("slow_walking", "medium_walking", "jogging", "running")
+# The paper's combined perturbation (Sec. 3): 0.4 m/s, 0.4 rad, 0.04 s.
+PAPER_PERTURBATION = {"speed": 0.4, "heading": 0.4, "phase": 0.04}
+
+
+def analyze(gait: str | None = None, lo_rule: str | None = None, config=None) -> dict:
+    """Periodic gait (settle, then Newton to 1e-9), eigenvalues of DP, recovery from the paper's
+    perturbations. Keys as ``rhex-gym analyze --json``."""
+    return json.loads(_rhex.analyze_json(config, gait, lo_rule))
+
+
+def attractor(gait: str | None = None, lo_rule: str | None = None, strides: int = 6000, config=None) -> dict:
+    """A long run from the config's starting state, classified as periodic, quasi-periodic or chaotic."""
+    return json.loads(_rhex.attractor_json(config, gait, lo_rule, strides))
+
+
+def trajectory(x, strides: int, gait: str | None = None, lo_rule: str | None = None, config=None) -> dict:
+    """Control-rate samples of ``strides`` strides from the section state ``x``."""
+    return _rhex.section_trajectory(list(map(float, x)), int(strides), config, gait, lo_rule)
+
+
+@dataclass(frozen=True)
+class Axis:
+    """An atlas axis ``name:lo:hi:n`` over one gait field."""
+
+    name: str
+    lo: float
+    hi: float
+    n: int
+
+    FIELDS = ("t_c", "duty", "phi_s", "phi_o", "k_p", "k_d")
+
+    @classmethod
+    def parse(cls, text: str) -> Axis:
+        parts = text.split(":")
+        if len(parts) != 4:
+            raise _rhex.ConfigError(f"axis {text!r} must be name:lo:hi:n, e.g. t_c:0.3:1.0:40")
+        name, lo, hi, n = parts
+        if name not in cls.FIELDS:
+            raise _rhex.ConfigError(f"axis name {name!r} is unknown; allowed: {', '.join(cls.FIELDS)}")
+        try:
+            lo_f, hi_f, n_i = float(lo), float(hi), int(n)
+        except ValueError as e:
+            raise _rhex.ConfigError(f"axis {text!r}: {e}") from None
+        if not (math.isfinite(lo_f) and math.isfinite(hi_f) and lo_f < hi_f):
+            raise _rhex.ConfigError(f"axis {text!r}: need finite lo < hi")
+        if not 1 <= n_i <= 1000:
+            raise _rhex.ConfigError(f"axis {text!r}: n = {n_i} is outside the allowed range [1, 1000]")
+        return cls(name, lo_f, hi_f, n_i)
+
+    def values(self) -> np.ndarray:
+        return np.linspace(self.lo, self.hi, self.n) if self.n > 1 else np.array([self.lo])
+
+    def spec(self) -> str:
+        return f"{self.name}:{self.lo}:{self.hi}:{self.n}"
+
+
+def atlas_row(x: Axis, y: Axis, j: int, gait=None, lo_rule=None, config=None, num_threads=None) -> list[dict]:
+    """The cells of row ``j`` (fixed y value) of the atlas."""
+    yv = float(y.values()[j])
+    points = [(float(xv), yv) for xv in x.values()]
+    return json.loads(_rhex.atlas_json(points, x.name, y.name, config, gait, lo_rule, num_threads))
+
+
+def naive_speed_clock(t_c, c: float = 0.3):
+    """Sec. 3.1's first naive theory: <v> = C / t_c with C = 0.3 m."""
+    return c / np.asarray(t_c, dtype=float)
+
+
+def naive_speed_geometry(t_c: float, duty: float, phi_s: float, leg_length: float = 0.17) -> float:
+    """Sec. 3.1's second naive theory (phi_o = 0): <v> = 2 zeta0 sin(phi_s / 2) / t_s."""
+    return 2.0 * leg_length * math.sin(phi_s / 2.0) / (duty * t_c)

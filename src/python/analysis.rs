@@ -1,0 +1,115 @@
+//! Module functions of the stride-map analysis: each returns JSON (or arrays) for rhex_gym.analysis.
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use super::convert::{config_from, samples_dict};
+use super::errors::{to_py, ConfigError};
+use super::functions::with_rule;
+use crate::analysis::{atlas, attractor, MapSetup};
+use crate::params::{Config, GaitSpec};
+use crate::sim::Tripod2;
+use crate::stride::next_stride;
+
+/// The config with the named preset as its gait (replacing its `[gait]` table) and the rule set.
+fn resolve(config: Option<&Bound<'_, PyAny>>, gait: Option<&str>, lo_rule: Option<&str>) -> PyResult<(Config, String)> {
+    let mut cfg = with_rule(config_from(config)?, lo_rule)?;
+    let name = match gait {
+        Some(g) => {
+            cfg.gait = GaitSpec { preset: Some(g.to_string()), ..Default::default() };
+            g.to_string()
+        }
+        None => cfg.gait.preset.clone().unwrap_or_else(|| "config".into()),
+    };
+    cfg.validate().map_err(to_py)?;
+    Ok((cfg, name))
+}
+
+fn json<T: serde::Serialize>(v: &T) -> PyResult<String> {
+    serde_json::to_string(v).map_err(|e| ConfigError::new_err(e.to_string()))
+}
+
+/// Periodic gait, eigenvalues and perturbation recovery of one configuration, as JSON.
+#[pyfunction]
+#[pyo3(signature = (config=None, gait=None, lo_rule=None))]
+pub fn analyze_json(
+    py: Python<'_>,
+    config: Option<&Bound<'_, PyAny>>,
+    gait: Option<&str>,
+    lo_rule: Option<&str>,
+) -> PyResult<String> {
+    let (cfg, name) = resolve(config, gait, lo_rule)?;
+    let a = py.detach(|| crate::analysis::analyze(&cfg, &name));
+    json(&a)
+}
+
+/// A long run classified as periodic, quasi-periodic or chaotic, with its touchdown sequence, as JSON.
+#[pyfunction]
+#[pyo3(signature = (config=None, gait=None, lo_rule=None, strides=6000))]
+pub fn attractor_json(
+    py: Python<'_>,
+    config: Option<&Bound<'_, PyAny>>,
+    gait: Option<&str>,
+    lo_rule: Option<&str>,
+    strides: i64,
+) -> PyResult<String> {
+    if !(10..=10_000_000).contains(&strides) {
+        return Err(ConfigError::new_err(format!("strides = {strides} is outside the allowed range [10, 10000000]")));
+    }
+    let (cfg, _) = resolve(config, gait, lo_rule)?;
+    let a = py.detach(|| attractor::attractor(&MapSetup::new(&cfg), strides as usize));
+    json(&a)
+}
+
+/// Atlas cells at `points` (pairs of x, y values of the two named gait fields), computed in parallel
+/// on `num_threads` threads, as JSON.
+#[pyfunction]
+#[pyo3(signature = (points, x_name, y_name, config=None, gait=None, lo_rule=None, num_threads=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn atlas_json(
+    py: Python<'_>,
+    points: Vec<(f64, f64)>,
+    x_name: &str,
+    y_name: &str,
+    config: Option<&Bound<'_, PyAny>>,
+    gait: Option<&str>,
+    lo_rule: Option<&str>,
+    num_threads: Option<usize>,
+) -> PyResult<String> {
+    let (cfg, _) = resolve(config, gait, lo_rule)?;
+    let threads = num_threads.unwrap_or_else(|| std::thread::available_parallelism().map(|v| v.get()).unwrap_or(1));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.clamp(1, 1024))
+        .build()
+        .map_err(|e| ConfigError::new_err(format!("num_threads = {threads}: {e}")))?;
+    let cells = py.detach(|| pool.install(|| atlas::cells(&cfg, x_name, y_name, &points))).map_err(to_py)?;
+    json(&cells)
+}
+
+/// The control-rate trajectory of `strides` strides from the section state `x` (v, delta, tau[, p_rel]).
+#[pyfunction]
+#[pyo3(signature = (x, strides, config=None, gait=None, lo_rule=None))]
+pub fn section_trajectory<'py>(
+    py: Python<'py>,
+    x: Vec<f64>,
+    strides: usize,
+    config: Option<&Bound<'py, PyAny>>,
+    gait: Option<&str>,
+    lo_rule: Option<&str>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (cfg, _) = resolve(config, gait, lo_rule)?;
+    let setup = MapSetup::new(&cfg);
+    if x.len() < 3 || x.len() > 4 || x.iter().any(|v| !v.is_finite()) {
+        return Err(ConfigError::new_err(format!("x = {x:?} must be 3 or 4 finite section coordinates")));
+    }
+    let t2 = x.get(3).map_or(Tripod2::Flight, |p| Tripod2::Stance(*p));
+    let mut sim = crate::Sim::at_touchdown(&setup.cfg, setup.gait, x[0], x[1], x[2], t2).map_err(to_py)?;
+    sim.record = Some(vec![sim.sample()]);
+    for _ in 0..strides.min(100_000) {
+        if next_stride(&mut sim).is_err() {
+            break;
+        }
+    }
+    let samples = sim.record.take().unwrap_or_default();
+    samples_dict(py, &samples)
+}
