@@ -26,6 +26,7 @@ lint:
 	cargo clippy --all-targets -- -D warnings
 	cargo clippy --features python -- -D warnings
 	$(BIN)/ruff check rhex_gym tests benchmarks
+	cd /tmp && $(abspath $(PY)) -m mypy.stubtest rhex_gym._rhex
 
 test-rust:
 	cargo test --release

@@ -79,7 +79,7 @@ fn pack<'py>(py: Python<'py>, res: &[StepResult]) -> PyResult<Bound<'py, pyo3::t
     let n = res.len();
     let mut obs = Vec::with_capacity(n * OBS_DIM);
     let mut rew = Vec::with_capacity(n);
-    let mut terms = vec![Vec::with_capacity(n); 4];
+    let mut terms: [Vec<f64>; 4] = std::array::from_fn(|_| Vec::with_capacity(n));
     let mut term = Vec::with_capacity(n);
     let mut trunc = Vec::with_capacity(n);
     let mut diag = Vec::with_capacity(n * DIAG_DIM);

@@ -29,8 +29,13 @@ fn to_json(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<String> {
         .map_err(|e| ConfigError::new_err(format!("{what} is not serialisable: {e}")))
 }
 
-fn serde_err(what: &str, e: serde_json::Error) -> PyErr {
-    ConfigError::new_err(format!("{what}: {e}"))
+/// Parses JSON into a core type; the error names the path of the offending key (e.g. `robot.k`).
+fn parse<T: serde::de::DeserializeOwned>(what: &str, s: &str) -> PyResult<T> {
+    let de = &mut serde_json::Deserializer::from_str(s);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        ConfigError::new_err(format!("{what}.{path}: {}", e.inner()))
+    })
 }
 
 pub fn config_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Config> {
@@ -43,7 +48,7 @@ pub fn config_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Config> {
         return Config::from_file(&path).map_err(super::errors::to_py);
     }
     let s = to_json(obj, "config")?;
-    let c: Config = serde_json::from_str(&s).map_err(|e| serde_err("config", e))?;
+    let c: Config = parse("config", &s)?;
     c.validate().map_err(super::errors::to_py)?;
     Ok(c)
 }
@@ -53,7 +58,7 @@ pub fn task_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<TaskSpec> {
         return Ok(TaskSpec::default());
     };
     let s = to_json(obj, "task")?;
-    let t: TaskSpec = serde_json::from_str(&s).map_err(|e| serde_err("task", e))?;
+    let t: TaskSpec = parse("task", &s)?;
     t.validate().map_err(super::errors::to_py)?;
     Ok(t)
 }

@@ -1,0 +1,140 @@
+"""Type stub of the compiled core ``rhex_gym._rhex`` (kept honest by ``mypy.stubtest`` in CI)."""
+
+from typing import Any, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+from typing_extensions import final
+
+__all__ = [
+    "BatchSim",
+    "presets",
+    "load_config",
+    "gait_table_json",
+    "analyze_json",
+    "attractor_json",
+    "atlas_json",
+    "section_trajectory",
+    "RhexError",
+    "ConfigError",
+    "ActionError",
+    "IntegrationError",
+    "__version__",
+]
+
+__version__: str
+
+class RhexError(Exception):
+    """Root of every error raised by rhex-gym's core."""
+
+class ConfigError(RhexError):
+    """A configuration value is unknown, of the wrong type or out of range."""
+
+class ActionError(RhexError):
+    """An action is malformed or outside its allowed range."""
+
+class IntegrationError(RhexError):
+    """The simulation could not continue."""
+
+_Seed = int | list[int | None] | None
+_StepOut = tuple[
+    npt.NDArray[np.float32],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.bool_],
+    npt.NDArray[np.bool_],
+    dict[str, npt.NDArray[np.float64]],
+]
+
+@final
+class BatchSim:
+    """N independent RHex-SLIP robots in Rust; one ``step`` is one stride of every robot.
+
+    ``config``: plant config (TOML path, dict, or object with ``to_dict()``; None: the paper's
+    values). ``task``: task dict (target speed, reward weights, perturbations, domain
+    randomisation, starting states). ``seed``: int (env i gets seed + i) or a per-env list.
+    ``num_threads``: worker threads (default: all cores). Results are bit-identical whatever the
+    batch size and thread count.
+    """
+
+    obs_names: ClassVar[list[str]]
+    info_names: ClassVar[list[str]]
+    reward_names: ClassVar[list[str]]
+    def __new__(
+        cls,
+        num_envs: int,
+        config: Any = None,
+        seed: _Seed = None,
+        num_threads: int | None = None,
+        task: Any = None,
+    ) -> BatchSim: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def num_threads(self) -> int: ...
+    @property
+    def obs_dim(self) -> int: ...
+    @property
+    def config_toml(self) -> str:
+        """The plant config shared by the envs, as TOML."""
+    @property
+    def task_json(self) -> str:
+        """The task spec, as JSON."""
+    def reset(
+        self, seed: _Seed = None, mask: list[bool] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[npt.NDArray[np.float32], dict[str, npt.NDArray[np.float64]]]:
+        """Resets the envs where ``mask`` is True (all when None); ``options`` are one-shot overrides
+        (c, k, mass, supply_voltage, lo_rule, clock_jitter, target_speed). Returns ``(obs, info)``."""
+    def step(self, actions: npt.NDArray[np.floating[Any]]) -> _StepOut:
+        """One stride of every env with ``actions`` of shape (N, 6): physical (t_c, duty, phi_s,
+        phi_o, K_p, K_d). Returns ``(obs, reward, terminated, truncated, info)``."""
+    def advance(self, ticks: int) -> None:
+        """Advances every env by ``ticks`` control ticks with its current gait."""
+    def get_state(self) -> dict[str, npt.NDArray[np.float64]]:
+        """``t``, ``y``, ``z``, ``vy``, ``vz`` (N,), ``stance`` and ``foot`` (N, 2)."""
+    def set_state(self, index: int, state: dict[str, float]) -> None:
+        """Sets ``y``, ``z``, ``vy``, ``vz`` of env ``index``."""
+    def get_params(self, index: int) -> dict[str, Any]:
+        """The plant parameters in force in env ``index``."""
+    def set_params(self, index: int, params: dict[str, Any] | None = None) -> None:
+        """Fixes plant parameters of env ``index`` for its next episodes; None clears."""
+    def capture(self, indices: list[int], enabled: bool = True) -> None:
+        """Starts or stops control-rate trajectory capture for ``indices``."""
+    def trajectory(self, index: int, clear: bool = True) -> dict[str, npt.NDArray[np.float64]]:
+        """The captured samples of env ``index``."""
+    def __getstate__(self) -> bytes: ...
+    def __setstate__(self, state: bytes) -> None: ...
+    def __getnewargs__(self) -> tuple[int]: ...
+    def __len__(self) -> int: ...
+
+def presets() -> list[dict[str, Any]]:
+    """The preset gaits of Table 3 (plus ``jogging_table3``, t_c as printed)."""
+
+def load_config(config: Any = None) -> str:
+    """Validates a config and returns it as TOML with every default filled in."""
+
+def gait_table_json(config: Any = None, strides: int = 100, lo_rule: str | None = None) -> str:
+    """Every preset gait simulated for ``strides`` strides, as JSON rows."""
+
+def analyze_json(config: Any = None, gait: str | None = None, lo_rule: str | None = None) -> str:
+    """Periodic gait, eigenvalues and recovery, as JSON."""
+
+def attractor_json(
+    config: Any = None, gait: str | None = None, lo_rule: str | None = None, strides: int = 6000
+) -> str:
+    """A long run, classified, as JSON."""
+
+def atlas_json(
+    points: list[tuple[float, float]],
+    x_name: str,
+    y_name: str,
+    config: Any = None,
+    gait: str | None = None,
+    lo_rule: str | None = None,
+    num_threads: int | None = None,
+) -> str:
+    """Atlas cells at ``points``, as JSON."""
+
+def section_trajectory(
+    x: list[float], strides: int, config: Any = None, gait: str | None = None, lo_rule: str | None = None
+) -> dict[str, npt.NDArray[np.float64]]:
+    """Control-rate samples of ``strides`` strides from the section state ``x``."""

@@ -1,0 +1,203 @@
+"""The batch API: parity with single runs, determinism across threads and batch sizes, named errors,
+isolation of a diverging env, pickling, and agreement with ``rhex-gym gaits``."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+from rhex_gym import ActionError, BatchSim, ConfigError, RhexError, presets
+from rhex_gym.commands import gaits
+
+JOG = np.array([0.53, 0.32, 0.70, 0.22, 34.2, 1.19])
+LOW = np.array([0.3, 0.25, 0.4, -0.3, 10.0, 0.2])
+HIGH = np.array([0.9, 0.7, 1.1, 0.3, 50.0, 2.0])
+TASK = {"perturbation": {"probability": 0.3}, "domain": {"c": [12.0, 22.0], "lo_rule": {"vertical_force": 1, "leg_force": 1}}}
+
+
+def actions(n, strides, seed=0):
+    """Random physical actions near jogging, shape (strides, n, 6)."""
+    rng = np.random.default_rng(seed)
+    u = rng.uniform(-0.15, 0.15, size=(strides, n, 6))
+    return np.clip(JOG + u * (HIGH - LOW), LOW, HIGH)
+
+
+def rollout(sim, acts):
+    out = [sim.reset()[0]]
+    for a in acts:
+        obs, rew, term, trunc, info = sim.step(a)
+        out.append(np.concatenate([obs.astype(np.float64), rew[:, None], info["x_position"][:, None]], axis=1))
+    return out
+
+
+def test_batch_equals_single_runs_bit_for_bit():
+    n, acts = 7, actions(7, 6)
+    batch = rollout(BatchSim(n, seed=100, task=TASK, num_threads=2), acts)
+    for i in range(n):
+        single = rollout(BatchSim(1, seed=100 + i, task=TASK, num_threads=1), acts[:, i : i + 1])
+        for b, s in zip(batch, single):
+            np.testing.assert_array_equal(b[i : i + 1], s)
+
+
+@pytest.mark.parametrize("n", [1, 7, 1024])
+def test_same_seed_same_result_for_any_thread_count(n):
+    acts = actions(n, 2 if n == 1024 else 5, seed=n)
+    runs = [rollout(BatchSim(n, seed=7, task=TASK, num_threads=t), acts) for t in (1, 2, 4)]
+    for other in runs[1:]:
+        for a, b in zip(runs[0], other):
+            np.testing.assert_array_equal(a, b)
+    different = rollout(BatchSim(n, seed=8, task=TASK, num_threads=2), acts)
+    assert not np.array_equal(runs[0][-1], different[-1])
+
+
+def test_envs_of_a_batch_differ_from_each_other():
+    obs, _ = BatchSim(16, seed=3, task=TASK).reset()
+    assert len({row.tobytes() for row in obs}) == 16, "every env must draw its own start"
+
+
+def test_jogging_through_batchsim_matches_the_gait_table():
+    task = {"initial_gait": "jogging", "initial_speed": [0.58, 0.58], "initial_heading": [0.0, 0.0],
+            "initial_phase": [0.0, 0.0], "max_strides": 1000}
+    sim = BatchSim(1, seed=0, task=task)
+    sim.reset()
+    for _ in range(80):
+        _, _, term, trunc, info = sim.step(JOG[None, :])
+        assert not (term[0] or trunc[0])
+    row = {r["gait"]: r for r in gaits.rows(strides=100)}["jogging"]
+    assert abs(info["x_velocity"][0] - row["mean_speed"]) < 1e-6
+    assert abs(info["stride_duration"][0] - row["stride_period"]) < 1e-9
+
+
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        (np.full((2, 6), np.nan), r"actions\[0\]\.t_c = NaN"),
+        (np.tile(JOG, (2, 1)) * np.array([1, 1, 1, 1, np.inf, 1]), r"actions\[0\]\.k_p = inf"),
+        (np.tile(JOG, (2, 1)) * np.array([1, 4.0, 1, 1, 1, 1]), r"actions\[0\]\.duty = 1.28 is outside the allowed range \(0, 1\)"),
+        (np.tile(JOG, (3, 1)), r"shape \(2, 6\)"),
+        (np.tile(JOG, (2, 1))[:, :5], r"shape \(2, 6\)"),
+        (np.tile(JOG, (2, 1)).astype(np.int64), "float32 or float64"),
+        (np.tile(JOG, (2, 1)).astype(object), "float32 or float64"),
+        ([[0.5] * 6] * 2, "float32 or float64"),
+    ],
+)
+def test_bad_actions_raise_before_any_env_moves(bad, match):
+    sim = BatchSim(2, seed=0)
+    sim.reset()
+    before = sim.get_state()
+    with pytest.raises(ActionError, match=match):
+        sim.step(bad)
+    after = sim.get_state()
+    for k in before:
+        np.testing.assert_array_equal(before[k], after[k])
+
+
+def test_out_of_range_names_the_env_index():
+    a = np.tile(JOG, (3, 1))
+    a[2, 0] = -0.1
+    with pytest.raises(ActionError, match=r"actions\[2\]\.t_c = -0.1 is outside the allowed range \(0, 5\]"):
+        BatchSim(3, seed=0).step(a)
+
+
+def test_non_contiguous_and_float32_actions_are_accepted():
+    wide = np.zeros((2, 12))
+    wide[:, ::2] = JOG
+    wide = wide[:, ::2]
+    assert not wide.flags["C_CONTIGUOUS"]
+    a, b, c = BatchSim(2, seed=1), BatchSim(2, seed=1), BatchSim(2, seed=1)
+    ra = a.step(np.ascontiguousarray(wide))[0]
+    np.testing.assert_array_equal(ra, b.step(wide)[0])
+    assert c.step(wide.astype(np.float32))[0].shape == (2, 22)
+
+
+@pytest.mark.parametrize(
+    "kwargs, exc, match",
+    [
+        ({"config": {"robot": {"mas": 7.0}}}, ConfigError, "mas"),
+        ({"config": {"robot": {"mass": -1.0}}}, ConfigError, r"robot.mass = -1"),
+        ({"config": {"gait": {"t_c": 0.0}}}, ConfigError, r"gait.t_c = 0 is outside the allowed range \(0, 5\]"),
+        ({"config": {"gait": {"duty": 1.0}}}, ConfigError, r"gait.duty = 1"),
+        ({"config": {"gait": {"k_p": -1.0}}}, ConfigError, r"gait.k_p = -1"),
+        ({"config": {"robot": {"k": "stiff"}}}, ConfigError, r"config.robot.k: invalid type"),
+        ({"config": "/nonexistent.toml"}, ConfigError, "nonexistent"),
+        ({"config": 3}, ConfigError, "must be a path, a dict"),
+        ({"task": {"target_speed": [1.0, 0.5]}}, ConfigError, "lo > hi"),
+        ({"task": {"domain": {"lo_rule": {"sticky": 1.0}}}}, ConfigError, "sticky"),
+        ({"task": {"perturbation": {"probability": 2.0}}}, ConfigError, "probability = 2"),
+        ({"num_threads": 0}, ConfigError, "num_threads = 0"),
+        ({"seed": -1}, ConfigError, "seed"),
+        ({"seed": [1, 2]}, ConfigError, "seed"),
+    ],
+)
+def test_bad_configs_raise_named_errors(kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        BatchSim(3, **kwargs)
+
+
+def test_exception_tree():
+    assert issubclass(ConfigError, RhexError) and issubclass(ActionError, RhexError)
+    with pytest.raises(ConfigError, match="num_envs = 0"):
+        BatchSim(0)
+
+
+def test_a_diverging_env_ends_alone_and_its_neighbours_are_untouched():
+    acts = actions(5, 6)
+    clean = BatchSim(5, seed=11, task=TASK)
+    forced = BatchSim(5, seed=11, task=TASK)
+    # A very light, very stiff robot: RK4 at 1 kHz is unstable for it.
+    forced.set_params(2, {"mass": 0.1, "k": 1e6})
+    ref = rollout(clean, acts)
+    got = rollout(forced, acts)
+    assert got[-1][2, :22].tolist() != ref[-1][2, :22].tolist()
+    for a, b in zip(ref, got):
+        np.testing.assert_array_equal(np.delete(a, 2, axis=0), np.delete(b, 2, axis=0))
+        assert np.isfinite(b).all(), "no NaN leaks into observations or rewards"
+    _, _, term, trunc, info = forced.step(acts[0])
+    assert term[2] and info["reason"][2] in (1, 2, 3), info["reason"]
+
+
+def test_pickle_round_trip_continues_bit_identically():
+    acts = actions(4, 8)
+    a = BatchSim(4, seed=5, task=TASK)
+    a.reset()
+    for x in acts[:3]:
+        a.step(x)
+    b = pickle.loads(pickle.dumps(a))
+    for x in acts[3:]:
+        ra, rb = a.step(x), b.step(x)
+        for u, v in zip(ra[:4], rb[:4]):
+            np.testing.assert_array_equal(u, v)
+        for k in ra[4]:
+            np.testing.assert_array_equal(ra[4][k], rb[4][k])
+
+
+def test_params_state_and_trajectory_accessors():
+    sim = BatchSim(2, seed=0, task={"domain": {"c": [10.0, 20.0]}})
+    sim.reset()
+    c0 = sim.get_params(0)["c"]
+    assert 10.0 <= c0 <= 20.0
+    sim.set_params(1, {"c": 5.0, "lo_rule": "leg_force"})
+    sim.reset(mask=[False, True])
+    assert sim.get_params(1)["c"] == 5.0 and sim.get_params(1)["lo_rule"] == "leg_force"
+    assert sim.get_params(0)["c"] == c0, "masked env not reset"
+    obs, info = sim.reset(options={"c": 30.0, "target_speed": 1.2})
+    assert (info["c"] == 30.0).all() and np.allclose(obs[:, 21], 1.2)
+    sim.reset()
+    assert sim.get_params(0)["c"] != 30.0, "options apply to one reset only"
+    sim.capture([0])
+    sim.step(np.tile(JOG, (2, 1)))
+    tr = sim.trajectory(0)
+    assert len(tr["t"]) > 100 and tr["phi"].shape == (len(tr["t"]), 2)
+    assert np.all(np.diff(tr["t"]) > 0)
+    with pytest.raises(ConfigError, match="index = 5"):
+        sim.get_params(5)
+    with pytest.raises(ConfigError, match="not capturing"):
+        sim.trajectory(1)
+    t_before = sim.get_state()["t"].copy()
+    sim.advance(10)
+    assert np.allclose(sim.get_state()["t"] - t_before, 0.01)
+
+
+def test_presets_are_table_3():
+    names = {p["name"]: p for p in presets()}
+    assert names["running"]["k_p"] == 18.4 and names["jogging_table3"]["t_c"] == 0.23
