@@ -205,6 +205,15 @@ impl Sim {
             }
             _ => Contact::Flight { armed: false },
         };
+        // A digital controller samples on the clock's own time grid; with continuous PD the grid only
+        // sets the integration steps, and anchoring it at the start keeps the stride map smooth.
+        let (anchor, next_sub) = match plant.pd_mode {
+            PdMode::Continuous => (t0, 1),
+            PdMode::ZeroOrderHold => {
+                let hs = 1.0 / (plant.control_rate * plant.substeps as f64);
+                (0.0, (t0 / hs).floor() as u64 + 1)
+            }
+        };
         let mut sim = Sim {
             robot,
             motor: cfg.motor,
@@ -214,8 +223,8 @@ impl Sim {
             contact: [Contact::Stance { foot_y: foot1, armed: false }, c2],
             clock,
             guard: [0.0; NG],
-            anchor: t0,
-            next_sub: 1,
+            anchor,
+            next_sub,
             held_voltage: [0.0; 2],
             td_turn: 1,
             counters: Counters::default(),

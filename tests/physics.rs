@@ -216,18 +216,21 @@ fn restoring_pd_sign_tracks_the_clock_and_the_printed_sign_does_not() {
 
 #[test]
 fn zero_order_hold_approaches_continuous_pd_as_the_tick_shrinks() {
+    // Running is periodic under both; a held voltage is a first-order approximation in the tick.
     let speed = |rate: f64, zoh: bool| {
-        let mut c = Config::for_preset("jogging").unwrap();
+        let mut c = Config::for_preset("running").unwrap();
         c.plant.control_rate = rate;
         if zoh {
             c.plant.pd_mode = _rhex::params::PdMode::ZeroOrderHold;
         }
         let mut sim = Sim::new(&c).unwrap();
-        let (s, end) = run_strides(&mut sim, 30);
-        summarise(&s, end, 1e-6).mean_speed
+        let (s, end) = run_strides(&mut sim, 60);
+        let g = summarise(&s, end, 1e-6);
+        assert!(g.periodic, "rate {rate} zoh {zoh}: {g:?}");
+        g.mean_speed
     };
     let cont = speed(1000.0, false);
     let d1 = (speed(1000.0, true) - cont).abs();
-    let d2 = (speed(8000.0, true) - cont).abs();
-    assert!(d2 < d1, "ZOH at 8 kHz ({d2}) is closer to continuous PD than at 1 kHz ({d1})");
+    let d4 = (speed(4000.0, true) - cont).abs();
+    assert!(d1 > 0.0 && d4 < 0.5 * d1, "ZOH error at 1 kHz {d1:e}, at 4 kHz {d4:e}");
 }

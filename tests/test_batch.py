@@ -12,7 +12,10 @@ from rhex_gym.commands import gaits
 JOG = np.array([0.53, 0.32, 0.70, 0.22, 34.2, 1.19])
 LOW = np.array([0.3, 0.25, 0.4, -0.3, 10.0, 0.2])
 HIGH = np.array([0.9, 0.7, 1.1, 0.3, 50.0, 2.0])
-TASK = {"perturbation": {"probability": 0.3}, "domain": {"c": [12.0, 22.0], "lo_rule": {"vertical_force": 1, "leg_force": 1}}}
+TASK = {
+    "perturbation": {"probability": 0.3},
+    "domain": {"c": [12.0, 22.0], "lo_rule": {"vertical_force": 1, "leg_force": 1}},
+}
 
 
 def actions(n, strides, seed=0):
@@ -73,7 +76,10 @@ def test_jogging_through_batchsim_matches_the_gait_table():
     [
         (np.full((2, 6), np.nan), r"actions\[0\]\.t_c = NaN"),
         (np.tile(JOG, (2, 1)) * np.array([1, 1, 1, 1, np.inf, 1]), r"actions\[0\]\.k_p = inf"),
-        (np.tile(JOG, (2, 1)) * np.array([1, 4.0, 1, 1, 1, 1]), r"actions\[0\]\.duty = 1.28 is outside the allowed range \(0, 1\)"),
+        (
+            np.tile(JOG, (2, 1)) * np.array([1, 4.0, 1, 1, 1, 1]),
+            r"actions\[0\]\.duty = 1.28 is outside the allowed range \(0, 1\)",
+        ),
         (np.tile(JOG, (3, 1)), r"shape \(2, 6\)"),
         (np.tile(JOG, (2, 1))[:, :5], r"shape \(2, 6\)"),
         (np.tile(JOG, (2, 1)).astype(np.int64), "float32 or float64"),
