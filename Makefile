@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test test-rust test-python lint bench sb3 clean
+.PHONY: setup demo test test-rust test-python lint bench sb3 clean figures
 
 $(BIN)/activate:
 	python3 -m venv $(VENV)
@@ -42,3 +42,15 @@ bench: setup
 
 clean:
 	rm -rf $(VENV) target
+
+# The README's figures and result files, regenerated from the code as it is.
+figures: setup
+	mkdir -p docs/figures
+	$(BIN)/rhex-gym gaits > docs/figures/gaits.txt
+	for r in leg_force literal_eq14 rest_length; do $(BIN)/rhex-gym gaits --lo-rule $$r; done > docs/figures/gaits_lo_rules.txt
+	$(BIN)/rhex-gym analyze --gait all --plot docs/figures > docs/figures/analyze.txt
+	$(BIN)/rhex-gym analyze --gait all --json > docs/figures/analyze.json
+	$(BIN)/rhex-gym analyze --config configs/slip.toml > docs/figures/analyze_slip.txt
+	$(BIN)/rhex-gym attractor --gait jogging --lo-rule leg_force --plot docs/figures > docs/figures/attractor.txt
+	rm -f docs/figures/atlas_jogging.json
+	$(BIN)/rhex-gym atlas --out docs/figures/atlas_jogging.json --plot docs/figures

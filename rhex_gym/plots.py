@@ -124,12 +124,12 @@ def atlas_heatmap(atlas: dict, out) -> pathlib.Path:
             lam[i, j] = c["max_abs_eigenvalue"] if c["max_abs_eigenvalue"] is not None else np.nan
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     ext = [xs[0], xs[-1], ys[0], ys[-1]]
-    for a, data, title, cmap in [
-        (axes[0], period, "period (strides); blank: none found", "tab20"),
-        (axes[1], speed, "mean speed (m/s)", "viridis"),
-        (axes[2], lam, "largest |eigenvalue| (>1 unstable)", "magma"),
+    for a, data, title, cmap, vmax in [
+        (axes[0], period, "period (strides); blank: none found", "tab20", None),
+        (axes[1], speed, "mean speed (m/s)", "viridis", None),
+        (axes[2], lam, "largest |eigenvalue| (clipped at 1.5; >1 unstable)", "magma", 1.5),
     ]:
-        im = a.imshow(data, origin="lower", extent=ext, aspect="auto", cmap=cmap, interpolation="nearest")
+        im = a.imshow(data, origin="lower", extent=ext, aspect="auto", cmap=cmap, interpolation="nearest", vmax=vmax)
         fig.colorbar(im, ax=a)
         a.set_xlabel(atlas["x"]["name"])
         a.set_ylabel(atlas["y"]["name"])

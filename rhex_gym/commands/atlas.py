@@ -34,9 +34,9 @@ def add_parser(sub) -> None:
 
 def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, threads=None, out=None, progress=True) -> dict:
     """Computes (or resumes) the atlas; returns the result dict written to ``out``."""
-    result = {"gait": gait, "lo_rule": lo_rule or "config", "x": {"name": x.name, "values": x.values().tolist()},
-              "y": {"name": y.name, "values": y.values().tolist()}, "axes": [x.spec(), y.spec()], "cells": [],
-              "rows_done": 0, "seconds": 0.0}
+    result = {"gait": gait, "lo_rule": lo_rule or "as configured", "x": {"name": x.name, "values": x.values().tolist()},
+              "y": {"name": y.name, "values": y.values().tolist()}, "axes": [x.spec(), y.spec()],
+              "cells": [], "rows_done": 0, "seconds": 0.0}
     path = pathlib.Path(out) if out else None
     if path and path.exists():
         old = json.loads(path.read_text())

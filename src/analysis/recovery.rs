@@ -26,9 +26,12 @@ pub struct Recovery {
     pub perturbation: Perturbation,
     /// Strides until back within 1% for good; `None` for a fall (or no return within the horizon).
     pub strides: Option<usize>,
+    /// The same for 10%.
+    pub strides_within_10pct: Option<usize>,
     /// `recovered`, `fell` (with the reason) or `not_within_horizon`.
     pub outcome: String,
-    /// Scaled distance to the orbit after each stride.
+    /// Scaled distance to the orbit after each stride (null in JSON where tripod 2's contact at the
+    /// section differs from the orbit's).
     pub errors: Vec<f64>,
 }
 
@@ -87,6 +90,16 @@ pub fn perturbed(setup: &MapSetup, x: &[f64], p: &Perturbation) -> Vec<f64> {
 }
 
 pub fn recover(setup: &MapSetup, orbit: &Orbit, p: Perturbation) -> Recovery {
+    if !setup.clock_driven() && p.speed == 0.0 && p.heading == 0.0 {
+        // No clock in the dynamics (the classic SLIP): a clock perturbation does nothing.
+        return Recovery {
+            perturbation: p,
+            strides: None,
+            strides_within_10pct: None,
+            outcome: "not_applicable".into(),
+            errors: vec![],
+        };
+    }
     let mut x = perturbed(setup, &orbit.points[0], &p);
     let mut errors = Vec::new();
     for _ in 0..RECOVERY_HORIZON {
@@ -96,17 +109,27 @@ pub fn recover(setup: &MapSetup, orbit: &Orbit, p: Perturbation) -> Recovery {
                 errors.push(orbit_error(setup, orbit, &x));
             }
             Err(e) => {
-                return Recovery { perturbation: p, strides: None, outcome: format!("fell ({})", e.name()), errors };
+                let outcome = format!("fell ({})", e.name());
+                return Recovery { perturbation: p, strides: None, strides_within_10pct: None, outcome, errors };
             }
         }
     }
-    // The first stride after which every error stays within tolerance.
-    let last_bad = errors.iter().rposition(|e| *e > RECOVERY_TOL);
-    match last_bad {
-        None => Recovery { perturbation: p, strides: Some(1.min(errors.len())), outcome: "recovered".into(), errors },
-        Some(i) if i + 1 < errors.len() => {
-            Recovery { perturbation: p, strides: Some(i + 2), outcome: "recovered".into(), errors }
-        }
-        Some(_) => Recovery { perturbation: p, strides: None, outcome: "not_within_horizon".into(), errors },
+    let strides = strides_within(&errors, RECOVERY_TOL);
+    let outcome = if strides.is_some() { "recovered" } else { "not_within_horizon" };
+    Recovery {
+        perturbation: p,
+        strides,
+        strides_within_10pct: strides_within(&errors, 0.1),
+        outcome: outcome.into(),
+        errors,
+    }
+}
+
+/// The first stride after which every error stays within `tol` (`None` if the last one is not).
+fn strides_within(errors: &[f64], tol: f64) -> Option<usize> {
+    match errors.iter().rposition(|e| e.is_nan() || *e > tol) {
+        None => (!errors.is_empty()).then_some(1),
+        Some(i) if i + 1 < errors.len() => Some(i + 2),
+        Some(_) => None,
     }
 }
