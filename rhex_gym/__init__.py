@@ -13,14 +13,19 @@ from rhex_gym._rhex import (
     load_config,
     presets,
 )
+from rhex_gym.envs import RHexSLIPEnv, RHexSLIPVectorEnv, action_to_physical, physical_to_action
 
 __all__ = [
     "ActionError",
     "BatchSim",
     "ConfigError",
     "IntegrationError",
+    "RHexSLIPEnv",
+    "RHexSLIPVectorEnv",
     "RhexError",
     "__version__",
+    "action_to_physical",
     "load_config",
+    "physical_to_action",
     "presets",
 ]

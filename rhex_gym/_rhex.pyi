@@ -10,6 +10,7 @@ __all__ = [
     "BatchSim",
     "presets",
     "load_config",
+    "limits",
     "gait_table_json",
     "analyze_json",
     "attractor_json",
@@ -77,6 +78,9 @@ class BatchSim:
     def config_toml(self) -> str:
         """The plant config shared by the envs, as TOML."""
     @property
+    def config_json(self) -> str:
+        """The plant config shared by the envs, as JSON."""
+    @property
     def task_json(self) -> str:
         """The task spec, as JSON."""
     def reset(
@@ -84,19 +88,21 @@ class BatchSim:
     ) -> tuple[npt.NDArray[np.float32], dict[str, npt.NDArray[np.float64]]]:
         """Resets the envs where ``mask`` is True (all when None); ``options`` are one-shot overrides
         (c, k, mass, supply_voltage, lo_rule, clock_jitter, target_speed). Returns ``(obs, info)``."""
-    def step(self, actions: npt.NDArray[np.floating[Any]]) -> _StepOut:
-        """One stride of every env with ``actions`` of shape (N, 6): physical (t_c, duty, phi_s,
-        phi_o, K_p, K_d). Returns ``(obs, reward, terminated, truncated, info)``."""
+    def step(self, actions: npt.NDArray[np.floating[Any]], mask: list[bool] | None = None) -> _StepOut:
+        """One stride of every env where ``mask`` is True (all when None) with ``actions`` of shape
+        (N, 6): physical (t_c, duty, phi_s, phi_o, K_p, K_d). Masked-out envs neither move nor draw
+        from their RNG. Returns ``(obs, reward, terminated, truncated, info)``."""
     def advance(self, ticks: int) -> None:
         """Advances every env by ``ticks`` control ticks with its current gait."""
     def get_state(self) -> dict[str, npt.NDArray[np.float64]]:
-        """``t``, ``y``, ``z``, ``vy``, ``vz`` (N,), ``stance`` and ``foot`` (N, 2)."""
+        """``t``, ``y``, ``z``, ``vy``, ``vz`` (N,); ``stance``, ``foot``, ``phi``, ``zeta`` (N, 2)."""
     def set_state(self, index: int, state: dict[str, float]) -> None:
         """Sets ``y``, ``z``, ``vy``, ``vz`` of env ``index``."""
     def get_params(self, index: int) -> dict[str, Any]:
         """The plant parameters in force in env ``index``."""
     def set_params(self, index: int, params: dict[str, Any] | None = None) -> None:
-        """Fixes plant parameters of env ``index`` for its next episodes; None clears."""
+        """Fixes plant parameters of env ``index`` for its next episodes, field by field (a value of
+        None clears that field's override); ``params=None`` clears all."""
     def capture(self, indices: list[int], enabled: bool = True) -> None:
         """Starts or stops control-rate trajectory capture for ``indices``."""
     def trajectory(self, index: int, clear: bool = True) -> dict[str, npt.NDArray[np.float64]]:
@@ -108,6 +114,9 @@ class BatchSim:
 
 def presets() -> list[dict[str, Any]]:
     """The preset gaits of Table 3 (plus ``jogging_table3``, t_c as printed)."""
+
+def limits() -> dict[str, Any]:
+    """The core's limits: ``gait``, ``domain``, ``task`` ({name: (lo, hi)}) and ``max_stride_periods``."""
 
 def load_config(config: Any = None) -> str:
     """Validates a config and returns it as TOML with every default filled in."""

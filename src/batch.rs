@@ -112,9 +112,10 @@ impl Batch {
         }
     }
 
-    /// One stride of every env (a finished env repeats its last result until it is reset).
-    pub fn step(&mut self, gaits: &[Gait]) -> Vec<StepResult> {
-        self.run(|i, env| env.step(gaits[i]))
+    /// One stride of every env where `mask` is true (all when `None`); the others neither move nor
+    /// draw from their RNG and repeat their last result, as does a finished env until it is reset.
+    pub fn step(&mut self, gaits: &[Gait], mask: Option<&[bool]>) -> Vec<StepResult> {
+        self.run(|i, env| if mask.is_some_and(|m| !m[i]) { env.last } else { env.step(gaits[i]) })
     }
 
     /// Resets the envs selected by `mask` (all when `None`), reseeding those with a seed.

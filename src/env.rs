@@ -74,6 +74,9 @@ pub const DIAG_DIM: usize = DIAG_NAMES.len();
 /// Reward terms in the order `speed, stability, energy, survive`.
 pub const REWARD_NAMES: [&str; 4] = ["reward_speed", "reward_stability", "reward_energy", "reward_survive"];
 
+/// An env stride (boundary to boundary) longer than this many clock periods is cut.
+pub const MAX_STRIDE_PERIODS: f64 = 10.0;
+
 /// Why an episode ended (0 = it did not).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Reason {
@@ -116,6 +119,30 @@ pub struct DomainParams {
     pub clock_jitter: f64,
 }
 
+/// Per-field overrides of the domain parameters; `None` leaves a field to the randomisation spec.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct DomainOverride {
+    pub c: Option<f64>,
+    pub k: Option<f64>,
+    pub mass: Option<f64>,
+    pub supply_voltage: Option<f64>,
+    pub lo_rule: Option<LiftoffRule>,
+    pub clock_jitter: Option<f64>,
+}
+
+impl DomainOverride {
+    fn apply(&self, d: DomainParams) -> DomainParams {
+        DomainParams {
+            c: self.c.unwrap_or(d.c),
+            k: self.k.unwrap_or(d.k),
+            mass: self.mass.unwrap_or(d.mass),
+            supply_voltage: self.supply_voltage.unwrap_or(d.supply_voltage),
+            lo_rule: self.lo_rule.unwrap_or(d.lo_rule),
+            clock_jitter: self.clock_jitter.unwrap_or(d.clock_jitter),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct StepResult {
     pub obs: [f64; OBS_DIM],
@@ -138,8 +165,8 @@ pub struct RobotEnv {
     pub rng: ChaCha8Rng,
     pub sim: Sim,
     pub domain: DomainParams,
-    /// Values forced by the user for the next resets (override the randomisation).
-    pub overrides: Option<DomainParams>,
+    /// Values forced by the user for the next resets, field by field (override the randomisation).
+    pub overrides: DomainOverride,
     pub target_speed: f64,
     pub strides: u32,
     /// Touchdown state after any perturbation, at the previous stride.
@@ -175,7 +202,7 @@ impl RobotEnv {
             rng: ChaCha8Rng::seed_from_u64(seed),
             sim,
             domain,
-            overrides: None,
+            overrides: DomainOverride::default(),
             target_speed: 0.0,
             strides: 0,
             prev_td: None,
@@ -186,10 +213,9 @@ impl RobotEnv {
         Ok(env)
     }
 
+    /// Draws the episode's plant parameters. Every field is drawn even when overridden, so an
+    /// override never shifts the other draws of the episode.
     fn sample_domain(&mut self) -> Result<DomainParams> {
-        if let Some(o) = self.overrides {
-            return Ok(o);
-        }
         let d = self.task.domain.clone();
         let mut pick = |r: Option<Range>, v: f64| r.map_or(v, |r| sample(&mut self.rng, r));
         let c = pick(d.c, self.base.robot.c);
@@ -204,7 +230,7 @@ impl RobotEnv {
             }
             None => self.base.plant.lo_rule,
         };
-        Ok(DomainParams { c, k, mass, supply_voltage, lo_rule, clock_jitter })
+        Ok(self.overrides.apply(DomainParams { c, k, mass, supply_voltage, lo_rule, clock_jitter }))
     }
 
     /// Starts an episode: a new seed reseeds the env's RNG; then domain, target and starting state are
@@ -228,7 +254,13 @@ impl RobotEnv {
         let heading = sample(&mut self.rng, self.task.initial_heading);
         let phase =
             sample(&mut self.rng, self.task.initial_phase).clamp(-(gait.t_c - gait.t_s()) + 1e-6, gait.t_s() - 1e-6);
+        // Trajectory capture continues across episodes, from the new starting touchdown.
+        let record = self.sim.record.take();
         self.sim = Sim::at_touchdown(&cfg, gait, v, heading, phase, Tripod2::Auto)?;
+        if let Some(mut r) = record {
+            r.push(self.sim.sample());
+            self.sim.record = Some(r);
+        }
         self.strides = 0;
         self.done = false;
         self.prev_td = self.sim.last_touchdown;
@@ -262,7 +294,7 @@ impl RobotEnv {
             if self.domain.clock_jitter > 0.0 {
                 let xi: f64 = StandardNormal.sample(&mut self.rng);
                 let (lo, hi, _, _) = GAIT_BOUNDS[0];
-                g.t_c = (g.t_c * (1.0 + self.domain.clock_jitter * xi.clamp(-3.0, 3.0))).clamp(lo + 1e-3, hi);
+                g.t_c = (g.t_c * (1.0 + self.domain.clock_jitter * xi.clamp(-3.0, 3.0))).clamp(lo, hi);
             }
             // The gait was validated by the caller; jitter stays inside the bounds.
             let _ = self.sim.command(g);
@@ -276,7 +308,7 @@ impl RobotEnv {
         let (t0, y0, e0) = (self.sim.t, self.sim.x[0], self.sim.x[6]);
         let c0 = self.sim.counters;
         let mut td_pre: Option<Touchdown> = None;
-        let t_end = self.sim.t + 10.0 * self.sim.clock.commanded.t_c.max(self.sim.clock.active[0].t_c);
+        let t_end = self.sim.t + MAX_STRIDE_PERIODS * self.sim.clock.commanded.t_c.max(self.sim.clock.active[0].t_c);
         let stop = loop {
             match self.sim.advance(t_end, StopAt { touchdown_1: true, stride_boundary: true }) {
                 Stop::Touchdown1 => {

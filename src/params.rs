@@ -86,11 +86,13 @@ pub struct Gait {
 /// Names of the action components, in the order of `Gait::to_array`.
 pub const GAIT_FIELDS: [&str; 6] = ["t_c", "duty", "phi_s", "phi_o", "k_p", "k_d"];
 
-/// Allowed range of each gait field (lo, hi, open_lo, open_hi), in `GAIT_FIELDS` order.
+/// Allowed range of each gait field (lo, hi, open_lo, open_hi), in `GAIT_FIELDS` order. The lower
+/// ends keep every clock segment at least 1 ms long (t_c >= 0.05 s, duty in [0.02, 0.98]), so no
+/// gait can make the simulator crawl through corners.
 pub const GAIT_BOUNDS: [(f64, f64, bool, bool); 6] = [
-    (0.0, 5.0, true, false),
-    (0.0, 1.0, true, true),
-    (0.0, PI, true, true),
+    (0.05, 5.0, false, false),
+    (0.02, 0.98, false, false),
+    (0.01, 3.1, false, false),
     (-PI / 2.0, PI / 2.0, false, false),
     (0.0, 1000.0, false, false),
     (0.0, 100.0, false, false),
@@ -452,7 +454,7 @@ mod tests {
         let e = Config::from_toml_str("[robot]\nmass = -1.0\n").unwrap_err().to_string();
         assert!(e.contains("robot.mass") && e.contains("-1") && e.contains("(0, 1000]"), "{e}");
         let e = Config::from_toml_str("[gait]\nduty = 1.0\n").unwrap_err().to_string();
-        assert!(e.contains("gait.duty") && e.contains("(0, 1)"), "{e}");
+        assert!(e.contains("gait.duty") && e.contains("[0.02, 0.98]"), "{e}");
     }
 
     #[test]

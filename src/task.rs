@@ -7,6 +7,31 @@ use std::collections::BTreeMap;
 use crate::error::{check_range, Result, SimError};
 use crate::params::{preset, LiftoffRule};
 
+/// Allowed values of the domain parameters (closed ranges), for randomisation specs and overrides.
+pub const DOMAIN_LIMITS: [(&str, f64, f64); 5] = [
+    ("c", 0.0, 1e4),
+    ("k", 1.0, 1e6),
+    ("mass", 0.1, 100.0),
+    ("supply_voltage", 0.1, 100.0),
+    ("clock_jitter", 0.0, 0.2),
+];
+
+/// Allowed values of the task's ranges (closed).
+pub const TASK_LIMITS: [(&str, f64, f64); 7] = [
+    ("target_speed", 0.0, 10.0),
+    ("perturbation.speed", -5.0, 5.0),
+    ("perturbation.heading", -1.5, 1.5),
+    ("perturbation.phase", -1.0, 1.0),
+    ("initial_speed", 0.0, 10.0),
+    ("initial_heading", -1.5, 1.5),
+    ("initial_phase", -0.5, 0.5),
+];
+
+/// The limits of a named entry of one of the tables above.
+pub fn limit(table: &[(&str, f64, f64)], name: &str) -> (f64, f64) {
+    table.iter().find(|e| e.0 == name).map_or((f64::NEG_INFINITY, f64::INFINITY), |e| (e.1, e.2))
+}
+
 /// A closed interval `[lo, hi]`, sampled uniformly; `lo == hi` is a fixed value.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Range(pub f64, pub f64);
@@ -65,12 +90,15 @@ pub struct DomainSpec {
 
 impl DomainSpec {
     pub fn validate(&self) -> Result<()> {
-        let opt = |r: &Option<Range>, f: &str, lo: f64, hi: f64| r.map_or(Ok(()), |r| r.check(f, lo, hi));
-        opt(&self.c, "domain.c", 0.0, 1e4)?;
-        opt(&self.k, "domain.k", 1.0, 1e6)?;
-        opt(&self.mass, "domain.mass", 0.1, 100.0)?;
-        opt(&self.supply_voltage, "domain.supply_voltage", 0.1, 100.0)?;
-        opt(&self.clock_jitter, "domain.clock_jitter", 0.0, 0.2)?;
+        let opt = |r: &Option<Range>, f: &str| {
+            let (lo, hi) = limit(&DOMAIN_LIMITS, f);
+            r.map_or(Ok(()), |r| r.check(&format!("domain.{f}"), lo, hi))
+        };
+        opt(&self.c, "c")?;
+        opt(&self.k, "k")?;
+        opt(&self.mass, "mass")?;
+        opt(&self.supply_voltage, "supply_voltage")?;
+        opt(&self.clock_jitter, "clock_jitter")?;
         self.lo_rule_weights()?;
         Ok(())
     }
@@ -151,7 +179,11 @@ impl Default for TaskSpec {
 
 impl TaskSpec {
     pub fn validate(&self) -> Result<()> {
-        self.target_speed.check("task.target_speed", 0.0, 10.0)?;
+        let check = |r: &Range, f: &str| {
+            let (lo, hi) = limit(&TASK_LIMITS, f);
+            r.check(&format!("task.{f}"), lo, hi)
+        };
+        check(&self.target_speed, "target_speed")?;
         for (f, v) in [
             ("task.speed_weight", self.speed_weight),
             ("task.stability_weight", self.stability_weight),
@@ -164,14 +196,14 @@ impl TaskSpec {
         check_range("task.max_strides", self.max_strides as f64, 1.0, 1e9, false, false)?;
         let p = &self.perturbation;
         check_range("task.perturbation.probability", p.probability, 0.0, 1.0, false, false)?;
-        p.speed.check("task.perturbation.speed", -5.0, 5.0)?;
-        p.heading.check("task.perturbation.heading", -1.5, 1.5)?;
-        p.phase.check("task.perturbation.phase", -1.0, 1.0)?;
+        check(&p.speed, "perturbation.speed")?;
+        check(&p.heading, "perturbation.heading")?;
+        check(&p.phase, "perturbation.phase")?;
         self.domain.validate()?;
         preset(&self.initial_gait).map_err(|e| SimError::Config(format!("task.initial_gait: {e}")))?;
-        self.initial_speed.check("task.initial_speed", 0.0, 10.0)?;
-        self.initial_heading.check("task.initial_heading", -1.5, 1.5)?;
-        self.initial_phase.check("task.initial_phase", -0.5, 0.5)?;
+        check(&self.initial_speed, "initial_speed")?;
+        check(&self.initial_heading, "initial_heading")?;
+        check(&self.initial_phase, "initial_phase")?;
         Ok(())
     }
 }

@@ -78,7 +78,7 @@ def test_jogging_through_batchsim_matches_the_gait_table():
         (np.tile(JOG, (2, 1)) * np.array([1, 1, 1, 1, np.inf, 1]), r"actions\[0\]\.k_p = inf"),
         (
             np.tile(JOG, (2, 1)) * np.array([1, 4.0, 1, 1, 1, 1]),
-            r"actions\[0\]\.duty = 1.28 is outside the allowed range \(0, 1\)",
+            r"actions\[0\]\.duty = 1.28 is outside the allowed range \[0.02, 0.98\]",
         ),
         (np.tile(JOG, (3, 1)), r"shape \(2, 6\)"),
         (np.tile(JOG, (2, 1))[:, :5], r"shape \(2, 6\)"),
@@ -101,7 +101,7 @@ def test_bad_actions_raise_before_any_env_moves(bad, match):
 def test_out_of_range_names_the_env_index():
     a = np.tile(JOG, (3, 1))
     a[2, 0] = -0.1
-    with pytest.raises(ActionError, match=r"actions\[2\]\.t_c = -0.1 is outside the allowed range \(0, 5\]"):
+    with pytest.raises(ActionError, match=r"actions\[2\]\.t_c = -0.1 is outside the allowed range \[0.05, 5\]"):
         BatchSim(3, seed=0).step(a)
 
 
@@ -121,7 +121,7 @@ def test_non_contiguous_and_float32_actions_are_accepted():
     [
         ({"config": {"robot": {"mas": 7.0}}}, ConfigError, "mas"),
         ({"config": {"robot": {"mass": -1.0}}}, ConfigError, r"robot.mass = -1"),
-        ({"config": {"gait": {"t_c": 0.0}}}, ConfigError, r"gait.t_c = 0 is outside the allowed range \(0, 5\]"),
+        ({"config": {"gait": {"t_c": 0.0}}}, ConfigError, r"gait.t_c = 0 is outside the allowed range \[0.05, 5\]"),
         ({"config": {"gait": {"duty": 1.0}}}, ConfigError, r"gait.duty = 1"),
         ({"config": {"gait": {"k_p": -1.0}}}, ConfigError, r"gait.k_p = -1"),
         ({"config": {"robot": {"k": "stiff"}}}, ConfigError, r"config.robot.k: invalid type"),
@@ -150,8 +150,8 @@ def test_a_diverging_env_ends_alone_and_its_neighbours_are_untouched():
     acts = actions(5, 6)
     clean = BatchSim(5, seed=11, task=TASK)
     forced = BatchSim(5, seed=11, task=TASK)
-    # A very light, very stiff robot: RK4 at 1 kHz is unstable for it.
-    forced.set_params(2, {"mass": 0.1, "k": 1e6})
+    # A very light, very stiff, unpowered robot: RK4 at 1 kHz is unstable in its stance.
+    forced.set_params(2, {"mass": 0.2, "k": 1e6, "supply_voltage": 0.1})
     ref = rollout(clean, acts)
     got = rollout(forced, acts)
     assert got[-1][2, :22].tolist() != ref[-1][2, :22].tolist()
@@ -159,7 +159,9 @@ def test_a_diverging_env_ends_alone_and_its_neighbours_are_untouched():
         np.testing.assert_array_equal(np.delete(a, 2, axis=0), np.delete(b, 2, axis=0))
         assert np.isfinite(b).all(), "no NaN leaks into observations or rewards"
     _, _, term, trunc, info = forced.step(acts[0])
-    assert term[2] and info["reason"][2] in (1, 2, 3), info["reason"]
+    # It ends as a fall, an impossible leg or a non-finite state (terminated), or as an event storm
+    # (truncated): never as a NaN.
+    assert (term[2] and info["reason"][2] in (1, 2, 3)) or (trunc[2] and info["reason"][2] == 4), info["reason"]
 
 
 def test_pickle_round_trip_continues_bit_identically():
@@ -207,3 +209,51 @@ def test_params_state_and_trajectory_accessors():
 def test_presets_are_table_3():
     names = {p["name"]: p for p in presets()}
     assert names["running"]["k_p"] == 18.4 and names["jogging_table3"]["t_c"] == 0.23
+
+
+def test_step_mask_freezes_the_masked_envs_and_their_rng():
+    acts = actions(3, 4, seed=2)
+    a, b = BatchSim(3, seed=9, task=TASK), BatchSim(3, seed=9, task=TASK)
+    a.reset()
+    b.reset()
+    frozen = b.get_state()
+    for x in acts:
+        b.step(np.where(np.array([[True], [False], [True]]), x, np.nan), mask=[True, False, True])
+    assert b.get_state()["t"][1] == frozen["t"][1], "a masked-out env does not move"
+    for x in acts:
+        a.step(x)
+    # Env 1 then runs exactly as if it had never been masked (its RNG did not advance).
+    ra = a.step(acts[0])[0]
+    single = BatchSim(1, seed=10, task=TASK)
+    single.reset()
+    for x in acts[:1]:
+        rs = single.step(x[1:2])[0]
+    rb = b.step(np.tile(acts[0][1], (3, 1)), mask=[False, True, False])[0]
+    np.testing.assert_array_equal(rb[1], rs[0])
+    assert ra.shape == rb.shape
+
+
+def test_overrides_are_per_field_and_leave_the_other_draws_alone():
+    task = {"domain": {"c": [10.0, 20.0], "k": [1200.0, 1800.0]}}
+    a, b = BatchSim(1, seed=4, task=task), BatchSim(1, seed=4, task=task)
+    b.set_params(0, {"c": 15.0})
+    oa, _ = a.reset(seed=4)
+    ob, _ = b.reset(seed=4)
+    pa, pb = a.get_params(0), b.get_params(0)
+    assert pb["c"] == 15.0 and pa["c"] != 15.0
+    assert pb["k"] == pa["k"], "k is still drawn from the spec, from the same stream"
+    b.set_params(0, {"c": None})
+    b.reset(seed=4)
+    assert b.get_params(0)["c"] == pa["c"]
+
+
+def test_capture_continues_across_resets():
+    sim = BatchSim(1, seed=0)
+    sim.capture([0])
+    sim.step(JOG[None, :])
+    sim.reset()
+    sim.step(JOG[None, :])
+    tr = sim.trajectory(0)
+    assert np.sum(np.diff(tr["t"]) < 0) == 1, "two episodes in one capture, each in time order"
+    st = sim.get_state()
+    assert st["phi"].shape == (1, 2) and st["zeta"].shape == (1, 2)

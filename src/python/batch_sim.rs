@@ -8,8 +8,11 @@ use pyo3::types::{PyBytes, PyDict};
 use super::convert::{config_from, samples_dict, task_from};
 use super::errors::{to_py, ActionError, ConfigError};
 use crate::batch::{env_seed, Batch};
-use crate::env::{DomainParams, RobotEnv, StepResult, DIAG_DIM, DIAG_NAMES, OBS_DIM, OBS_NAMES, REWARD_NAMES};
+use crate::env::{
+    DomainOverride, DomainParams, RobotEnv, StepResult, DIAG_DIM, DIAG_NAMES, OBS_DIM, OBS_NAMES, REWARD_NAMES,
+};
 use crate::params::LiftoffRule;
+use crate::task::{limit, DOMAIN_LIMITS};
 
 #[pyclass(module = "rhex_gym._rhex", name = "BatchSim")]
 pub struct PyBatchSim {
@@ -105,40 +108,48 @@ fn pack<'py>(py: Python<'py>, res: &[StepResult]) -> PyResult<Bound<'py, pyo3::t
     (obs.into_pyarray(py), rew.into_pyarray(py), term.into_pyarray(py), trunc.into_pyarray(py), info).into_pyobject(py)
 }
 
-/// Domain parameter overrides from a dict (`c`, `k`, `mass`, `supply_voltage`, `lo_rule`, `clock_jitter`).
-fn domain_from(base: DomainParams, d: &Bound<'_, PyDict>) -> PyResult<DomainParams> {
+/// Domain parameter overrides from a dict (`c`, `k`, `mass`, `supply_voltage`, `lo_rule`,
+/// `clock_jitter`) merged into `base`; a value of `None` clears that field's override.
+fn domain_from(base: DomainOverride, d: &Bound<'_, PyDict>) -> PyResult<DomainOverride> {
     let mut p = base;
     for (k, v) in d.iter() {
         let key: String = k.extract()?;
-        let num = || -> PyResult<f64> {
-            let x: f64 = v.extract().map_err(|_| {
-                ConfigError::new_err(format!(
-                    "{key} = {} must be a number",
-                    v.repr().map(|r| r.to_string()).unwrap_or_default()
-                ))
-            })?;
-            Ok(x)
-        };
-        let (lo, hi, x) = match key.as_str() {
-            "c" => (0.0, 1e4, num().map(|x| p.c = x).map(|_| p.c)?),
-            "k" => (1.0, 1e6, num().map(|x| p.k = x).map(|_| p.k)?),
-            "mass" => (0.1, 100.0, num().map(|x| p.mass = x).map(|_| p.mass)?),
-            "supply_voltage" => (0.1, 100.0, num().map(|x| p.supply_voltage = x).map(|_| p.supply_voltage)?),
-            "clock_jitter" => (0.0, 0.2, num().map(|x| p.clock_jitter = x).map(|_| p.clock_jitter)?),
-            "lo_rule" => {
+        if key == "lo_rule" {
+            p.lo_rule = if v.is_none() {
+                None
+            } else {
                 let name: String = v.extract().map_err(|_| ConfigError::new_err("lo_rule must be a string"))?;
-                p.lo_rule = LiftoffRule::parse(&name).map_err(to_py)?;
-                continue;
-            }
+                Some(LiftoffRule::parse(&name).map_err(to_py)?)
+            };
+            continue;
+        }
+        let slot = match key.as_str() {
+            "c" => &mut p.c,
+            "k" => &mut p.k,
+            "mass" => &mut p.mass,
+            "supply_voltage" => &mut p.supply_voltage,
+            "clock_jitter" => &mut p.clock_jitter,
             other => {
                 return Err(ConfigError::new_err(format!(
                     "unknown domain parameter {other:?}; allowed: c, k, mass, supply_voltage, lo_rule, clock_jitter"
                 )))
             }
         };
+        if v.is_none() {
+            *slot = None;
+            continue;
+        }
+        let x: f64 = v.extract().map_err(|_| {
+            ConfigError::new_err(format!(
+                "{key} = {} must be a number",
+                v.repr().map(|r| r.to_string()).unwrap_or_default()
+            ))
+        })?;
+        let (lo, hi) = limit(&DOMAIN_LIMITS, &key);
         if !(x.is_finite() && x >= lo && x <= hi) {
             return Err(ConfigError::new_err(format!("{key} = {x} is outside the allowed range [{lo}, {hi}]")));
         }
+        *slot = Some(x);
     }
     Ok(p)
 }
@@ -276,11 +287,7 @@ impl PyBatchSim {
                 if mask.as_ref().is_some_and(|m| !m[i]) {
                     continue;
                 }
-                let over = if domain.is_empty() {
-                    env.overrides
-                } else {
-                    Some(domain_from(env.overrides.unwrap_or(env.domain), &domain)?)
-                };
+                let over = if domain.is_empty() { env.overrides } else { domain_from(env.overrides, &domain)? };
                 saved.push((i, env.overrides, env.task.target_speed));
                 env.overrides = over;
                 if let Some(x) = target {
@@ -300,15 +307,33 @@ impl PyBatchSim {
         (obs, info).into_pyobject(py)
     }
 
-    /// One stride of every env; returns `(obs, reward, terminated, truncated, info)`.
+    /// One stride of every env where `mask` is true (all when None); masked-out envs neither move
+    /// nor draw from their RNG, their rows repeat their last result and their actions are not
+    /// checked. Returns `(obs, reward, terminated, truncated, info)`.
+    #[pyo3(signature = (actions, mask=None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
+        mask: Option<Vec<bool>>,
     ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-        let flat = actions_arg(actions, self.batch.len())?;
+        let n = self.batch.len();
+        if let Some(m) = &mask {
+            if m.len() != n {
+                return Err(ConfigError::new_err(format!("mask has {} entries; expected {n}", m.len())));
+            }
+        }
+        let mut flat = actions_arg(actions, n)?;
+        if let Some(m) = &mask {
+            // Rows of masked-out envs are not used: replace them by a valid gait before checking.
+            for (i, row) in flat.chunks_exact_mut(6).enumerate() {
+                if !m[i] {
+                    row.copy_from_slice(&self.batch.envs[i].sim.clock.commanded.to_array());
+                }
+            }
+        }
         let gaits = self.batch.validate_actions(&flat).map_err(to_py)?;
-        let res = py.detach(|| self.batch.step(&gaits));
+        let res = py.detach(|| self.batch.step(&gaits, mask.as_deref()));
         pack(py, &res)
     }
 
@@ -321,7 +346,8 @@ impl PyBatchSim {
         Ok(())
     }
 
-    /// The body state of every env: `t`, `y`, `z`, `vy`, `vz`, `stance` (N, 2), `foot` (N, 2).
+    /// The body state of every env: `t`, `y`, `z`, `vy`, `vz` (N,); `stance`, `foot` (foot minus
+    /// COM), `phi` (leg angle) and `zeta` (leg length) (N, 2).
     fn get_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         let e = &self.batch.envs;
@@ -339,6 +365,9 @@ impl PyBatchSim {
             )
         };
         d.set_item("stance", contact(&|c, _| c.in_stance() as u8 as f64))?;
+        let samples: Vec<_> = e.iter().map(|v| v.sim.sample()).collect();
+        d.set_item("phi", rows(py, e.len(), 2, samples.iter().flat_map(|s| s.phi).collect()))?;
+        d.set_item("zeta", rows(py, e.len(), 2, samples.iter().flat_map(|s| s.zeta).collect()))?;
         d.set_item(
             "foot",
             contact(&|c, y| match c {
@@ -389,8 +418,8 @@ impl PyBatchSim {
         let i = self.index(index)?;
         let env = &mut self.batch.envs[i];
         env.overrides = match params {
-            None => None,
-            Some(p) => Some(domain_from(env.overrides.unwrap_or(env.domain), p)?),
+            None => DomainOverride::default(),
+            Some(p) => domain_from(env.overrides, p)?,
         };
         Ok(())
     }
@@ -423,6 +452,12 @@ impl PyBatchSim {
     #[getter]
     fn config_toml(&self) -> String {
         self.batch.envs.first().map(|e| e.base.to_toml_string()).unwrap_or_default()
+    }
+
+    /// The plant config shared by the envs, as JSON (every default filled in).
+    #[getter]
+    fn config_json(&self) -> String {
+        self.batch.envs.first().and_then(|e| serde_json::to_string(&e.base).ok()).unwrap_or_default()
     }
 
     /// The task spec, as JSON.

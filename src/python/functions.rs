@@ -57,3 +57,25 @@ pub fn gait_table_json(
     let rows = py.detach(|| gait_table(&cfg, strides as usize)).map_err(to_py)?;
     serde_json::to_string(&rows).map_err(|e| ConfigError::new_err(e.to_string()))
 }
+
+/// The core's limits: `gait` {field: (lo, hi)} (closed ranges of the six action fields), `domain`
+/// {name: (lo, hi)}, `task` {name: (lo, hi)}, and `max_stride_periods` (a stride longer than this
+/// many clock periods is cut).
+#[pyfunction]
+pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let gait = PyDict::new(py);
+    for (name, (lo, hi, _, _)) in crate::params::GAIT_FIELDS.iter().zip(crate::params::GAIT_BOUNDS) {
+        gait.set_item(*name, (lo, hi))?;
+    }
+    d.set_item("gait", gait)?;
+    for (key, table) in [("domain", &crate::task::DOMAIN_LIMITS[..]), ("task", &crate::task::TASK_LIMITS[..])] {
+        let t = PyDict::new(py);
+        for (name, lo, hi) in table {
+            t.set_item(*name, (*lo, *hi))?;
+        }
+        d.set_item(key, t)?;
+    }
+    d.set_item("max_stride_periods", crate::env::MAX_STRIDE_PERIODS)?;
+    Ok(d)
+}

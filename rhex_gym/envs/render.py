@@ -1,0 +1,192 @@
+"""rgb_array drawing of the sagittal RHex-SLIP robot with plain numpy (no GUI or plotting dependency).
+
+The robot is a point mass with two massless tripod legs hinged at the COM: the body is drawn as a bar
+centred on the COM, tripod 1 red and tripod 2 blue (thick in stance, thin in flight), feet as discs, the
+ground with world-fixed ticks (so forward motion shows), and the COM's recent path as a green trail.
+The camera follows the COM horizontally.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+BACKGROUND = (236, 241, 246)
+GROUND = (126, 104, 84)
+GROUND_LINE = (70, 58, 48)
+BODY = (55, 58, 70)
+TRIPOD = ((214, 64, 46), (38, 104, 214))
+TRAIL = (46, 160, 84)
+COM = (250, 250, 250)
+TRAIL_SECONDS = 1.5  # how much of the COM's path the frames show
+
+
+def boundary_leg_angles(gait: np.ndarray) -> tuple[float, float]:
+    """Both tripods' reference angles at a stride boundary under a constant gait (docs/MODEL.md, Clock).
+
+    Tripod 1 has just ended its slow sweep; tripod 2 runs half a period behind. Used to draw flight legs
+    when no trajectory sample exists (right after reset: the core does not record its warm-up).
+    """
+    t_c, duty, phi_s, phi_o = (float(v) for v in gait[:4])
+    t_s = duty * t_c
+    phi_1 = phi_o + phi_s / 2.0
+    t = 0.5 * t_c  # tripod 2's time into its own cycle
+    recirculation = t_c - t_s
+    if t < recirculation:
+        phi_2 = phi_o + phi_s / 2.0 + (2.0 * math.pi - phi_s) * t / recirculation
+    else:
+        phi_2 = phi_o - phi_s / 2.0 + phi_s * (t - recirculation) / t_s
+    return phi_1, phi_2
+
+
+class RobotRenderer:
+    """Draws frames of ``width`` x ``height`` pixels. The view spans up to ``4.5 * leg_length``
+    horizontally and at least ``2.5 * leg_length`` above the ground (a flight leg can point straight up)."""
+
+    def __init__(self, width: int = 480, height: int = 320, leg_length: float = 0.17):
+        if not (16 <= int(width) <= 4096 and 16 <= int(height) <= 4096):
+            raise ValueError(f"render size {width} x {height} must be within [16, 4096] pixels")
+        self.width = int(width)
+        self.height = int(height)
+        self.leg_length = float(leg_length)
+        self.ground_px = int(round(0.8 * self.height))  # image row of z = 0
+        self.scale = min(self.width / 4.5, self.ground_px / 2.5) / self.leg_length  # px per m
+        rows, cols = np.mgrid[0 : self.height, 0 : self.width]
+        self._rows = rows.astype(np.float64)
+        self._cols = cols.astype(np.float64)
+
+    def _px(self, y: np.ndarray | float, z: np.ndarray | float, y_cam: float):
+        col = (np.asarray(y) - y_cam) * self.scale + self.width / 2.0
+        row = self.ground_px - np.asarray(z) * self.scale
+        return col, row
+
+    def _segment(self, img, c0, r0, c1, r1, radius, color):
+        """A segment of half-width ``radius`` px, rasterised by distance within its bounding box."""
+        lo_c = max(int(math.floor(min(c0, c1) - radius)), 0)
+        hi_c = min(int(math.ceil(max(c0, c1) + radius)) + 1, self.width)
+        lo_r = max(int(math.floor(min(r0, r1) - radius)), 0)
+        hi_r = min(int(math.ceil(max(r0, r1) + radius)) + 1, self.height)
+        if lo_c >= hi_c or lo_r >= hi_r:
+            return
+        pc = self._cols[lo_r:hi_r, lo_c:hi_c] - c0
+        pr = self._rows[lo_r:hi_r, lo_c:hi_c] - r0
+        dc, dr = c1 - c0, r1 - r0
+        n2 = dc * dc + dr * dr
+        s = np.clip((pc * dc + pr * dr) / n2, 0.0, 1.0) if n2 > 0 else 0.0
+        d2 = (pc - s * dc) ** 2 + (pr - s * dr) ** 2
+        img[lo_r:hi_r, lo_c:hi_c][d2 <= radius * radius] = color
+
+    def draw(
+        self,
+        pose: Mapping[str, object],
+        trail_y: np.ndarray | None = None,
+        trail_z: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """One frame (uint8, ``height x width x 3``) of ``pose``: ``y``, ``z`` (COM, m), ``phi``, ``zeta``
+        (per tripod: leg angle from vertical, positive = foot behind the hip; leg length) and ``stance``."""
+        y, z = float(pose["y"]), float(pose["z"])  # type: ignore[arg-type]
+        phi = np.asarray(pose["phi"], dtype=np.float64)
+        zeta = np.asarray(pose["zeta"], dtype=np.float64)
+        stance = np.asarray(pose["stance"], dtype=np.float64)
+        img = np.empty((self.height, self.width, 3), dtype=np.uint8)
+        img[:] = BACKGROUND
+        img[self.ground_px :] = GROUND
+        u = max(1.0, self.scale * 0.006)  # line unit, px
+        # Ground ticks every 0.1 m, fixed in the world.
+        half_span = self.width / (2.0 * self.scale)
+        for k in range(int(math.floor((y - half_span) / 0.1)), int(math.ceil((y + half_span) / 0.1)) + 1):
+            c, _ = self._px(k * 0.1, 0.0, y)
+            self._segment(img, c, self.ground_px, c - 2 * u, self.ground_px + 4 * u, 0.5 * u, GROUND_LINE)
+        self._segment(img, 0, self.ground_px, self.width - 1, self.ground_px, 0.6 * u, GROUND_LINE)
+        if trail_y is not None and trail_z is not None and len(trail_y) > 1:
+            tc, tr = self._px(trail_y, trail_z, y)
+            for i in range(len(tc) - 1):
+                self._segment(img, tc[i], tr[i], tc[i + 1], tr[i + 1], 0.5 * u, TRAIL)
+        hc, hr = self._px(y, z, y)
+        hc, hr = float(hc), float(hr)
+        # Flight legs first, so stance legs (which carry the body) are drawn over them.
+        for j in sorted(range(2), key=lambda j: stance[j]):
+            fy = y - zeta[j] * math.sin(phi[j])
+            fz = z - zeta[j] * math.cos(phi[j])
+            fc, fr = self._px(fy, fz, y)
+            width = 1.6 * u if stance[j] > 0.5 else 0.8 * u
+            self._segment(img, hc, hr, float(fc), float(fr), width, TRIPOD[j])
+            self._segment(img, float(fc), float(fr), float(fc), float(fr), width + 1.2 * u, TRIPOD[j])
+        half = self.leg_length * self.scale
+        self._segment(img, hc - half, hr, hc + half, hr, 2.2 * u, BODY)
+        self._segment(img, hc, hr, hc, hr, 1.2 * u, COM)
+        return img
+
+
+def pose_from_state(state: Mapping[str, np.ndarray], i: int, gait: np.ndarray, leg: float) -> dict[str, Any]:
+    """The robot's pose at a stride boundary from ``BatchSim.get_state()`` and the gait in force."""
+    y, z = float(state["y"][i]), float(state["z"][i])
+    flight = boundary_leg_angles(gait)
+    phi, zeta, stance = [0.0, 0.0], [leg, leg], [0.0, 0.0]
+    for j in range(2):
+        stance[j] = float(state["stance"][i, j])
+        if stance[j] > 0.5:
+            rel = float(state["foot"][i, j])  # foot minus COM
+            phi[j], zeta[j] = math.atan2(-rel, z), math.hypot(rel, z)
+        else:
+            phi[j] = flight[j]
+    return {"t": float(state["t"][i]), "y": y, "z": z, "phi": phi, "zeta": zeta, "stance": stance}
+
+
+class Frames:
+    """Rendering state of one robot: the last stride's samples and the COM trail."""
+
+    def __init__(self, renderer: RobotRenderer, fps: int):
+        self.renderer = renderer
+        self.fps = fps
+        self.stride: dict[str, np.ndarray] | None = None
+        self.pose: dict[str, Any] | None = None
+        self.trail = np.zeros((3, 0))  # t, y, z
+
+    def start(self, pose: dict[str, Any]) -> None:
+        self.stride, self.pose = None, pose
+        self.trail = np.array([[pose["t"]], [pose["y"]], [pose["z"]]])
+
+    def add_stride(self, traj: dict[str, np.ndarray]) -> None:
+        if len(traj["t"]) == 0:  # a finished episode does not move
+            return
+        self.stride = traj
+        k = len(traj["t"]) - 1
+        self.pose = self._pose(k)
+        t_now = float(traj["t"][-1])
+        step = max(1, len(traj["t"]) // 50)
+        new = np.vstack([traj["t"][::step], traj["y"][::step], traj["z"][::step]])
+        trail = np.hstack([self.trail, new, [[traj["t"][-1]], [traj["y"][-1]], [traj["z"][-1]]]])
+        self.trail = trail[:, trail[0] >= t_now - TRAIL_SECONDS]
+
+    def _pose(self, k: int) -> dict[str, Any]:
+        s = self.stride
+        assert s is not None
+        return {
+            "t": float(s["t"][k]),
+            "y": float(s["y"][k]),
+            "z": float(s["z"][k]),
+            "phi": s["phi"][k],
+            "zeta": s["zeta"][k],
+            "stance": s["stance"][k],
+        }
+
+    def _frame(self, pose: dict[str, Any]) -> np.ndarray:
+        keep = self.trail[0] <= pose["t"]
+        return self.renderer.draw(pose, self.trail[1, keep], self.trail[2, keep])
+
+    def frame(self) -> np.ndarray:
+        assert self.pose is not None, "call reset() before render()"
+        return self._frame(self.pose)
+
+    def stride_frames(self) -> list[np.ndarray]:
+        """Frames through the last stride at ``fps`` (just the current frame right after reset)."""
+        if self.stride is None:
+            return [self.frame()]
+        t = self.stride["t"]
+        times = np.arange(t[0], t[-1] + 1e-9, 1.0 / self.fps)
+        idx = np.unique(np.append(np.searchsorted(t, times).clip(0, len(t) - 1), len(t) - 1))
+        return [self._frame(self._pose(int(k))) for k in idx]

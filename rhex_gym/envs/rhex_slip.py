@@ -1,0 +1,467 @@
+"""RHexSLIP-v0: one RHex-SLIP robot (Seipel, Lin & Holmes) as a Gymnasium environment, one stride per step."""
+
+from __future__ import annotations
+
+import inspect
+import json
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from rhex_gym._rhex import ActionError, BatchSim
+from rhex_gym.envs import spaces as rspaces
+from rhex_gym.envs.render import Frames, RobotRenderer, pose_from_state
+
+# The single env leaves truncation to Gymnasium's TimeLimit (max_episode_steps); the core's own stride
+# limit is set to its maximum so that it never cuts an episode first.
+CORE_MAX_STRIDES = 10**9
+
+# Keyword arguments that make up the core's task (the others are the plant, the action map and rendering).
+TASK_KWARGS = (
+    "target_speed",
+    "speed_weight",
+    "stability_weight",
+    "energy_weight",
+    "survive_bonus",
+    "fall_height",
+    "perturbation_probability",
+    "perturbation_speed",
+    "perturbation_heading",
+    "perturbation_phase",
+    "c",
+    "k",
+    "mass",
+    "supply_voltage",
+    "lo_rule",
+    "clock_jitter",
+    "initial_gait",
+    "initial_speed",
+    "initial_heading",
+    "initial_phase",
+)
+DOMAIN_KEYS = ("c", "k", "mass", "supply_voltage", "lo_rule", "clock_jitter")
+
+
+def _range(name: str, value: Any, symmetric: bool = False) -> list[float]:
+    """A kwarg given as a number or a ``(lo, hi)`` pair, as the core's ``[lo, hi]``; with ``symmetric`` a
+    number ``m`` is the magnitude ``[-m, m]``, otherwise a fixed value ``[v, v]``."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        v = float(value)
+        return [-abs(v), abs(v)] if symmetric else [v, v]
+    try:
+        lo, hi = (float(x) for x in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {value!r} must be a number or a (lo, hi) pair") from None
+    return [lo, hi]
+
+
+def _lo_rule_weights(value: Any) -> dict[str, float] | None:
+    if value is None:
+        return None
+    if isinstance(value, str):
+        return {value: 1.0}
+    if isinstance(value, Mapping):
+        return {str(k): float(v) for k, v in value.items()}
+    raise ValueError(f"lo_rule = {value!r} must be None, a rule name or a dict of weights by rule name")
+
+
+def task_dict(settings: Mapping[str, Any], max_strides: int = CORE_MAX_STRIDES) -> dict[str, Any]:
+    """The core's task dict (``BatchSim(task=...)``) for the task kwargs of :class:`RHexSLIPEnv`."""
+    s = settings
+    domain: dict[str, Any] = {}
+    for key in ("c", "k", "mass", "supply_voltage", "clock_jitter"):
+        if s[key] is not None:
+            domain[key] = _range(key, s[key])
+    rule = _lo_rule_weights(s["lo_rule"])
+    if rule is not None:
+        domain["lo_rule"] = rule
+    return {
+        "target_speed": _range("target_speed", s["target_speed"]),
+        "speed_weight": float(s["speed_weight"]),
+        "stability_weight": float(s["stability_weight"]),
+        "energy_weight": float(s["energy_weight"]),
+        "survive_bonus": float(s["survive_bonus"]),
+        "fall_height": float(s["fall_height"]),
+        "max_strides": int(max_strides),
+        "perturbation": {
+            "probability": float(s["perturbation_probability"]),
+            "speed": _range("perturbation_speed", s["perturbation_speed"], symmetric=True),
+            "heading": _range("perturbation_heading", s["perturbation_heading"], symmetric=True),
+            "phase": _range("perturbation_phase", s["perturbation_phase"], symmetric=True),
+        },
+        "domain": domain,
+        "initial_gait": str(s["initial_gait"]),
+        "initial_speed": _range("initial_speed", s["initial_speed"]),
+        "initial_heading": _range("initial_heading", s["initial_heading"]),
+        "initial_phase": _range("initial_phase", s["initial_phase"]),
+    }
+
+
+def env_settings(**kwargs: Any) -> dict[str, Any]:
+    """All constructor kwargs of :class:`RHexSLIPEnv` with defaults filled in (unknown names raise
+    ``TypeError``). The vector envs take the same kwargs through this, so defaults live in one place."""
+    sig = inspect.signature(RHexSLIPEnv.__init__)
+    bound = sig.bind(None, **kwargs)
+    bound.apply_defaults()
+    out = dict(bound.arguments)
+    out.pop("self")
+    return out
+
+
+def leg_length(sim: BatchSim) -> float:
+    """``robot.leg_length`` of the core's config."""
+    return float(json.loads(sim.config_json)["robot"]["leg_length"])
+
+
+def build_sim(
+    settings: Mapping[str, Any],
+    num_envs: int,
+    num_threads: int | None,
+    max_strides: int = CORE_MAX_STRIDES,
+) -> BatchSim:
+    """A BatchSim for these settings. Seeded 0: the real seeds come with reset; a fixed seed keeps the
+    construction (whose domain draw is the base of the first reset's one-shot options) deterministic."""
+    return BatchSim(
+        num_envs,
+        config=settings["config"],
+        seed=0,
+        num_threads=num_threads,
+        task=task_dict(settings, max_strides),
+    )
+
+
+def check_task_changes(changes: Mapping[str, Any]) -> None:
+    unknown = [k for k in changes if k not in TASK_KWARGS]
+    if unknown:
+        raise TypeError(f"set_task: not task kwargs: {unknown}; allowed: {', '.join(TASK_KWARGS)}")
+
+
+def domain_override(current: Mapping[str, Any], params: Mapping[str, Any]) -> dict[str, Any]:
+    """All six domain parameters for a persistent override: ``params`` over the ``current`` ones."""
+    unknown = [k for k in params if k not in DOMAIN_KEYS]
+    if unknown:
+        raise TypeError(f"set_domain: unknown parameters {unknown}; allowed: {', '.join(DOMAIN_KEYS)}")
+    return {**{k: current[k] for k in DOMAIN_KEYS}, **params}
+
+
+class RHexSLIPEnv(gym.Env):
+    r"""
+    ## Description
+    The sagittal-plane RHex-SLIP model of Seipel, Lin & Holmes ("RHex-SLIP: A Model of the Robotic
+    Hexapod RHex in the Sagittal Plane"): a point mass carried by two tripods, each a damped radial spring
+    leg driven at the hip by a DC motor that a PD loop servos to a periodic clock (RHex's "Buehler
+    clock"). The agent picks the clock and PD gains of each stride and is rewarded for running at a target
+    speed, steadily and cheaply. The physics (located contact events, 1 kHz control, eq. 9's saturation)
+    runs in a Rust core; docs/MODEL.md fixes every convention.
+
+    **One step is one stride**, from a stride boundary (the end of tripod 1's slow sweep) to the next, so a
+    step lasts about one clock period `t_c` of simulated time.
+
+    ## Action Space
+    The action space is a `Box(-1, 1, (6,), float32)`. Each entry is mapped affinely onto a physical clock
+    or gain parameter within `action_bounds` (-1 is the lower bound, +1 the upper one). Entries outside
+    [-1, 1] are **clipped** to it; NaN or inf raises `rhex_gym.ActionError`. Each tripod takes the new
+    parameters at the start of its next recirculation.
+
+    | Num | Action                                 | Default physical range | Name    | Unit    |
+    |-----|----------------------------------------|------------------------|---------|---------|
+    | 0   | clock period                           | [0.2, 1.0]             | `t_c`   | s       |
+    | 1   | duty factor (slow sweep time / period) | [0.2, 0.8]             | `duty`  | 1       |
+    | 2   | slow sweep angle                       | [0.3, 1.2]             | `phi_s` | rad     |
+    | 3   | slow sweep centre (offset)             | [-0.4, 0.4]            | `phi_o` | rad     |
+    | 4   | PD proportional gain                   | [5, 60]                | `k_p`   | V/rad   |
+    | 5   | PD derivative gain                     | [0.1, 2.5]             | `k_d`   | V s/rad |
+
+    The defaults cover Table 3's gaits (`rhex_gym.presets()`) with margin. `env.physical_to_action(g)`
+    gives the action of a physical gait (a preset name such as `"jogging"`, a dict with the six names, or
+    an array) and `env.action_to_physical(a)` the reverse; `rhex_gym.physical_to_action` and
+    `rhex_gym.action_to_physical` take the bounds as an argument.
+
+    ## Observation Space
+    The observation is a `Box(low, high, (22,), float32)` built from tripod 1's last touchdown (the
+    stride map's section), the state at the stride boundary, and the gait in force (`env.obs_names`):
+
+    | Num | Name                | Observation                                             | Min     | Max    | Unit    |
+    |-----|---------------------|---------------------------------------------------------|---------|--------|---------|
+    | 0   | `td_speed`          | COM speed at tripod 1's last touchdown                  | 0       | V      | m/s     |
+    | 1   | `td_heading`        | heading of the COM velocity there, atan2(vz, vy)        | -pi-1.5 | pi+1.5 | rad     |
+    | 2   | `td_phase`          | touchdown time minus the start of tripod 1's slow sweep | -T-1    | T+1    | s       |
+    | 3   | `td_height`         | COM height at that touchdown                            | 0       | zeta_0 | m       |
+    | 4   | `td_other_foot`     | tripod 2's foot minus the COM there (0 if in flight)    | -F      | F      | m       |
+    | 5   | `td_double_stance`  | tripod 2 in stance at that touchdown (0/1)              | 0       | 1      | 1       |
+    | 6   | `vy`                | forward COM velocity at the stride boundary             | -V      | V      | m/s     |
+    | 7   | `vz`                | vertical COM velocity at the stride boundary            | -V      | V      | m/s     |
+    | 8   | `z`                 | COM height at the stride boundary                       | -zeta_0 | H      | m       |
+    | 9   | `stance_1`          | tripod 1 in stance (0/1)                                | 0       | 1      | 1       |
+    | 10  | `stance_2`          | tripod 2 in stance (0/1)                                | 0       | 1      | 1       |
+    | 11  | `foot_1`            | tripod 1's foot minus the COM, forward (0 in flight)    | -F      | F      | m       |
+    | 12  | `foot_2`            | tripod 2's foot minus the COM, forward (0 in flight)    | -F      | F      | m       |
+    | 13  | `stride_mean_speed` | mean forward speed over the stride                      | -V      | V      | m/s     |
+    | 14  | `stride_duration`   | stride duration                                         | 0       | 10 T   | s       |
+    | 15  | `t_c`               | clock period in force (after clock jitter, if any)      | 0.4 lo  | T      | s       |
+    | 16  | `duty`              | duty factor in force                                    | lo      | hi     | 1       |
+    | 17  | `phi_s`             | slow sweep angle in force                               | lo      | hi     | rad     |
+    | 18  | `phi_o`             | slow sweep offset in force                              | lo      | hi     | rad     |
+    | 19  | `k_p`               | PD proportional gain in force                           | lo      | hi     | V/rad   |
+    | 20  | `k_d`               | PD derivative gain in force                             | lo      | hi     | V s/rad |
+    | 21  | `target_speed`      | target speed of the episode                             | 0       | 10     | m/s     |
+
+    `zeta_0` is the rest leg length (0.17 m by default); `lo`, `hi` are the action bounds widened to
+    include Table 3's gaits (after reset the gait in force is the warm-up preset); `T = 1.6 t_c,hi` is the
+    longest period clock jitter can give. These bounds hold by construction for every task and reset
+    option the core accepts (a perturbation turns the heading by up to 1.5 rad and shifts the clock by up
+    to 1 s), so the space never changes. Speeds, heights and foot offsets have no such bound; they get
+    limits far outside RHex's physics (`V` = 20 m/s, `H` = 25 m, `F` = 3 `zeta_0`: RHex's fastest gait
+    runs 1.5 m/s) and the observation is clipped to them, so only a diverging state can reach one.
+
+    ## Rewards
+    The reward of a stride is the sum of four terms, each returned in `info`:
+
+    - `reward_speed` $= -w_{speed} |\bar v - v^*|$: the stride's mean forward speed against the episode's
+      target speed (`speed_weight`, default 1).
+    - `reward_stability` $= -w_{stab} \min(10, |\Delta v| + |\Delta\delta| + |\Delta\tau| / t_c)$: the
+      change of the unperturbed touchdown state (speed, heading, phase in periods) from the previous
+      stride; a gait on a period-1 limit cycle scores 0 (`stability_weight`, default 0.5).
+    - `reward_energy` $= -w_{energy} \max(0, CoT)$: the stride's cost of transport, electrical energy over
+      $m g$ times distance (`energy_weight`, default 0.05).
+    - `reward_survive`: `survive_bonus` (default 1) for every stride that does not terminate.
+
+    ## Starting State
+    Reset draws the domain parameters (see Arguments), the target speed and a starting touchdown of
+    tripod 1 (speed `initial_speed`, heading `initial_heading`, phase `initial_phase`), then runs the robot
+    with the `initial_gait` to the first stride boundary, where the first observation is taken (its reward
+    terms are 0). All of it comes from the env's own random stream: `reset(seed=s)` seeds it with `s`
+    (the same stream as `BatchSim(1)` seeded `s`); a first reset without a seed seeds it from
+    `env.np_random`; later resets without a seed continue it.
+
+    ## Episode End
+    ### Termination
+    The episode terminates when the COM falls below `fall_height` (`info["reason"]` 1), a stance leg
+    becomes impossible (hip at or below the foot, or shorter than `plant.min_leg_fraction` of its rest
+    length: 2), the state diverges (3) or the core caught an internal error (6). Stepping an ended episode
+    repeats its last result until reset.
+    ### Truncation
+    Through `gymnasium.make`, after `max_episode_steps` strides (default 200), by Gymnasium's TimeLimit:
+    the env gives the core a stride limit of 10^9, so it never cuts an episode first, and
+    `info["reason"]` stays 0. The core truncates a stride with more than `plant.max_events_per_stride`
+    contact events (4, event_storm).
+
+    ## Arguments
+    ```python
+    import gymnasium as gym
+    import rhex_gym  # registers RHexSLIP-v0
+    env = gym.make("RHexSLIP-v0", target_speed=(0.5, 1.2), perturbation_probability=0.2)
+    ```
+
+    | Parameter                  | Type              | Default         | Description                               |
+    |----------------------------|-------------------|-----------------|-------------------------------------------|
+    | `config`                   | str, dict, None   | `None`          | Plant config: TOML path or dict (a)       |
+    | `target_speed`             | float, (lo, hi)   | `0.8`           | Target speed, m/s, drawn per episode      |
+    | `speed_weight`             | float             | `1.0`           | Weight of `reward_speed`                  |
+    | `stability_weight`         | float             | `0.5`           | Weight of `reward_stability`              |
+    | `energy_weight`            | float             | `0.05`          | Weight of `reward_energy`                 |
+    | `survive_bonus`            | float             | `1.0`           | `reward_survive` per stride survived      |
+    | `fall_height`              | float             | `0.05`          | A COM below this height (m) is a fall     |
+    | `perturbation_probability` | float             | `0.0`           | Chance of a touchdown perturbation        |
+    | `perturbation_speed`       | float, (lo, hi)   | `(-0.4, 0.4)`   | Speed change, m/s (m means (-m, m))       |
+    | `perturbation_heading`     | float, (lo, hi)   | `(-0.4, 0.4)`   | Heading change, rad (likewise)            |
+    | `perturbation_phase`       | float, (lo, hi)   | `(-0.04, 0.04)` | Clock shift, s (likewise)                 |
+    | `c`                        | None, float, pair | `None`          | Leg damping, N s/m (b)                    |
+    | `k`                        | None, float, pair | `None`          | Leg stiffness, N/m (b)                    |
+    | `mass`                     | None, float, pair | `None`          | Body mass, kg (b)                         |
+    | `supply_voltage`           | None, float, pair | `None`          | Motor supply voltage, V (b)               |
+    | `lo_rule`                  | None, str, dict   | `None`          | Liftoff rule or a weight mix by name (c)  |
+    | `clock_jitter`             | None, float, pair | `None`          | Relative std of a t_c jitter (b)          |
+    | `initial_gait`             | str               | `"jogging"`     | Preset gait of the warm-up after reset    |
+    | `initial_speed`            | float, (lo, hi)   | `(0.6, 1.0)`    | Speed at the starting touchdown, m/s      |
+    | `initial_heading`          | float, (lo, hi)   | `(-0.3, 0.0)`   | Starting heading, rad                     |
+    | `initial_phase`            | float, (lo, hi)   | `(-0.01, 0.01)` | Starting touchdown phase, s               |
+    | `action_bounds`            | dict, None        | `None`          | Range per action field, over the defaults |
+    | `render_mode`              | str, None         | `None`          | `"rgb_array"` or `"rgb_array_list"` (d)   |
+    | `width`, `height`          | int               | `480`, `320`    | Frame size, px                            |
+
+    (a) `robot`, `motor`, `plant`, `gait`, `initial`; None: the paper's values. (b) None keeps the
+    config's value; a number fixes it; `(lo, hi)` draws it uniformly per episode (`clock_jitter`:
+    the standard deviation of t_c's relative jitter per stride, at most 0.2). (c) `vertical_force`,
+    `leg_force`, `literal_eq14`, `rest_length`, e.g. `{"vertical_force": 0.7, "leg_force": 0.3}`.
+    (d) `"rgb_array"` draws the robot now (body, both tripods' legs, ground, COM trail);
+    `"rgb_array_list"` gives the frames of the last stride at `metadata["render_fps"]`.
+
+    `reset(options=...)` overrides, for that episode only, any of `c`, `k`, `mass`, `supply_voltage`,
+    `lo_rule` (a name), `clock_jitter` and `target_speed` (the other domain parameters keep the previous
+    episode's values). `set_domain(**params)` fixes domain parameters for all following episodes
+    (`set_domain()` restores the randomisation), `get_domain()` returns those in force, and
+    `set_task(**kwargs)` changes any task kwarg above (`target_speed` to `initial_phase`) from the next
+    reset on.
+
+    `info` holds the four reward terms and the core's diagnostics, as floats: `x_position`, `x_velocity`
+    (the stride's mean speed), the stride (`stride_duration`, `touchdowns`, `events`, `rhs_evals`,
+    `electrical_energy`, `cost_of_transport`, `liftoff_below_ground`, `strides`, `time`), the touchdown
+    (`td_speed`, `td_heading`, `td_phase`, `td_height`), the perturbation applied (`perturbed`,
+    `perturb_speed`, `perturb_heading`, `perturb_phase`), the domain in force (`c`, `k`, `mass`,
+    `supply_voltage`, `lo_rule` as an index into the rule names of (c), `clock_jitter`) and `reason`.
+
+    The env pickles (and deep-copies) with its full state, the core's included, so a copy continues
+    exactly as the original.
+
+    ## Version History
+    * v0: Initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "rgb_array_list"], "render_fps": 50}
+
+    def __init__(
+        self,
+        config: str | Mapping[str, Any] | None = None,
+        target_speed: float | Sequence[float] = 0.8,
+        speed_weight: float = 1.0,
+        stability_weight: float = 0.5,
+        energy_weight: float = 0.05,
+        survive_bonus: float = 1.0,
+        fall_height: float = 0.05,
+        perturbation_probability: float = 0.0,
+        perturbation_speed: float | Sequence[float] = (-0.4, 0.4),
+        perturbation_heading: float | Sequence[float] = (-0.4, 0.4),
+        perturbation_phase: float | Sequence[float] = (-0.04, 0.04),
+        c: float | Sequence[float] | None = None,
+        k: float | Sequence[float] | None = None,
+        mass: float | Sequence[float] | None = None,
+        supply_voltage: float | Sequence[float] | None = None,
+        lo_rule: str | Mapping[str, float] | None = None,
+        clock_jitter: float | Sequence[float] | None = None,
+        initial_gait: str = "jogging",
+        initial_speed: float | Sequence[float] = (0.6, 1.0),
+        initial_heading: float | Sequence[float] = (-0.3, 0.0),
+        initial_phase: float | Sequence[float] = (-0.01, 0.01),
+        action_bounds: Mapping[str, Sequence[float]] | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 320,
+    ):
+        settings = {k_: v for k_, v in locals().items() if k_ not in ("self", "__class__")}
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {render_mode!r}; allowed: {self.metadata['render_modes']}")
+        self._settings = settings
+        self.render_mode = render_mode
+        self._low, self._high = rspaces.action_bounds(action_bounds)
+        self._sim = build_sim(settings, 1, 1)
+        self._leg_length = leg_length(self._sim)
+        self.action_space = rspaces.action_space()
+        obs_space = rspaces.observation_space(self._low, self._high, self._leg_length)
+        self._obs_low, self._obs_high = obs_space.low, obs_space.high
+        self.observation_space = obs_space
+        self.obs_names: tuple[str, ...] = tuple(BatchSim.obs_names)
+        self._core_seeded = False
+        self._pending_task: dict[str, Any] | None = None
+        self._domain_override: dict[str, Any] | None = None
+        self._gait = np.zeros(6)  # gait in force (from the last observation), for drawing flight legs
+        self._frames: Frames | None = None
+        if render_mode is not None:
+            self._frames = Frames(RobotRenderer(width, height, self._leg_length), self.metadata["render_fps"])
+
+    # -- Gymnasium API ---------------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if self._pending_task is not None:
+            self._settings = {**self._settings, **self._pending_task}
+            self._sim = build_sim(self._settings, 1, 1)
+            self._pending_task = None
+            self._core_seeded = False
+            if self._domain_override is not None:
+                self._sim.set_params(0, self._domain_override)
+        if seed is not None:
+            core_seed: int | None = seed % 2**64
+        elif not self._core_seeded:
+            # The core's stream then follows from np_random's seed, as Gymnasium's seeding requires.
+            core_seed = int(self.np_random.integers(2**63))
+        else:
+            core_seed = None  # continue the core's own stream
+        self._core_seeded = True
+        obs, info = self._sim.reset(seed=core_seed, options=dict(options) if options else None)
+        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+        self._gait = obs[0, 15:21].astype(np.float64)
+        if self._frames is not None:
+            self._sim.capture([0])  # a reset starts a new simulation, which records nothing yet
+            self._frames.start(pose_from_state(self._sim.get_state(), 0, self._gait, self._leg_length))
+        return obs[0], {k_: float(v[0]) for k_, v in info.items()}
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (6,):
+            raise ActionError(f"action must have shape (6,); got shape {a.shape}")
+        gait = rspaces.action_to_physical(a, (self._low, self._high))
+        obs, reward, terminated, truncated, info = self._sim.step(gait[None, :])
+        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+        self._gait = obs[0, 15:21].astype(np.float64)
+        if self._frames is not None:
+            self._frames.add_stride(self._sim.trajectory(0))
+        return (
+            obs[0],
+            float(reward[0]),
+            bool(terminated[0]),
+            bool(truncated[0]),
+            {k_: float(v[0]) for k_, v in info.items()},
+        )
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn(
+                "You are calling render method without specifying any render mode. "
+                'You can specify the render_mode at initialization, e.g. gym.make("RHexSLIP-v0", '
+                'render_mode="rgb_array")'
+            )
+            return None
+        assert self._frames is not None
+        if self.render_mode == "rgb_array_list":
+            return self._frames.stride_frames()
+        return self._frames.frame()
+
+    # -- Actions in physical units ---------------------------------------------------------------------
+
+    @property
+    def action_bounds(self) -> dict[str, tuple[float, float]]:
+        """Physical range of each action field."""
+        return {n: (float(lo), float(hi)) for n, lo, hi in zip(rspaces.ACTION_NAMES, self._low, self._high)}
+
+    def action_to_physical(self, action: Any) -> np.ndarray:
+        """The physical gait ``(t_c, duty, phi_s, phi_o, k_p, k_d)`` of a normalised action (clipped)."""
+        return rspaces.action_to_physical(action, (self._low, self._high))
+
+    def physical_to_action(self, gait: rspaces.GaitLike) -> np.ndarray:
+        """The normalised action of a physical gait: a preset name, a dict with the six fields, or an array."""
+        return rspaces.physical_to_action(gait, (self._low, self._high))
+
+    # -- Task and domain -------------------------------------------------------------------------------
+
+    @property
+    def task(self) -> dict[str, Any]:
+        """The task kwargs in force (those of a pending :meth:`set_task` apply from the next reset)."""
+        return {k_: self._settings[k_] for k_ in TASK_KWARGS}
+
+    def set_task(self, **changes: Any) -> None:
+        """Changes task kwargs (those of the constructor from ``target_speed`` to ``initial_phase``) from
+        the next reset on. The core is rebuilt then, so a reset without a seed draws the core's new seed
+        from ``np_random``; domain parameters fixed by :meth:`set_domain` stay fixed."""
+        check_task_changes(changes)
+        pending = {**(self._pending_task or {}), **changes}
+        build_sim({**self._settings, **pending}, 1, 1)  # raises now on a bad task, not at the next reset
+        self._pending_task = pending
+
+    def get_domain(self) -> dict[str, Any]:
+        """The domain parameters in force this episode: ``c``, ``k``, ``mass``, ``supply_voltage``,
+        ``lo_rule`` (name), ``clock_jitter``."""
+        return dict(self._sim.get_params(0))
+
+    def set_domain(self, **params: Any) -> None:
+        """Fixes domain parameters for the following episodes: those given to their values, the others to
+        the values of the current episode. ``set_domain()`` restores the per-episode randomisation."""
+        if not params:
+            self._domain_override = None
+            self._sim.set_params(0, None)
+            return
+        full = domain_override(self._domain_override or self._sim.get_params(0), params)
+        self._sim.set_params(0, full)
+        self._domain_override = full

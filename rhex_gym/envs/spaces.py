@@ -1,0 +1,215 @@
+"""Action and observation spaces of RHexSLIP-v0, and the normalised <-> physical action maps.
+
+An action is a point of ``Box(-1, 1, (6,), float32)``, mapped affinely onto physical clock and PD
+parameters ``(t_c, duty, phi_s, phi_o, k_p, k_d)`` within per-field bounds (``action_bounds``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any, Union
+
+import numpy as np
+from gymnasium import spaces
+
+from rhex_gym._rhex import ActionError, BatchSim, limits, presets
+
+#: The six action fields, in action order (the core's gait order).
+ACTION_NAMES: tuple[str, ...] = ("t_c", "duty", "phi_s", "phi_o", "k_p", "k_d")
+
+#: Units of the action fields, for docs and error messages.
+ACTION_UNITS: dict[str, str] = {
+    "t_c": "s",
+    "duty": "1",
+    "phi_s": "rad",
+    "phi_o": "rad",
+    "k_p": "V/rad",
+    "k_d": "V s/rad",
+}
+
+#: Default physical range of each action field: Table 3's gaits with margin on both sides.
+DEFAULT_ACTION_BOUNDS: dict[str, tuple[float, float]] = {
+    "t_c": (0.2, 1.0),
+    "duty": (0.2, 0.8),
+    "phi_s": (0.3, 1.2),
+    "phi_o": (-0.4, 0.4),
+    "k_p": (5.0, 60.0),
+    "k_d": (0.1, 2.5),
+}
+
+# What the core accepts, read from it (src/params.rs GAIT_BOUNDS, src/task.rs): the observation
+# bounds must hold for whatever task or reset options the env is later given.
+_LIMITS = limits()
+_CORE_GAIT_LIMITS: dict[str, tuple[float, float]] = {k: (lo, hi) for k, (lo, hi) in _LIMITS["gait"].items()}
+_CORE_CLOCK_JITTER_MAX = _LIMITS["domain"]["clock_jitter"][1]  # the core clamps the N(0, 1) draw to +-3
+_CORE_PERTURB_HEADING_MAX = _LIMITS["task"]["perturbation.heading"][1]  # rad
+_CORE_PERTURB_PHASE_MAX = _LIMITS["task"]["perturbation.phase"][1]  # s
+_CORE_TARGET_SPEED_MAX = _LIMITS["task"]["target_speed"][1]  # m/s
+_STRIDE_TIMEOUT_PERIODS = _LIMITS["max_stride_periods"]  # a stride is cut after this many clock periods
+_ROUNDING = 1e-6  # relative slack where a bound is a product computed differently in the core
+
+# Bounds of the kinematic entries, which no construction bounds. They sit far outside RHex's physics
+# (its fastest gait runs 1.5 m/s; the core starts no state faster than 10 + 5 m/s; the default motor
+# cannot swing a stance leg faster than V_s/K_s = 40 rad/s, 6.8 m/s at the foot), and the envs clip to
+# them, so only a diverging state can reach one.
+SPEED_LIMIT = 20.0  # m/s, any COM velocity component or mean speed
+HEIGHT_LIMIT = 25.0  # m, above the ballistic apex at SPEED_LIMIT (20.4 m)
+FOOT_LIMIT = 3.0  # leg lengths, foot minus COM (a stance leg lifts off near its rest length)
+
+GaitLike = Union[str, Mapping[str, float], Sequence[float], np.ndarray]
+
+
+def action_bounds(bounds: Mapping[str, Sequence[float]] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Physical ``(low, high)`` float64 arrays of the six action fields.
+
+    ``bounds`` overrides some fields of :data:`DEFAULT_ACTION_BOUNDS` (``{"t_c": (0.3, 0.9)}``); each range
+    must have ``lo < hi`` and lie inside what the core accepts.
+    """
+    merged = dict(DEFAULT_ACTION_BOUNDS)
+    for name, rng in (bounds or {}).items():
+        if name not in merged:
+            raise ValueError(f"action_bounds: unknown field {name!r}; allowed: {', '.join(ACTION_NAMES)}")
+        lo, hi = (float(v) for v in rng)
+        merged[name] = (lo, hi)
+    low = np.empty(6)
+    high = np.empty(6)
+    for i, name in enumerate(ACTION_NAMES):
+        lo, hi = merged[name]
+        c_lo, c_hi = _CORE_GAIT_LIMITS[name]
+        if not (math.isfinite(lo) and math.isfinite(hi) and c_lo <= lo < hi <= c_hi):
+            raise ValueError(f"action_bounds.{name} = ({lo}, {hi}) must have lo < hi inside [{c_lo}, {c_hi}]")
+        low[i], high[i] = lo, hi
+    return low, high
+
+
+def _bounds_arrays(bounds: Mapping[str, Sequence[float]] | tuple[np.ndarray, np.ndarray] | None):
+    if isinstance(bounds, tuple) and len(bounds) == 2 and isinstance(bounds[0], np.ndarray):
+        return bounds
+    return action_bounds(bounds)  # type: ignore[arg-type]
+
+
+def action_to_physical(
+    action: Any, bounds: Mapping[str, Sequence[float]] | tuple[np.ndarray, np.ndarray] | None = None
+) -> np.ndarray:
+    """Maps normalised actions (shape ``(6,)`` or ``(N, 6)``) to physical gaits (float64, same shape).
+
+    Values outside ``[-1, 1]`` are clipped to it (a policy's Gaussian samples routinely overshoot);
+    NaN or inf raises :class:`rhex_gym.ActionError`.
+    """
+    low, high = _bounds_arrays(bounds)
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape[-1:] != (6,) or a.ndim not in (1, 2):
+        raise ActionError(f"action must have shape (6,) or (N, 6); got shape {a.shape}")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        idx = tuple(int(v) for v in np.argwhere(bad)[0])
+        field = ACTION_NAMES[idx[-1]]
+        where = f"action[{idx[0]}].{field}" if a.ndim == 2 else f"action.{field}"
+        raise ActionError(f"{where} = {a[idx]} must be finite")
+    a = np.clip(a, -1.0, 1.0)
+    # The final clip removes the rounding of the affine map, so a = +-1 lands exactly on a bound.
+    return np.clip(low + (a + 1.0) * 0.5 * (high - low), low, high)
+
+
+def _preset_gait(name: str) -> np.ndarray:
+    for p in presets():
+        if p["name"] == name:
+            return np.array([p[k] for k in ACTION_NAMES], dtype=np.float64)
+    names = ", ".join(p["name"] for p in presets())
+    raise ActionError(f"unknown preset gait {name!r}; presets: {names}")
+
+
+def physical_gait(gait: GaitLike) -> np.ndarray:
+    """A gait as a float64 array ``(6,)`` (or ``(N, 6)``): from a preset name, a mapping with the six
+    fields (extra keys such as a preset's ``name`` are ignored) or an array-like."""
+    if isinstance(gait, str):
+        return _preset_gait(gait)
+    if isinstance(gait, Mapping):
+        missing = [k for k in ACTION_NAMES if k not in gait]
+        if missing:
+            raise ActionError(f"gait is missing {', '.join(missing)}; a gait has {', '.join(ACTION_NAMES)}")
+        return np.array([float(gait[k]) for k in ACTION_NAMES], dtype=np.float64)
+    g = np.asarray(gait, dtype=np.float64)
+    if g.shape[-1:] != (6,) or g.ndim not in (1, 2):
+        raise ActionError(f"gait must have shape (6,) or (N, 6); got shape {g.shape}")
+    return g
+
+
+def physical_to_action(
+    gait: GaitLike, bounds: Mapping[str, Sequence[float]] | tuple[np.ndarray, np.ndarray] | None = None
+) -> np.ndarray:
+    """The normalised action (float32) of a physical gait: a preset name (``"jogging"``), a mapping with
+    the six fields, or an array ``(6,)`` / ``(N, 6)``. A gait outside the bounds raises
+    :class:`rhex_gym.ActionError` (it has no action; clipping it would silently change the gait)."""
+    low, high = _bounds_arrays(bounds)
+    g = physical_gait(gait)
+    bad = ~(np.isfinite(g) & (g >= low) & (g <= high))
+    if bad.any():
+        idx = tuple(int(v) for v in np.argwhere(bad)[0])
+        f = idx[-1]
+        raise ActionError(f"gait.{ACTION_NAMES[f]} = {g[idx]} is outside the action bounds [{low[f]}, {high[f]}]")
+    a = 2.0 * (g - low) / (high - low) - 1.0
+    return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
+def action_space() -> spaces.Box:
+    """``Box(-1, 1, (6,), float32)``."""
+    return spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
+
+
+def observation_bounds(low: np.ndarray, high: np.ndarray, leg_length: float) -> dict[str, tuple[float, float]]:
+    """Bounds of each observation entry, by name, for action bounds ``(low, high)`` and rest leg length.
+
+    Flags, angles, phases, the touchdown height, the stride duration, the gait in force and the target
+    speed are bounded by construction, for any task and reset options the core accepts (so the space
+    never changes after construction). Speeds, heights and foot offsets get the generous physical limits
+    above, to which the envs clip.
+    """
+    table = np.array([[p[k] for k in ACTION_NAMES] for p in presets()])
+    # The gait in force is the last action or, after reset, a preset (the warm-up gait).
+    g_lo = np.minimum(low, table.min(axis=0))
+    g_hi = np.maximum(high, table.max(axis=0))
+    # Clock jitter scales t_c by (1 + j xi), |xi| <= 3, and is clamped to the core's t_c range.
+    j = 3.0 * _CORE_CLOCK_JITTER_MAX
+    tc_lo, tc_hi = _CORE_GAIT_LIMITS["t_c"]
+    g_lo[0] = max(tc_lo, g_lo[0] * (1.0 - j) * (1.0 - _ROUNDING))
+    g_hi[0] = min(tc_hi, g_hi[0] * (1.0 + j) * (1.0 + _ROUNDING))
+    t_max = float(g_hi[0])
+    v, foot = SPEED_LIMIT, FOOT_LIMIT * leg_length
+    heading = math.pi + _CORE_PERTURB_HEADING_MAX
+    phase = t_max + _CORE_PERTURB_PHASE_MAX
+    b: dict[str, tuple[float, float]] = {
+        "td_speed": (0.0, v),
+        "td_heading": (-heading, heading),
+        "td_phase": (-phase, phase),
+        "td_height": (0.0, leg_length),
+        "td_other_foot": (-foot, foot),
+        "td_double_stance": (0.0, 1.0),
+        "vy": (-v, v),
+        "vz": (-v, v),
+        # A fall is detected within a control tick of crossing fall_height, so z stays above -zeta_0.
+        "z": (-leg_length, HEIGHT_LIMIT),
+        "stance_1": (0.0, 1.0),
+        "stance_2": (0.0, 1.0),
+        "foot_1": (-foot, foot),
+        "foot_2": (-foot, foot),
+        "stride_mean_speed": (-v, v),
+        "stride_duration": (0.0, _STRIDE_TIMEOUT_PERIODS * t_max),
+        "target_speed": (0.0, _CORE_TARGET_SPEED_MAX),
+    }
+    for i, name in enumerate(ACTION_NAMES):
+        b[name] = (float(g_lo[i]), float(g_hi[i]))
+    return b
+
+
+def observation_space(low: np.ndarray, high: np.ndarray, leg_length: float) -> spaces.Box:
+    """The float32 observation Box in the core's order (``BatchSim.obs_names``)."""
+    b = observation_bounds(low, high, leg_length)
+    names = BatchSim.obs_names
+    missing = [n for n in names if n not in b]
+    if missing:  # the core's layout changed: its new entries need documented bounds here
+        raise RuntimeError(f"observation entries without bounds: {missing}")
+    lo = np.array([b[n][0] for n in names], dtype=np.float32)
+    hi = np.array([b[n][1] for n in names], dtype=np.float32)
+    return spaces.Box(lo, hi, dtype=np.float32)

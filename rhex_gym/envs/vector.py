@@ -1,0 +1,317 @@
+"""The native vector env of RHexSLIP-v0: N robots in one Rust BatchSim, stepped together without the GIL."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from rhex_gym._rhex import ActionError, BatchSim
+from rhex_gym.envs import spaces as rspaces
+from rhex_gym.envs.render import Frames, RobotRenderer, pose_from_state
+from rhex_gym.envs.rhex_slip import (
+    CORE_MAX_STRIDES,
+    TASK_KWARGS,
+    RHexSLIPEnv,
+    build_sim,
+    check_task_changes,
+    domain_override,
+    env_settings,
+    leg_length,
+)
+
+_TIME_LIMIT = 5.0  # info["reason"] of the core's stride limit
+
+
+def _episode_limit(value: int | None) -> int | None:
+    if value is None:
+        return None
+    if not (1 <= int(value) <= CORE_MAX_STRIDES):
+        raise ValueError(f"max_episode_steps = {value} must be None or in [1, {CORE_MAX_STRIDES}]")
+    return int(value)
+
+
+class RHexSLIPVectorEnv(VectorEnv):
+    """``num_envs`` independent RHexSLIP-v0 robots over one :class:`rhex_gym.BatchSim`.
+
+    ``gymnasium.make_vec("RHexSLIP-v0", num_envs=N, **kwargs)`` builds it. Every kwarg of
+    :class:`RHexSLIPEnv` is accepted with the same meaning and default, plus:
+
+    - ``max_episode_steps`` (default 200; None for no limit): strides before an episode is truncated,
+      exactly as Gymnasium's TimeLimit does for the single env (``truncated`` is set at that stride even
+      if the episode also terminated there, and ``info["reason"]`` stays 0 for a time limit).
+    - ``autoreset_mode``: ``AutoresetMode.NEXT_STEP`` (default: an env that ended is reset by the next
+      ``step``, whose action for it is ignored and which returns its reset observation with reward 0),
+      ``SAME_STEP`` (reset within the step that ended it; the last observation and info are in
+      ``info["final_obs"]`` and ``info["final_info"]``) or ``DISABLED`` (reset with
+      ``reset(options={"reset_mask": mask})``).
+    - ``num_threads`` (default: all cores): threads of the BatchSim's pool. Results never depend on it.
+
+    Env ``i`` of ``reset(seed=s)`` equals ``RHexSLIPEnv`` reset with ``seed=s + i``, step for step; a list
+    seeds each env (None: not reseeded). ``info`` is a dict of ``(num_envs,)`` arrays with Gymnasium's
+    ``_key`` masks. ``reset(options=...)`` takes the single env's options and ``reset_mask``.
+    """
+
+    metadata = {
+        "render_modes": ["rgb_array", "rgb_array_list"],
+        "render_fps": RHexSLIPEnv.metadata["render_fps"],
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = 200,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        num_threads: int | None = None,
+        **kwargs: Any,
+    ):
+        self._settings = env_settings(**kwargs)
+        mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
+        self.num_envs = int(num_envs)
+        self._max_episode_steps = _episode_limit(max_episode_steps)
+        self._limit = self._max_episode_steps  # the limit of the BatchSim in use
+        self.autoreset_mode = mode
+        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
+        self.render_mode = self._settings["render_mode"]
+        if self.render_mode is not None and self.render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {self.render_mode!r}; allowed: {self.metadata['render_modes']}")
+        self._num_threads = num_threads
+        self._low, self._high = rspaces.action_bounds(self._settings["action_bounds"])
+        self._sim = self._build(self._settings)
+        self._leg_length = leg_length(self._sim)
+        self.single_action_space = rspaces.action_space()
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        obs_space = rspaces.observation_space(self._low, self._high, self._leg_length)
+        self._obs_low, self._obs_high = obs_space.low, obs_space.high
+        self.single_observation_space = obs_space
+        self.observation_space = batch_space(obs_space, self.num_envs)
+        self.obs_names: tuple[str, ...] = tuple(BatchSim.obs_names)
+        n = self.num_envs
+        self._autoreset = np.zeros(n, dtype=np.bool_)
+        self._core_seeded = np.zeros(n, dtype=np.bool_)
+        self._pending_task: dict[str, Any] | None = None
+        self._domain_override: list[dict[str, Any] | None] = [None] * n
+        self._frames: list[Frames] | None = None
+        if self.render_mode is not None:
+            renderer = RobotRenderer(self._settings["width"], self._settings["height"], self._leg_length)
+            self._frames = [Frames(renderer, self.metadata["render_fps"]) for _ in range(n)]
+
+    def _build(self, settings: dict[str, Any]) -> BatchSim:
+        # The core cuts episodes at the time limit itself: an env that ended must not move in the step
+        # that autoresets it (the core has no step mask), and a finished core env does not move.
+        limit = CORE_MAX_STRIDES if self._max_episode_steps is None else self._max_episode_steps
+        return build_sim(settings, self.num_envs, self._num_threads, limit)
+
+    @property
+    def max_episode_steps(self) -> int | None:
+        """Strides before an episode is truncated (None: no limit). Setting it takes effect from the next
+        ``reset()`` of the whole batch, like :meth:`set_task`."""
+        return self._max_episode_steps
+
+    @max_episode_steps.setter
+    def max_episode_steps(self, value: int | None) -> None:
+        self._max_episode_steps = _episode_limit(value)
+        self._pending_task = self._pending_task or {}
+
+    # -- Gymnasium API ---------------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is not None:
+            if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
+                raise TypeError(f"options['reset_mask'] must be a bool numpy array of shape ({self.num_envs},)")
+            if not mask.any():
+                raise ValueError("options['reset_mask'] must select at least one env")
+        if seed is None or isinstance(seed, int):
+            super().reset(seed=seed)
+            seeds: list[int | None] = [None if seed is None else seed + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed: a list of {len(seeds)} seeds for num_envs = {self.num_envs}")
+        if mask is None:
+            self._apply_pending_task()
+        obs, info = self._reset_envs(seeds, mask, options)
+        return obs, self._vector_info(info, mask)
+
+    def step(self, actions):
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (self.num_envs, 6):
+            raise ActionError(f"actions must have shape ({self.num_envs}, 6); got shape {a.shape}")
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            ended = self._autoreset.copy()
+            a = np.where(ended[:, None], 0.0, a)  # those envs reset instead: their actions are ignored
+        else:
+            ended = np.zeros(self.num_envs, dtype=np.bool_)
+        gaits = rspaces.action_to_physical(a, (self._low, self._high))
+        obs, reward, terminated, truncated, info = self._sim.step(gaits)
+        self._clip(obs)
+        if self._limit is not None:
+            # The core's stride limit stands in for TimeLimit: report it as the single env does.
+            at_limit = info["strides"] >= self._limit
+            truncated |= at_limit
+            info["reason"][at_limit & (info["reason"] == _TIME_LIMIT)] = 0.0
+        self._collect_strides()
+        done = terminated | truncated
+        extra: dict[str, Any] = {}
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP and ended.any():
+            r_obs, r_info = self._reset_envs([None] * self.num_envs, ended, {})
+            obs[ended] = r_obs[ended]
+            for key, v in info.items():
+                v[ended] = r_info[key][ended]
+            reward[ended] = 0.0
+            terminated[ended] = False
+            truncated[ended] = False
+            done = terminated | truncated
+        elif self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(done):
+                final_obs[i] = obs[i].copy()
+            final_info: dict[str, Any] = {}
+            for key, v in info.items():
+                final_info[key] = np.where(done, v, 0.0)
+                final_info[f"_{key}"] = done.copy()
+            extra = {
+                "final_obs": final_obs,
+                "_final_obs": done.copy(),
+                "final_info": final_info,
+                "_final_info": done.copy(),
+            }
+            r_obs, r_info = self._reset_envs([None] * self.num_envs, done, {})
+            obs[done] = r_obs[done]
+            for key, v in info.items():
+                v[done] = r_info[key][done]
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            self._autoreset = done
+        out = self._vector_info(info, None)
+        out.update(extra)
+        return obs, reward, terminated, truncated, out
+
+    def render(self) -> tuple[Any, ...] | None:
+        if self.render_mode is None:
+            gym.logger.warn(
+                "You are calling render method without specifying any render mode. "
+                'You can specify the render_mode at initialization, e.g. gym.make_vec("RHexSLIP-v0", '
+                'render_mode="rgb_array")'
+            )
+            return None
+        assert self._frames is not None
+        if self.render_mode == "rgb_array_list":
+            return tuple(f.stride_frames() for f in self._frames)
+        return tuple(f.frame() for f in self._frames)
+
+    # -- internals -------------------------------------------------------------------------------------
+
+    def _apply_pending_task(self) -> None:
+        if self._pending_task is None:
+            return
+        self._settings = {**self._settings, **self._pending_task}
+        self._pending_task = None
+        self._sim = self._build(self._settings)
+        self._limit = self._max_episode_steps
+        self._core_seeded[:] = False
+        for i, params in enumerate(self._domain_override):
+            if params is not None:
+                self._sim.set_params(i, params)
+
+    def _reset_envs(self, seeds: list[int | None], mask: np.ndarray | None, options: dict[str, Any]):
+        """Resets the envs of ``mask`` (all if None) with per-env seeds; returns the core's (obs, info)."""
+        selected = np.ones(self.num_envs, dtype=np.bool_) if mask is None else mask
+        core: list[int | None] = [None] * self.num_envs
+        for i in np.flatnonzero(selected):
+            s = seeds[i]
+            if s is not None:
+                core[i] = int(s) % 2**64
+            elif not self._core_seeded[i]:
+                core[i] = int(self.np_random.integers(2**63))  # first reset: follow np_random's seed
+        self._core_seeded[selected] = True
+        obs, info = self._sim.reset(
+            seed=core,
+            mask=None if mask is None else mask.tolist(),
+            options=options or None,
+        )
+        self._clip(obs)
+        self._autoreset[selected] = False
+        if self._frames is not None:
+            idx = [int(j) for j in np.flatnonzero(selected)]
+            self._sim.capture(idx)  # a reset starts a new simulation, which records nothing yet
+            state = self._sim.get_state()
+            for j in idx:
+                gait = obs[j, 15:21].astype(np.float64)
+                self._frames[j].start(pose_from_state(state, j, gait, self._leg_length))
+        return obs, info
+
+    def _clip(self, obs: np.ndarray) -> None:
+        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+
+    def _collect_strides(self) -> None:
+        if self._frames is not None:
+            for i, frames in enumerate(self._frames):
+                frames.add_stride(self._sim.trajectory(i))
+
+    def _vector_info(self, info: dict[str, np.ndarray], mask: np.ndarray | None) -> dict[str, Any]:
+        """The core's info as Gymnasium's vector info: arrays with ``_key`` masks; envs outside ``mask``
+        hold zeros, as SyncVectorEnv leaves them."""
+        m = np.ones(self.num_envs, dtype=np.bool_) if mask is None else mask.copy()
+        out: dict[str, Any] = {}
+        for key, v in info.items():
+            out[key] = v if mask is None else np.where(m, v, 0.0)
+            out[f"_{key}"] = m.copy()
+        return out
+
+    # -- Actions in physical units, task and domain ----------------------------------------------------
+
+    @property
+    def action_bounds(self) -> dict[str, tuple[float, float]]:
+        """Physical range of each action field."""
+        return {n: (float(lo), float(hi)) for n, lo, hi in zip(rspaces.ACTION_NAMES, self._low, self._high)}
+
+    def action_to_physical(self, actions: Any) -> np.ndarray:
+        """Physical gaits of normalised actions, ``(6,)`` or ``(N, 6)`` (clipped to [-1, 1])."""
+        return rspaces.action_to_physical(actions, (self._low, self._high))
+
+    def physical_to_action(self, gait: rspaces.GaitLike) -> np.ndarray:
+        """Normalised action(s) of a physical gait: a preset name, a dict, or an array ``(6,)``/``(N, 6)``."""
+        return rspaces.physical_to_action(gait, (self._low, self._high))
+
+    @property
+    def task(self) -> dict[str, Any]:
+        """The task kwargs in force (see :meth:`set_task`)."""
+        return {k: self._settings[k] for k in TASK_KWARGS}
+
+    def set_task(self, **changes: Any) -> None:
+        """Changes task kwargs of every env from the next ``reset()`` of the whole batch on (one BatchSim
+        shares one task; autoresets keep the old task until then)."""
+        check_task_changes(changes)
+        pending = {**(self._pending_task or {}), **changes}
+        self._build({**self._settings, **pending})  # raises now on a bad task
+        self._pending_task = pending
+
+    def _indices(self, indices: Any) -> list[int]:
+        if indices is None:
+            return list(range(self.num_envs))
+        if isinstance(indices, (int, np.integer)):
+            return [int(indices)]
+        return [int(i) for i in indices]
+
+    def get_domain(self, indices: Any = None) -> list[dict[str, Any]]:
+        """The domain parameters in force in each env of ``indices`` (all if None)."""
+        return [dict(self._sim.get_params(i)) for i in self._indices(indices)]
+
+    def set_domain(self, indices: Any = None, **params: Any) -> None:
+        """Fixes domain parameters of the envs of ``indices`` (all if None) for their following episodes:
+        those given to their values, the others to those of each env's current episode.
+        ``set_domain()`` restores the per-episode randomisation."""
+        for i in self._indices(indices):
+            if not params:
+                self._domain_override[i] = None
+                self._sim.set_params(i, None)
+                continue
+            full = domain_override(self._domain_override[i] or self._sim.get_params(i), params)
+            self._sim.set_params(i, full)
+            self._domain_override[i] = full

@@ -1,0 +1,116 @@
+//! Robustness of the stepping core: arbitrary parameters and states never panic, hang or return a
+//! non-finite state without saying so; Zeno-like event cascades end within a bounded count.
+//!
+//! The random sweep is a fuzz harness on stable Rust: `RHEX_FUZZ_CASES` sets the number of cases
+//! (default 2000 in CI; `make fuzz` runs 10^5).
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use _rhex::params::{Config, Gait, Integrator, LiftoffRule, PdMode, TorqueModel, TouchdownRule};
+use _rhex::sim::{Stop, StopAt, Termination, Tripod2};
+use _rhex::stride::{run_strides, RunEnd};
+use _rhex::Sim;
+
+/// A value that is usually plausible, sometimes extreme, sometimes not a number at all.
+fn wild(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
+    match rng.random_range(0..20) {
+        0 => f64::NAN,
+        1 => f64::INFINITY,
+        2 => -f64::INFINITY,
+        3 => 0.0,
+        4 => -rng.random_range(0.0..1e3),
+        5 => rng.random_range(0.0..1e12),
+        6 => f64::MIN_POSITIVE,
+        _ => rng.random_range(lo..hi),
+    }
+}
+
+fn random_config(rng: &mut ChaCha8Rng) -> Config {
+    let mut c = Config::for_preset(["slow_walking", "jogging", "running"][rng.random_range(0..3)]).unwrap();
+    c.robot.k = wild(rng, 200.0, 20000.0);
+    c.robot.c = wild(rng, 0.0, 200.0);
+    c.robot.mass = wild(rng, 0.5, 30.0);
+    c.motor.supply_voltage = wild(rng, 1.0, 60.0);
+    c.plant.lo_rule = LiftoffRule::ALL[rng.random_range(0..4)];
+    c.plant.torque = if rng.random_bool(0.1) { TorqueModel::Off } else { TorqueModel::Motor };
+    c.plant.touchdown = if rng.random_bool(0.1) { TouchdownRule::FixedAngle } else { TouchdownRule::Clock };
+    c.plant.pd_mode = if rng.random_bool(0.2) { PdMode::ZeroOrderHold } else { PdMode::Continuous };
+    c.plant.integrator = [Integrator::Rk2, Integrator::Rk4, Integrator::Rk5][rng.random_range(0..3)];
+    c.plant.control_rate = wild(rng, 200.0, 5000.0);
+    c
+}
+
+fn random_gait(rng: &mut ChaCha8Rng) -> Gait {
+    Gait {
+        t_c: wild(rng, 0.05, 2.0),
+        duty: wild(rng, 0.01, 0.99),
+        phi_s: wild(rng, 0.01, 3.1),
+        phi_o: wild(rng, -1.5, 1.5),
+        k_p: wild(rng, 0.0, 300.0),
+        k_d: wild(rng, 0.0, 20.0),
+    }
+}
+
+#[test]
+fn arbitrary_parameters_and_states_never_panic_or_hide_a_nan() {
+    let cases: usize = std::env::var("RHEX_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(2000);
+    let mut rng = ChaCha8Rng::seed_from_u64(20261213);
+    let (mut ran, mut rejected, mut terminated) = (0, 0, 0);
+    for case in 0..cases {
+        let cfg = random_config(&mut rng);
+        let gait = random_gait(&mut rng);
+        let (v, d, tau) = (wild(&mut rng, 0.0, 3.0), wild(&mut rng, -1.4, 1.4), wild(&mut rng, -0.05, 0.05));
+        if cfg.validate().is_err() {
+            rejected += 1;
+            assert!(Sim::new(&cfg).is_err(), "case {case}: an invalid config must not build a robot");
+            continue;
+        }
+        let t2 = if rng.random_bool(0.3) { Tripod2::Stance(wild(&mut rng, -0.2, 0.2)) } else { Tripod2::Auto };
+        let mut sim = match Sim::at_touchdown(&cfg, gait, v, d, tau, t2) {
+            Ok(s) => s,
+            Err(_) => {
+                rejected += 1;
+                continue;
+            }
+        };
+        if sim.command(random_gait(&mut rng)).is_err() {
+            rejected += 1;
+        }
+        ran += 1;
+        let t_end = sim.t + 2.0;
+        match sim.advance(t_end, StopAt::default()) {
+            Stop::Terminated(_) => terminated += 1,
+            Stop::Time => assert!(sim.x.iter().all(|x| x.is_finite()), "case {case}: non-finite state not reported"),
+            other => panic!("case {case}: unexpected stop {other:?}"),
+        }
+        assert!(sim.events_in_stride <= sim.plant.max_events_per_stride + 2, "case {case}: unbounded events");
+    }
+    eprintln!("fuzz: {cases} cases, {ran} ran ({terminated} terminated), {rejected} rejected with an error");
+    assert!(ran > cases / 10 && rejected > cases / 10, "the generator must exercise both paths");
+}
+
+#[test]
+fn a_zeno_bounce_ends_in_a_bounded_number_of_events() {
+    // A damped leg hopping in place: each bounce loses a fixed fraction of its energy, so the bounces
+    // accumulate in finite time (Zeno). The storm guard or the arming rule must end it.
+    let mut c = Config::for_preset("jogging").unwrap();
+    c.plant.torque = TorqueModel::Off;
+    c.plant.touchdown = TouchdownRule::FixedAngle;
+    c.plant.touchdown_angle = 0.0;
+    c.plant.lo_rule = LiftoffRule::LegForce;
+    c.robot.c = 60.0;
+    c.initial.speed = Some(0.8);
+    c.initial.heading = -1.5;
+    let mut sim = Sim::new(&c).unwrap();
+    let (strides, end) = run_strides(&mut sim, 1000);
+    assert!(strides.len() < 1000, "a Zeno cascade cannot go on for 1000 strides: {end:?}");
+    match end {
+        RunEnd::Terminated(Termination::EventStorm) => {
+            assert!(sim.events_in_stride <= c.plant.max_events_per_stride + 2)
+        }
+        RunEnd::Terminated(_) | RunEnd::NoTouchdown => {}
+        RunEnd::Completed => unreachable!(),
+    }
+    assert!(sim.counters.events < 100_000);
+}
