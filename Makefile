@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test test-rust test-python lint bench sb3 clean figures
+.PHONY: setup demo test test-rust test-python lint bench sb3 clean figures fuzz
 
 $(BIN)/activate:
 	python3 -m venv $(VENV)
@@ -54,3 +54,8 @@ figures: setup
 	$(BIN)/rhex-gym attractor --gait jogging --lo-rule leg_force --plot docs/figures > docs/figures/attractor.txt
 	rm -f docs/figures/atlas_jogging.json
 	$(BIN)/rhex-gym atlas --out docs/figures/atlas_jogging.json --plot docs/figures
+
+# Nightly-sized robustness run: 10^5 random core cases and 10^5 hypothesis cases through the API.
+fuzz: setup
+	RHEX_FUZZ_CASES=100000 cargo test --release --test robustness -- --nocapture
+	HYPOTHESIS_PROFILE=nightly $(BIN)/pytest -q tests/test_properties.py

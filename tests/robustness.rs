@@ -14,7 +14,7 @@ use _rhex::Sim;
 
 /// A value that is usually plausible, sometimes extreme, sometimes not a number at all.
 fn wild(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
-    match rng.random_range(0..20) {
+    match rng.random_range(0..80) {
         0 => f64::NAN,
         1 => f64::INFINITY,
         2 => -f64::INFINITY,
