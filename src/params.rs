@@ -406,6 +406,13 @@ impl Config {
         check_range("plant.touchdown_angle", p.touchdown_angle, -PI / 2.0, PI / 2.0, true, true)?;
         check_range("plant.control_rate", p.control_rate, 1.0, 1e6, false, false)?;
         check_range("plant.substeps", p.substeps as f64, 1.0, 1000.0, false, false)?;
+        // At most a million integrator steps per simulated second, so no config can make a stride crawl.
+        let rate = p.control_rate * p.substeps as f64;
+        if rate > 1e6 {
+            return Err(SimError::Config(format!(
+                "plant.control_rate * plant.substeps = {rate} is outside the allowed range [1, 1000000]"
+            )));
+        }
         check_range("plant.max_events_per_stride", p.max_events_per_stride as f64, 4.0, 1e6, false, false)?;
         check_range("plant.min_height", p.min_height, 0.0, r.leg_length, false, true)?;
         check_range("plant.min_leg_fraction", p.min_leg_fraction, 0.0, 1.0, false, true)?;
