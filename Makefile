@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test test-rust test-python lint bench sb3 clean figures fuzz
+.PHONY: setup demo test test-sb3 test-rust test-python lint bench sb3 clean figures fuzz
 
 $(BIN)/activate:
 	python3 -m venv $(VENV)
@@ -15,8 +15,13 @@ setup: $(BIN)/activate
 	$(PY) -m pip install -q maturin
 	$(PY) -m pip install -q ".[test]"
 
+# The `sb3` extra of pyproject.toml, installed by name so the wheel is not built a second time.
 sb3: setup
-	$(PY) -m pip install -q ".[sb3,test]"
+	$(PY) -m pip install -q "stable-baselines3>=2.3" "tensorboard>=2.10"
+
+# Every test again with stable-baselines3 (and torch) installed: the SB3 VecEnv, PPO smoke, training.
+test-sb3: sb3
+	$(BIN)/pytest -q tests
 
 demo: setup
 	$(BIN)/rhex-gym gaits
