@@ -57,6 +57,8 @@ figures: setup
 	$(BIN)/rhex-gym analyze --gait all --json > docs/figures/analyze.json
 	$(BIN)/rhex-gym analyze --config configs/slip.toml > docs/figures/analyze_slip.txt
 	$(BIN)/rhex-gym attractor --gait jogging --lo-rule leg_force --plot docs/figures > docs/figures/attractor.txt
+	$(BIN)/rhex-gym attractor --config configs/nonperiodic_leg_force.toml --lo-rule leg_force --plot docs/figures >> docs/figures/attractor.txt
+	$(BIN)/rhex-gym attractor --config configs/nonperiodic_leg_force.toml --lo-rule vertical_force --strides 100 >> docs/figures/attractor.txt
 	rm -f docs/figures/atlas_jogging.json
 	$(BIN)/rhex-gym atlas --out docs/figures/atlas_jogging.json --plot docs/figures
 

@@ -109,3 +109,19 @@ fn recovery_counts_strides_back_within_one_percent() {
     let n = big.strides.expect("jogging recovers from the paper's combined perturbation");
     assert!(n > 1 && big.errors[n - 2] > 0.01 && big.errors[n - 1..].iter().all(|e| *e <= 0.01));
 }
+
+#[test]
+fn attractors_are_classified() {
+    use _rhex::analysis::attractor::attractor;
+    let jog = attractor(&MapSetup::new(&Config::for_preset("jogging").unwrap()), 600);
+    assert_eq!((jog.kind.as_str(), jog.period_strides), ("periodic", Some(1)));
+    assert_eq!(jog.td_speed.len(), 600);
+    let mut c = Config::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/nonperiodic_leg_force.toml")).unwrap();
+    c.plant.lo_rule = _rhex::params::LiftoffRule::LegForce;
+    let q = attractor(&MapSetup::new(&c), 3000);
+    assert_eq!(q.end, "completed");
+    assert!(q.period_strides.is_none() && q.distinct_states == 400, "{} distinct", q.distinct_states);
+    let l = q.lyapunov.unwrap();
+    assert!(l.abs() < 5e-3, "a quasi-periodic attractor has a zero exponent: {l}");
+    assert_eq!(q.kind, "quasi_periodic");
+}

@@ -13,7 +13,7 @@ HELP = "long-run attractor of a gait and liftoff rule: periodic, quasi-periodic 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("attractor", help=HELP, description=HELP)
-    p.add_argument("--gait", default="jogging", help="preset name (default jogging)")
+    p.add_argument("--gait", help="preset name (default: the config's gait, or jogging without --config)")
     p.add_argument("--lo-rule", default="leg_force", help="liftoff rule (default leg_force, as Fig. 12)")
     p.add_argument("--strides", type=int, default=6000, help="strides to simulate (default 6000, as Fig. 12)")
     p.add_argument("--config", help="plant config TOML")
@@ -26,14 +26,17 @@ SUMMARY_KEYS = ("strides", "end", "kind", "period_strides", "distinct_states", "
 
 
 def main(args) -> int:
+    if args.gait is None and args.config is None:
+        args.gait = "jogging"
     r = analysis.attractor(args.gait, args.lo_rule, args.strides, args.config)
-    summary = {"gait": args.gait, "lo_rule": args.lo_rule, **{k: r[k] for k in SUMMARY_KEYS}}
+    name = args.gait or pathlib.Path(args.config).stem
+    summary = {"gait": name, "lo_rule": args.lo_rule, **{k: r[k] for k in SUMMARY_KEYS}}
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         lyap = "-" if r["lyapunov"] is None else f"{r['lyapunov']:.4g} per stride"
         print(
-            f"{args.gait} with LO rule {args.lo_rule}: {r['kind']} after {r['strides']} strides ({r['end']}); "
+            f"{name} with LO rule {args.lo_rule}: {r['kind']} after {r['strides']} strides ({r['end']}); "
             f"period {r['period_strides']}, {r['distinct_states']} distinct touchdown states in the tail, "
             f"largest Lyapunov exponent {lyap}, mean speed {r['mean_speed']:.4f} m/s"
         )
@@ -41,9 +44,9 @@ def main(args) -> int:
         from rhex_gym import plots
 
         out = pathlib.Path(args.plot)
-        write_json(out / f"attractor_{args.gait}_{args.lo_rule}.json", {**summary, **r})
+        write_json(out / f"attractor_{name}_{args.lo_rule}.json", {**summary, **r})
         seg = _segment(args, r) if r["kind"] != "fell" else None
-        print(f"wrote {plots.fig12(r, seg, out / f'fig12_{args.gait}_{args.lo_rule}.png')}")
+        print(f"wrote {plots.fig12(r, seg, out / f'fig12_{name}_{args.lo_rule}.png')}")
     return 0
 
 

@@ -8,8 +8,13 @@ use super::periodic::detect_period;
 use crate::sim::Sim;
 use crate::stride::{next_stride, RunEnd};
 
-/// Strides at the end of the run used for the period test and the Lyapunov estimate.
+/// Strides at the end of the run used for the period test and the distinct-state count.
 const TAIL: usize = 400;
+/// Strides of the Lyapunov estimate, and the first of them left out of the average while the tangent
+/// vector aligns with the most expanding direction (the estimate is biased by ~1/n otherwise:
+/// 0.006, 0.0027, 0.0009 per stride over 300, 1000, 3000 strides on a quasi-periodic attractor).
+const LYAP_STRIDES: usize = 2000;
+const LYAP_ALIGN: usize = 200;
 /// Shadow-trajectory separation of the Lyapunov estimate (Benettin's renormalisation).
 const LYAP_EPS: f64 = 1e-7;
 /// A largest Lyapunov exponent above this (per stride) counts as apparently chaotic.
@@ -44,7 +49,7 @@ fn lyapunov(setup: &MapSetup, states: &[Vec<f64>]) -> Option<f64> {
     let n0 = norm(&u);
     u.iter_mut().for_each(|x| *x /= n0);
     let (mut sum, mut count) = (0.0, 0usize);
-    for x in states {
+    for (i, x) in states.iter().enumerate() {
         if x.len() != d {
             continue;
         }
@@ -58,8 +63,10 @@ fn lyapunov(setup: &MapSetup, states: &[Vec<f64>]) -> Option<f64> {
         let diff: Vec<f64> = q.x.iter().zip(&p.x).map(|(a, b)| a - b).collect();
         let g = norm(&diff) / LYAP_EPS;
         if g > 0.0 && g.is_finite() {
-            sum += g.ln();
-            count += 1;
+            if i >= LYAP_ALIGN {
+                sum += g.ln();
+                count += 1;
+            }
             u = diff.iter().map(|v| v / (g * LYAP_EPS)).collect();
         }
     }
@@ -111,7 +118,7 @@ pub fn attractor(setup: &MapSetup, strides: usize) -> Attractor {
     keys.dedup();
     let period = if end == RunEnd::Completed { detect_period(tail, 1e-6) } else { None };
     let lyap = if end == RunEnd::Completed && period.is_none() {
-        lyapunov(setup, &tail[tail.len().saturating_sub(300)..])
+        lyapunov(setup, &states[n.saturating_sub(LYAP_STRIDES)..])
     } else {
         None
     };

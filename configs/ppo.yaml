@@ -1,0 +1,30 @@
+# PPO stride controller for RHexSLIP-v0: track a commanded speed (drawn per episode in [0.4, 1.0] m/s)
+# under random touchdown perturbations and domain randomisation (configs/domain_default.yaml).
+#   rhex-gym train --config configs/ppo.yaml --seed 0
+# The RHexSLIP-v0 section is rl-zoo3's hyperparameter format (no eval'ed strings); rl-zoo3 ignores the
+# rhex_gym section, which holds what rl-zoo3 has no place for.
+RHexSLIP-v0:
+  n_envs: 32
+  n_timesteps: 1000000
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: true}
+  n_steps: 64            # x 32 envs = 2048 strides per update
+  batch_size: 512
+  n_epochs: 5
+  gamma: 0.97
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh, log_std_init: -1.0}
+rhex_gym:
+  algo: ppo
+  max_episode_steps: 200
+  domain: domain_default.yaml
+  condition: perturbed_dr
+  env_kwargs:
+    target_speed: [0.4, 1.0]
+    speed_weight: 2.0
+  checkpoint_every: 100000
+  num_threads: 1
