@@ -39,6 +39,8 @@ pub const OBS_NAMES: [&str; 22] = [
     "target_speed",
 ];
 pub const OBS_DIM: usize = OBS_NAMES.len();
+/// Observation entries are clamped to +-this (far beyond any physical value, finite in float32).
+pub const OBS_LIMIT: f64 = 1e6;
 
 /// Names of the per-env diagnostics, in `Diagnostics::to_array` order.
 pub const DIAG_NAMES: [&str; 26] = [
@@ -445,11 +447,11 @@ impl RobotEnv {
             g.k_d,
             self.target_speed,
         ];
-        // A diverged state never leaks a NaN into an observation (the episode is terminated).
+        // A diverged state never leaks a NaN or an inf into an observation (the episode is
+        // terminated): non-finite values become 0, and values are bounded so that they stay finite
+        // as float32.
         for v in o.iter_mut() {
-            if !v.is_finite() {
-                *v = 0.0;
-            }
+            *v = if v.is_finite() { v.clamp(-OBS_LIMIT, OBS_LIMIT) } else { 0.0 };
         }
         o
     }

@@ -389,7 +389,7 @@ impl Config {
     pub fn validate(&self) -> Result<()> {
         let r = &self.robot;
         check_range("robot.gravity", r.gravity, 0.0, 100.0, false, false)?;
-        check_range("robot.mass", r.mass, 0.0, 1e3, true, false)?;
+        check_range("robot.mass", r.mass, 0.1, 1e3, false, false)?;
         check_range("robot.leg_length", r.leg_length, 0.0, 10.0, true, false)?;
         check_range("robot.k", r.k, 0.0, 1e7, true, false)?;
         check_range("robot.c", r.c, 0.0, 1e5, false, false)?;
@@ -459,7 +459,7 @@ mod tests {
     #[test]
     fn out_of_range_names_field_value_and_range() {
         let e = Config::from_toml_str("[robot]\nmass = -1.0\n").unwrap_err().to_string();
-        assert!(e.contains("robot.mass") && e.contains("-1") && e.contains("(0, 1000]"), "{e}");
+        assert!(e.contains("robot.mass") && e.contains("-1") && e.contains("[0.1, 1000]"), "{e}");
         let e = Config::from_toml_str("[gait]\nduty = 1.0\n").unwrap_err().to_string();
         assert!(e.contains("gait.duty") && e.contains("[0.02, 0.98]"), "{e}");
     }
