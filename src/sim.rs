@@ -506,10 +506,18 @@ impl Sim {
                     self.status = Some(Termination::LegGeometry);
                     return;
                 }
-                if zeta > self.robot.leg_length {
-                    self.counters.stretched_steps += 1;
-                }
             }
+        }
+    }
+
+    /// Counts an accepted step that ends with a stance leg longer than its rest length.
+    fn count_stretched(&mut self) {
+        let stretched = (0..2).any(|j| match self.contact[j] {
+            Contact::Stance { foot_y, .. } => (self.x[0] - foot_y).hypot(self.x[1]) > self.robot.leg_length,
+            Contact::Flight { .. } => false,
+        });
+        if stretched {
+            self.counters.stretched_steps += 1;
         }
     }
 
@@ -627,6 +635,7 @@ impl Sim {
                     self.accumulate_mode_time(h);
                     self.t = target;
                     self.x = x_new;
+                    self.count_stretched();
                     self.guard = g_end;
                     self.check_state();
                     self.refresh_guards();
@@ -702,11 +711,5 @@ impl Sim {
     pub fn to_next_touchdown(&mut self, max_time: f64) -> Stop {
         let t_end = self.t + max_time;
         self.advance(t_end, StopAt { touchdown_1: true, stride_boundary: false })
-    }
-
-    /// Runs to the next stride boundary (start of tripod 1's recirculation).
-    pub fn to_next_boundary(&mut self) -> Stop {
-        let t_end = self.t + 10.0 * self.clock.commanded.t_c.max(self.clock.active[0].t_c);
-        self.advance(t_end, StopAt { touchdown_1: false, stride_boundary: true })
     }
 }
