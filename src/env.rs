@@ -189,6 +189,12 @@ impl RobotEnv {
     pub fn new(base: Config, task: TaskSpec, seed: u64) -> Result<RobotEnv> {
         base.validate()?;
         task.validate()?;
+        if task.fall_height >= base.robot.leg_length {
+            return Err(crate::error::SimError::Config(format!(
+                "task.fall_height = {} must be below robot.leg_length = {}",
+                task.fall_height, base.robot.leg_length
+            )));
+        }
         let domain = DomainParams {
             c: base.robot.c,
             k: base.robot.k,
