@@ -414,7 +414,13 @@ impl Config {
             )));
         }
         check_range("plant.max_events_per_stride", p.max_events_per_stride as f64, 4.0, 1e6, false, false)?;
-        check_range("plant.min_height", p.min_height, 0.0, r.leg_length, false, true)?;
+        check_range("plant.min_height", p.min_height, 0.0, 10.0, false, false)?;
+        if p.min_height >= r.leg_length {
+            return Err(SimError::Config(format!(
+                "plant.min_height = {} must be below robot.leg_length = {}",
+                p.min_height, r.leg_length
+            )));
+        }
         check_range("plant.min_leg_fraction", p.min_leg_fraction, 0.0, 1.0, false, true)?;
         let (g, _) = self.gait.resolve()?;
         if let Some(v) = self.initial.speed {
