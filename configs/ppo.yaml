@@ -17,7 +17,7 @@ RHexSLIP-v0:
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
-  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh, log_std_init: -1.0}
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}   # activation: SB3's default tanh
 rhex_gym:
   algo: ppo
   max_episode_steps: 200

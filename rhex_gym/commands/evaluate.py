@@ -1,0 +1,271 @@
+"""``rhex-gym evaluate MODEL [MODEL ...]``: trained policies against the best open-loop gait on the same seeds
+and conditions, as a table (per model and, for several models, mean and spread across them); and the
+closed-loop stride-map eigenvalues of policy + plant beside the open-loop gait's.
+
+MODEL is a run directory of ``rhex-gym train`` (its last checkpoint) or ``gait:NAME`` for a Table 3 gait
+as an open-loop policy (whose eigenvalues then match ``rhex-gym analyze --gait NAME``)."""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import sys
+import time
+
+from rhex_gym import ConfigError
+from rhex_gym.io import write_json
+
+HELP = "a trained policy vs the best open-loop gait (same seeds, conditions) and closed-loop eigenvalues"
+CONDITIONS = ("nominal", "perturbed", "perturbed_dr", "strong")
+METRICS = ("mean_speed", "speed_error", "return", "fall_rate", "recovery_strides", "cot")
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("evaluate", help=HELP, description=HELP)
+    p.add_argument("models", nargs="+", metavar="MODEL", help="run directory of rhex-gym train, or gait:NAME")
+    p.add_argument("--conditions", default=",".join(CONDITIONS),
+                   help=f"comma-separated (default {','.join(CONDITIONS)})")
+    p.add_argument("--domain", help="domain spec (default: the run's own, else configs/domain_default.yaml)")
+    p.add_argument("--episodes", type=int, default=64, help="episodes per condition (default 64)")
+    p.add_argument("--strides", type=int, default=200, help="strides per episode (default 200)")
+    p.add_argument("--seed", type=int, default=20_000, help="first episode seed (default 20000; training used others)")
+    p.add_argument("--target-speed", default=None, help="lo:hi (default: the run's training range, else 0.4:1.0)")
+    p.add_argument("--eigen-targets", default="0.6,0.8", help="target speeds for the eigenvalues ('' to skip)")
+    p.add_argument("--out", default="results/evaluate", help="output dir (evaluate.json)")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-plot", action="store_true")
+    p.add_argument("--threads", type=int, default=1)
+    p.set_defaults(run=main)
+
+
+def plot(summary, conditions, out) -> pathlib.Path:
+    """Policy (mean ± sd across models, dots: each model) beside the best open-loop gait, per condition."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from rhex_gym.plots import _save
+
+    metrics = [("speed_error", "mean |speed - target| (m/s)"), ("fall_rate", "fraction of episodes that fall"),
+               ("recovery_strides", "strides to recover"), ("cot", "cost of transport")]
+    fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 3.8), constrained_layout=True)
+    x = np.arange(len(conditions))
+    for ax, (key, label) in zip(axes, metrics):
+        g = [summary[c]["best_gait"][key][0] for c in conditions]
+        pm = [summary[c]["policy"][key][0] for c in conditions]
+        ps = [summary[c]["policy"][key][1] for c in conditions]
+        nan = lambda v: np.nan if v is None else v
+        ax.bar(x - 0.2, [nan(v) for v in g], 0.4, label="best open-loop gait", color="C7")
+        ax.bar(x + 0.2, [nan(v) for v in pm], 0.4, yerr=[nan(v) for v in ps], capsize=3, label="policy", color="C0")
+        for j, c in enumerate(conditions):
+            vals = [v[key] for v in summary[c]["per_model"].values() if v[key] is not None]
+            ax.plot([j + 0.2] * len(vals), vals, "k.", ms=4)
+        ax.set_xticks(x, conditions, rotation=20, fontsize=8)
+        ax.set_title(label, fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    return _save(fig, out)
+
+
+def load_model(spec: str):
+    """``(policy, info)`` for a MODEL argument."""
+    from rhex_gym.rl.policies import ConstantGait
+
+    if spec.startswith("gait:"):
+        pol = ConstantGait(spec[5:])
+        return pol, {"kind": "open_loop", "gait": spec[5:], "env_kwargs": {}, "domain": None}
+    run = pathlib.Path(spec)
+    if not (run / "checkpoint.json").exists():
+        raise ConfigError(f"{spec}: neither gait:NAME nor a run directory with checkpoint.json")
+    try:
+        import torch
+    except ImportError:
+        raise ConfigError("evaluating a trained model needs the sb3 extra: pip install 'rhex-gym[sb3]'") from None
+    import yaml
+
+    from rhex_gym.rl import checkpoint as ck
+    from rhex_gym.rl.config import CONDITIONS as ALL_CONDITIONS
+    from rhex_gym.rl.config import DOMAIN_KEYS, PERTURBATION_KEYS, parse_train_config
+    from rhex_gym.rl.policies import SB3Policy
+
+    torch.set_num_threads(1)
+    model, vecnorm, rec = ck.load_policy(run)
+    cfg = parse_train_config(yaml.safe_load((run / "config.yaml").read_text()), base_dir=run)
+    # The task of training without its condition: evaluation sets the condition.
+    env_kwargs = {k: v for k, v in cfg.env_kwargs.items() if k not in DOMAIN_KEYS and k not in PERTURBATION_KEYS}
+    dom = (cfg.raw.get("rhex_gym") or {}).get("domain")
+    assert cfg.condition in ALL_CONDITIONS
+    info = {"kind": "sb3", "run": str(run), "num_timesteps": rec["num_timesteps"], "seed": rec.get("seed"),
+            "algo": rec.get("algo"), "env_kwargs": env_kwargs, "domain": str(run / dom) if dom else None,
+            "wall_time_s": rec.get("wall_time_s")}
+    return SB3Policy(model, vecnorm, name=f"{rec.get('algo', 'ppo')}[{run.name}]"), info
+
+
+def _task(env_kwargs, target):
+    """Task kwargs of the comparison: the run's (reward weights, ...) with the target range."""
+    kw = {k: v for k, v in env_kwargs.items() if k != "target_speed"}
+    kw["target_speed"] = target
+    return kw
+
+
+def mean_spread(values):
+    xs = [v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
+    if not xs:
+        return None, None
+    m = sum(xs) / len(xs)
+    sd = math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1)) if len(xs) > 1 else 0.0
+    return m, sd
+
+
+def _paired(a, b):
+    """Fraction of the episodes in which ``b`` fell that ``a`` survived (None if ``b`` never fell)."""
+    idx = [i for i, f in enumerate(b["fell_by_episode"]) if f]
+    return sum(not a["fell_by_episode"][i] for i in idx) / len(idx) if idx else None
+
+
+def _fmt(v, spec):
+    if v is None:
+        width = "".join(ch for ch in spec.split(".")[0] if ch.isdigit())
+        return "-".rjust(int(width) if width else 1)
+    return format(v, spec)
+
+
+def format_table(rows, conditions) -> str:
+    head = f"{'condition':<14}{'policy':<22}{'speed':>7}{'|err|':>8}{'return':>9}{'falls':>8}{'recover':>9}{'CoT':>7}"
+    lines = [head, "-" * len(head)]
+    for c in conditions:
+        for r in (r for r in rows if r["condition"] == c):
+            lines.append(f"{c:<14}{r['policy']:<22}{_fmt(r['mean_speed'], '7.3f')}{_fmt(r['speed_error'], '8.4f')}"
+                         f"{_fmt(r['return'], '9.1f')}{_fmt(r['fall_rate'], '8.3f')}"
+                         f"{_fmt(r['recovery_strides'], '9.2f')}{_fmt(r['cot'], '7.2f')}")
+        lines.append("")
+    lines.append("falls: fraction of episodes that fell; other columns as in rhex-gym benchmark.")
+    return "\n".join(lines)
+
+
+def format_summary(summary, conditions) -> str:
+    head = f"{'condition':<14}{'metric':<18}{'policy mean ± sd':>22}{'best gait mean ± sd':>24}"
+    lines = [head, "-" * len(head)]
+    for c in conditions:
+        for m in ("speed_error", "fall_rate", "recovery_strides", "return"):
+            p, g = summary[c]["policy"][m], summary[c]["best_gait"][m]
+            ps = "-" if p[0] is None else f"{p[0]:.4f} ± {p[1]:.4f}"
+            gs = "-" if g[0] is None else f"{g[0]:.4f} ± {g[1]:.4f}"
+            lines.append(f"{c:<14}{m:<18}{ps:>22}{gs:>24}")
+        sw = summary[c]["survived_where_gait_fell"]
+        if sw[0] is not None:
+            lines.append(f"{c:<14}policy survived {sw[0]:.1%} ± {sw[1]:.1%} of the episodes where the best gait fell")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def format_eigen(eig) -> str:
+    lines = []
+    for e in eig:
+        def show(r):
+            if r.get("error"):
+                return r["error"]
+            if not r["period"]:
+                return (f"no periodic gait of period <= 8 after 300 strides (1-stride residual {r['residual']:.1e}): "
+                        "no eigenvalues")
+            ev = ", ".join(f"{v:.4f}" for v in r["nontrivial_abs"][:6])
+            per = r["period"]
+            verdict = "stable" if r["stable"] else "NOT stable"
+            return f"period {per}; |eig| {ev} (±{_fmt(r['precision'], '.1e')}); {verdict}"
+        lines.append(f"target {e['target']:.2f} m/s")
+        lines.append(f"  {e['policy']:<22} {show(e['closed_loop'])}")
+        lines.append(f"  {'open loop: ' + e['gait']:<22} {show(e['open_loop'])}")
+        if e.get("analyze_abs") is not None:
+            lines.append(f"  {'rhex-gym analyze':<22} |eig| " + ", ".join(f"{v:.4f}" for v in e["analyze_abs"]))
+    return "\n".join(lines)
+
+
+def main(args) -> int:
+    from tqdm import tqdm
+
+    from rhex_gym import analysis
+    from rhex_gym.commands.benchmark import best_schedule, domain_path, measure_gait_speeds, parse_range
+    from rhex_gym.rl import eval as E
+    from rhex_gym.rl.config import condition_kwargs, load_domain
+    from rhex_gym.rl.eigen import closed_loop_eigenvalues
+    from rhex_gym.rl.policies import TABLE3_GAITS, ConstantGait
+
+    conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
+    bad = [c for c in conditions if c not in CONDITIONS]
+    if bad:
+        raise ConfigError(f"unknown conditions {bad}; allowed: {', '.join(CONDITIONS)}")
+    t0 = time.monotonic()
+    models = [load_model(s) for s in args.models]
+    info0 = models[0][1]
+    if args.target_speed:
+        target = parse_range(args.target_speed)
+    else:
+        ts = info0["env_kwargs"].get("target_speed", (0.4, 1.0))
+        target = (float(ts), float(ts)) if isinstance(ts, (int, float)) else tuple(float(x) for x in ts)
+    domain = load_domain(args.domain or info0["domain"] or domain_path(None))
+    task = _task(info0["env_kwargs"], target)
+    nominal = measure_gait_speeds(TABLE3_GAITS, args.episodes, args.strides, args.seed, target, args.threads)
+    schedule = best_schedule(nominal)
+    bar = tqdm(total=len(conditions) * (len(models) + 1), desc="evaluate", unit="run", file=sys.stderr,
+               disable=args.no_progress, dynamic_ncols=True)
+    rows = []
+    for c in conditions:
+        kw = {**task, **condition_kwargs(domain, c)}
+        s, ep = E.evaluate(schedule, kw, args.episodes, args.seed, args.strides, args.threads)
+        rows.append({"policy": "best_gait", "condition": c, **s, "fell_by_episode": [e["fell"] for e in ep]})
+        bar.update()
+        for spec, (pol, _inf) in zip(args.models, models):
+            s, ep = E.evaluate(pol, {**kw, **getattr(pol, "start_kwargs", {})}, args.episodes, args.seed,
+                               args.strides, args.threads)
+            rows.append({"policy": pol.name, "condition": c, "model": spec, **s,
+                         "fell_by_episode": [e["fell"] for e in ep]})
+            bar.update()
+    bar.close()
+    summary = {}
+    for c in conditions:
+        pol_rows = [r for r in rows if r["condition"] == c and r["policy"] != "best_gait"]
+        gait_row = next(r for r in rows if r["condition"] == c and r["policy"] == "best_gait")
+        summary[c] = {
+            "policy": {m: mean_spread([r[m] for r in pol_rows]) for m in METRICS},
+            "best_gait": {m: (gait_row[m], 0.0) for m in METRICS},
+            "per_model": {r["model"]: {m: r[m] for m in METRICS} for r in pol_rows},
+            # Paired on the same seeds: of the episodes in which the best gait fell, the fraction the policy
+            # survived (and the reverse), per model.
+            "survived_where_gait_fell": mean_spread([_paired(r, gait_row) for r in pol_rows]),
+            "fell_where_gait_survived": mean_spread([_paired(gait_row, r) for r in pol_rows]),
+        }
+    print(format_table(rows, conditions))
+    if len(models) > 1:
+        print(f"across {len(models)} models (sd: sample standard deviation across models; the best gait is one "
+              "deterministic schedule, evaluated once on the same seeds):")
+        print(format_summary(summary, conditions))
+    eig = []
+    targets = [float(t) for t in args.eigen_targets.split(",") if t.strip()] if args.eigen_targets else []
+    for t in targets:
+        gait = schedule.gait_for(t)
+        gp = ConstantGait(gait)
+        ol = closed_loop_eigenvalues(gp, {**_task(info0["env_kwargs"], t), **gp.start_kwargs}, num_threads=args.threads)
+        an = analysis.analyze(gait)["eigenvalues_abs"]
+        for pol, _inf in models:
+            cl = closed_loop_eigenvalues(pol, {**_task(_inf["env_kwargs"], t), **getattr(pol, "start_kwargs", {})},
+                                         num_threads=args.threads)
+            eig.append({"target": t, "policy": pol.name, "gait": gait, "closed_loop": cl, "open_loop": ol,
+                        "analyze_abs": an})
+    if eig:
+        print("closed-loop stride-map eigenvalues (finite differences at the periodic gait; nominal plant, no "
+              "perturbations):")
+        print(format_eigen(eig))
+    out = pathlib.Path(args.out)
+    write_json(out / "evaluate.json", {
+        "models": [inf for _, inf in models], "conditions": conditions, "episodes": args.episodes,
+        "strides": args.strides, "seed": args.seed, "target_speed": list(target),
+        "schedule": {"gaits": dict(zip(schedule.names, schedule.speeds.tolist()))},
+        "rows": rows, "summary": summary, "eigen": eig, "elapsed_s": round(time.monotonic() - t0, 1),
+    })
+    print(f"wrote {out / 'evaluate.json'}")
+    if not args.no_plot:
+        print(f"wrote {plot(summary, conditions, out / 'evaluate.png')}")
+    print(f"({time.monotonic() - t0:.0f} s)")
+    return 0

@@ -1,0 +1,334 @@
+"""Training configs (rl-zoo3-style YAML keyed by env id) and domain randomisation specs.
+
+A training config has two top-level sections::
+
+    RHexSLIP-v0:            # rl-zoo3's hyperparameters, as its own files have them
+      n_envs: 32
+      n_timesteps: 1.0e6
+      policy: MlpPolicy
+      normalize: {norm_obs: true, norm_reward: true}
+      policy_kwargs: {net_arch: [64, 64], activation_fn: tanh}
+      n_steps: 64           # every other key goes to the algorithm's constructor
+      ...
+    rhex_gym:               # what rl-zoo3 has no place for (it ignores other top-level keys)
+      algo: ppo             # ppo | sac
+      max_episode_steps: 200
+      domain: domain_default.yaml   # relative to this file
+      condition: perturbed_dr       # nominal | perturbed | perturbed_dr | strong
+      env_kwargs: {target_speed: [0.4, 1.0]}   # over the condition's kwargs
+      checkpoint_every: 100000      # timesteps
+
+Nothing is eval'ed: ``policy_kwargs`` is a mapping whose ``activation_fn`` is a name (``tanh``, ``relu``,
+``elu``, ``leaky_relu``), ``normalize`` is a bool or a mapping of VecNormalize kwargs, and a string that
+looks like Python code (rl-zoo3's ``"dict(...)"``) is rejected with a message.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import pathlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+
+from rhex_gym import ConfigError
+from rhex_gym.envs.rhex_slip import DOMAIN_KEYS, TASK_KWARGS, env_settings
+
+ENV_ID = "RHexSLIP-v0"
+ALGOS = ("ppo", "sac")
+CONDITIONS = ("nominal", "perturbed", "perturbed_dr", "strong")
+ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
+# Keys of the env-id section handled here rather than passed to the algorithm.
+ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs", "env_kwargs")
+# Keys rl-zoo3 knows but this trainer does not implement: an error rather than a silent ignore.
+UNSUPPORTED_ZOO_KEYS = ("frame_stack", "env_wrapper", "callback", "vec_env_wrapper", "normalize_kwargs")
+RHEX_KEYS = ("algo", "max_episode_steps", "domain", "condition", "env_kwargs", "checkpoint_every", "num_threads")
+VECNORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
+DOMAIN_SECTIONS = ("perturbations", "strong_perturbations", "randomisation")
+PERTURBATION_KEYS = ("perturbation_probability", "perturbation_speed", "perturbation_heading", "perturbation_phase")
+
+# The built-in domain spec: configs/domain_default.yaml is the same (checked by tests/test_train.py); the
+# copy here lets an installed package run without the repository's configs/.
+DEFAULT_DOMAIN: dict[str, dict[str, Any]] = {
+    "perturbations": {
+        "perturbation_probability": 0.1,
+        "perturbation_speed": 0.4,
+        "perturbation_heading": 0.4,
+        "perturbation_phase": 0.04,
+    },
+    "strong_perturbations": {
+        "perturbation_probability": 0.1,
+        "perturbation_speed": 0.8,
+        "perturbation_heading": 0.8,
+        "perturbation_phase": 0.08,
+    },
+    "randomisation": {
+        "c": (10.0, 25.0),
+        "k": (1200.0, 1800.0),
+        "mass": (6.3, 7.7),
+        "supply_voltage": (22.0, 26.0),
+        "lo_rule": {"vertical_force": 0.7, "leg_force": 0.3},
+        "clock_jitter": (0.0, 0.02),
+    },
+}
+
+
+def _looks_like_code(value: Any) -> bool:
+    return isinstance(value, str) and any(t in value for t in ("(", ")", "{", "[", "lambda", "nn."))
+
+
+def _no_code(where: str, value: Any) -> None:
+    if _looks_like_code(value):
+        raise ConfigError(
+            f"{where} = {value!r}: strings are not evaluated; write a YAML mapping/list instead "
+            "(e.g. policy_kwargs: {net_arch: [64, 64], activation_fn: tanh})"
+        )
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            _no_code(f"{where}.{k}", v)
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _no_code(f"{where}[{i}]", v)
+
+
+def load_yaml(path: str | pathlib.Path) -> dict[str, Any]:
+    p = pathlib.Path(path)
+    try:
+        data = yaml.safe_load(p.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{p}: no such file") from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{p}: not valid YAML: {e}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: the top level must be a mapping")
+    return data
+
+
+def _number(where: str, v: Any, integer: bool = False, lo: float = -math.inf) -> float | int:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        # YAML reads 1e6 (no dot) as a string; accept numeric strings without eval.
+        if isinstance(v, str):
+            try:
+                v = float(v)
+            except ValueError:
+                raise ConfigError(f"{where} = {v!r} must be a number") from None
+        else:
+            raise ConfigError(f"{where} = {v!r} must be a number")
+    if not math.isfinite(v) or v < lo:
+        raise ConfigError(f"{where} = {v!r} must be finite and >= {lo}")
+    if integer:
+        if float(v) != int(v):
+            raise ConfigError(f"{where} = {v!r} must be an integer")
+        return int(v)
+    return float(v)
+
+
+# -- domain specs -------------------------------------------------------------------------------------
+
+
+def load_domain(path: str | pathlib.Path | None = None) -> dict[str, dict[str, Any]]:
+    """A domain spec: ``perturbations``, ``strong_perturbations`` (perturbation kwargs) and
+    ``randomisation`` (domain kwargs ``c``, ``k``, ``mass``, ``supply_voltage``, ``lo_rule``,
+    ``clock_jitter``). Validated against the env by building its settings."""
+    data = copy.deepcopy(DEFAULT_DOMAIN) if path is None else load_yaml(path)
+    unknown = [k for k in data if k not in DOMAIN_SECTIONS]
+    if unknown:
+        raise ConfigError(f"{path}: unknown sections {unknown}; allowed: {', '.join(DOMAIN_SECTIONS)}")
+    out: dict[str, dict[str, Any]] = {}
+    for sec in DOMAIN_SECTIONS:
+        body = data.get(sec) or {}
+        if not isinstance(body, dict):
+            raise ConfigError(f"{path}: {sec} must be a mapping")
+        allowed = DOMAIN_KEYS if sec == "randomisation" else PERTURBATION_KEYS
+        bad = [k for k in body if k not in allowed]
+        if bad:
+            raise ConfigError(f"{path}: {sec}: unknown keys {bad}; allowed: {', '.join(allowed)}")
+        out[sec] = {k: (tuple(v) if isinstance(v, list) else v) for k, v in body.items()}
+    try:
+        from rhex_gym.envs.rhex_slip import build_sim
+
+        for cond in CONDITIONS:
+            build_sim(env_settings(**condition_kwargs(out, cond)), 1, 1)
+    except (ValueError, TypeError) as e:
+        raise ConfigError(f"{path}: {e}") from None
+    return out
+
+
+def condition_kwargs(domain: Mapping[str, Mapping[str, Any]], condition: str) -> dict[str, Any]:
+    """Env kwargs of a named condition of a domain spec."""
+    if condition == "nominal":
+        return {}
+    if condition == "perturbed":
+        return dict(domain["perturbations"])
+    if condition == "perturbed_dr":
+        return {**domain["perturbations"], **domain["randomisation"]}
+    if condition == "strong":
+        return {**domain["strong_perturbations"], **domain["randomisation"]}
+    raise ConfigError(f"condition {condition!r} is unknown; allowed: {', '.join(CONDITIONS)}")
+
+
+# -- training configs ---------------------------------------------------------------------------------
+
+
+@dataclass
+class TrainConfig:
+    """A parsed training config (see the module docstring)."""
+
+    algo: str = "ppo"
+    n_envs: int = 32
+    n_timesteps: int = 1_000_000
+    policy: str = "MlpPolicy"
+    normalize: dict[str, Any] | None = None  # VecNormalize kwargs, or None for no normalisation
+    policy_kwargs: dict[str, Any] = field(default_factory=dict)  # activation_fn still a name
+    algo_kwargs: dict[str, Any] = field(default_factory=dict)
+    env_kwargs: dict[str, Any] = field(default_factory=dict)  # condition + overrides, ready for the env
+    max_episode_steps: int = 200
+    checkpoint_every: int = 100_000
+    num_threads: int | None = 1
+    condition: str = "perturbed_dr"
+    source: str = ""
+    raw: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "algo": self.algo,
+            "n_envs": self.n_envs,
+            "n_timesteps": self.n_timesteps,
+            "policy": self.policy,
+            "normalize": self.normalize,
+            "policy_kwargs": self.policy_kwargs,
+            "algo_kwargs": self.algo_kwargs,
+            "env_kwargs": {k: list(v) if isinstance(v, tuple) else v for k, v in self.env_kwargs.items()},
+            "max_episode_steps": self.max_episode_steps,
+            "checkpoint_every": self.checkpoint_every,
+            "num_threads": self.num_threads,
+            "condition": self.condition,
+            "source": self.source,
+        }
+
+
+def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: pathlib.Path | None = None,
+                       source: str = "") -> TrainConfig:
+    """Parses the mapping of a training config file (already loaded); errors name the key."""
+    if env_id not in data:
+        raise ConfigError(f"{source or 'config'}: no section {env_id!r} (hyperparameters are keyed by env id)")
+    zoo = data[env_id]
+    if not isinstance(zoo, Mapping):
+        raise ConfigError(f"{env_id} must be a mapping")
+    rx = data.get("rhex_gym") or {}
+    if not isinstance(rx, Mapping):
+        raise ConfigError("rhex_gym must be a mapping")
+    bad = [k for k in rx if k not in RHEX_KEYS]
+    if bad:
+        raise ConfigError(f"rhex_gym: unknown keys {bad}; allowed: {', '.join(RHEX_KEYS)}")
+    bad = [k for k in zoo if k in UNSUPPORTED_ZOO_KEYS]
+    if bad:
+        raise ConfigError(f"{env_id}: keys {bad} are not supported by rhex-gym train")
+    _no_code(env_id, dict(zoo))
+    cfg = TrainConfig(source=source, raw=copy.deepcopy(dict(data)))
+    cfg.algo = str(rx.get("algo", "ppo")).lower()
+    if cfg.algo not in ALGOS:
+        raise ConfigError(f"rhex_gym.algo = {cfg.algo!r}; allowed: {', '.join(ALGOS)}")
+    cfg.n_envs = _number(f"{env_id}.n_envs", zoo.get("n_envs", 1), integer=True, lo=1)  # type: ignore[assignment]
+    cfg.n_timesteps = _number(f"{env_id}.n_timesteps", zoo.get("n_timesteps", 1_000_000), integer=True, lo=1)  # type: ignore[assignment]
+    cfg.policy = str(zoo.get("policy", "MlpPolicy"))
+    if cfg.policy != "MlpPolicy":
+        raise ConfigError(f"{env_id}.policy = {cfg.policy!r}: only MlpPolicy (the observation is a vector)")
+    norm = zoo.get("normalize", False)
+    if isinstance(norm, bool):
+        cfg.normalize = {} if norm else None
+    elif isinstance(norm, Mapping):
+        bad = [k for k in norm if k not in VECNORMALIZE_KEYS]
+        if bad:
+            raise ConfigError(f"{env_id}.normalize: unknown keys {bad}; allowed: {', '.join(VECNORMALIZE_KEYS)}")
+        cfg.normalize = dict(norm)
+    else:
+        raise ConfigError(f"{env_id}.normalize = {norm!r} must be true/false or a mapping of VecNormalize kwargs")
+    pk = zoo.get("policy_kwargs") or {}
+    if not isinstance(pk, Mapping):
+        raise ConfigError(f"{env_id}.policy_kwargs = {pk!r} must be a mapping")
+    pk = dict(pk)
+    if "activation_fn" in pk and pk["activation_fn"] not in ACTIVATIONS:
+        raise ConfigError(f"{env_id}.policy_kwargs.activation_fn = {pk['activation_fn']!r}; allowed: {ACTIVATIONS}")
+    cfg.policy_kwargs = pk
+    cfg.algo_kwargs = {k: v for k, v in zoo.items() if k not in ZOO_KEYS}
+    for k, v in cfg.algo_kwargs.items():
+        if isinstance(v, str):
+            try:
+                cfg.algo_kwargs[k] = float(v)  # "3e-4"
+            except ValueError:
+                pass
+    cfg.max_episode_steps = _number("rhex_gym.max_episode_steps", rx.get("max_episode_steps", 200), True, 1)  # type: ignore[assignment]
+    cfg.checkpoint_every = _number("rhex_gym.checkpoint_every", rx.get("checkpoint_every", 100_000), True, 1)  # type: ignore[assignment]
+    nt = rx.get("num_threads", 1)
+    cfg.num_threads = None if nt is None else _number("rhex_gym.num_threads", nt, True, 1)  # type: ignore[assignment]
+    cfg.condition = str(rx.get("condition", "perturbed_dr"))
+    dom_path = rx.get("domain")
+    if dom_path is not None:
+        p = pathlib.Path(dom_path)
+        if not p.is_absolute() and base_dir is not None:
+            p = base_dir / p
+        domain = load_domain(p)
+    else:
+        domain = load_domain(None)
+    env_kwargs = condition_kwargs(domain, cfg.condition)
+    extra = rx.get("env_kwargs") or {}
+    if not isinstance(extra, Mapping):
+        raise ConfigError("rhex_gym.env_kwargs must be a mapping")
+    bad = [k for k in extra if k not in TASK_KWARGS and k not in ("config", "action_bounds")]
+    if bad:
+        raise ConfigError(f"rhex_gym.env_kwargs: unknown keys {bad}")
+    env_kwargs.update({k: (tuple(v) if isinstance(v, list) else v) for k, v in extra.items()})
+    zoo_env = zoo.get("env_kwargs") or {}  # rl-zoo3 also reads env_kwargs here; it wins
+    if not isinstance(zoo_env, Mapping):
+        raise ConfigError(f"{env_id}.env_kwargs must be a mapping")
+    bad = [k for k in zoo_env if k not in TASK_KWARGS and k not in ("config", "action_bounds")]
+    if bad:
+        raise ConfigError(f"{env_id}.env_kwargs: unknown keys {bad}")
+    env_kwargs.update({k: (tuple(v) if isinstance(v, list) else v) for k, v in zoo_env.items()})
+    try:
+        env_settings(**env_kwargs)
+        from rhex_gym.envs.rhex_slip import build_sim
+
+        build_sim(env_settings(**env_kwargs), 1, 1)
+    except (ValueError, TypeError) as e:
+        raise ConfigError(f"rhex_gym.env_kwargs: {e}") from None
+    cfg.env_kwargs = env_kwargs
+    return cfg
+
+
+def load_train_config(path: str | pathlib.Path, env_id: str = ENV_ID) -> TrainConfig:
+    p = pathlib.Path(path)
+    return parse_train_config(load_yaml(p), env_id, base_dir=p.parent, source=str(p))
+
+
+def zoo_config(cfg: TrainConfig, env_id: str = ENV_ID) -> dict[str, Any]:
+    """The config as an rl-zoo3 hyperparameter file: the env-id section with every env kwarg expanded
+    (condition, domain randomisation, task), for ``python -m rl_zoo3.train --conf-file``. rl-zoo3 evaluates
+    a string ``policy_kwargs``; an ``activation_fn`` name is written in its form (``nn.Tanh``), which only
+    rl-zoo3 evaluates."""
+    zoo = {k: v for k, v in cfg.raw[env_id].items() if k != "env_kwargs"}
+    zoo["n_timesteps"] = cfg.n_timesteps
+    pk = dict(cfg.policy_kwargs)
+    if "activation_fn" in pk:
+        names = {"tanh": "nn.Tanh", "relu": "nn.ReLU", "elu": "nn.ELU", "leaky_relu": "nn.LeakyReLU"}
+        items = [f"{k}={names[v] if k == 'activation_fn' else repr(v)}" for k, v in pk.items()]
+        zoo["policy_kwargs"] = "dict(" + ", ".join(items) + ")"
+    zoo["env_kwargs"] = {k: list(v) if isinstance(v, tuple) else v for k, v in cfg.env_kwargs.items()}
+    return {env_id: zoo}
+
+
+def activation(name: str):
+    import torch.nn as nn
+
+    return {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}[name]
+
+
+def sb3_policy_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+    pk = dict(cfg.policy_kwargs)
+    if "activation_fn" in pk:
+        pk["activation_fn"] = activation(pk["activation_fn"])
+    return pk
