@@ -23,8 +23,11 @@ sb3: setup
 test-sb3: sb3
 	$(BIN)/pytest -q tests
 
+# The main job: the gait table, then the open-loop baselines on RHexSLIP-v0 (about 30 s on 2 cores;
+# table, JSON, CSV and plot in results/benchmark).
 demo: setup
 	$(BIN)/rhex-gym gaits
+	$(BIN)/rhex-gym benchmark
 
 lint:
 	cargo fmt --check

@@ -107,8 +107,9 @@ impl Batch {
         };
         let envs = &mut self.envs;
         match &self.pool {
-            None => envs.iter_mut().enumerate().map(guarded).collect(),
-            Some(pool) => pool.install(|| envs.par_iter_mut().enumerate().map(guarded).collect()),
+            Some(pool) if envs.len() > 1 => pool.install(|| envs.par_iter_mut().enumerate().map(guarded).collect()),
+            // One env gains nothing from the pool and would pay its hand-off (302 us vs 172 us a stride).
+            _ => envs.iter_mut().enumerate().map(guarded).collect(),
         }
     }
 

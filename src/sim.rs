@@ -384,6 +384,11 @@ impl Sim {
     fn refresh_guards(&mut self) {
         let (t, x) = (self.t, self.x);
         self.guard = self.guards(t, &x);
+        self.arm_positive_guards();
+    }
+
+    /// Arms each contact guard that is positive at the current point.
+    fn arm_positive_guards(&mut self) {
         for j in 0..2 {
             let turn_ok =
                 self.plant.touchdown == TouchdownRule::Clock || self.contact[j].in_stance() || self.td_turn == j;
@@ -638,7 +643,8 @@ impl Sim {
                     self.count_stretched();
                     self.guard = g_end;
                     self.check_state();
-                    self.refresh_guards();
+                    // The guards at this point are g_end: only arming is left to do.
+                    self.arm_positive_guards();
                 }
             }
             if target >= corner {

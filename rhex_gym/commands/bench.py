@@ -221,7 +221,7 @@ def vector_case(n: int, threads: int) -> Case:
         _, _, _, _, info = env.step(acts)
         return n, _sum(info["stride_duration"]), _sum(info["rhs_evals"])
 
-    return Case(f"vector_env_n{n}", "gymnasium.make_vec (native)", n, threads, step)
+    return Case(f"vector_env_t{threads}_n{n}", "gymnasium.make_vec (native)", n, threads, step)
 
 
 def sync_case(n: int) -> Case:
@@ -251,7 +251,7 @@ def sb3_case(n: int, threads: int) -> Case:
         _, _, _, infos = env.step(acts)
         return n, sum(float(i["stride_duration"]) for i in infos), sum(float(i["rhs_evals"]) for i in infos)
 
-    return Case(f"sb3_vec_env_n{n}", "SB3 VecEnv (RHexSLIPVecEnv)", n, threads, step)
+    return Case(f"sb3_vec_env_t{threads}_n{n}", "SB3 VecEnv (RHexSLIPVecEnv)", n, threads, step)
 
 
 def optional(key: str, label: str, make: Callable[[], Case]) -> Case | dict[str, Any]:
@@ -380,6 +380,45 @@ def load_scipy_bench(folder: pathlib.Path):
     return mod
 
 
+def head_to_head(sb, x, method: str, rtol: float, fastest: dict, rounds: int, block: float) -> dict[str, Any]:
+    def scipy_step():
+        _, counts = sb.map(x, method, rtol)
+        return 1, counts["stride_seconds"], float(counts["nfev"])
+
+    plant = {"integrator": fastest["integrator"], "control_rate": fastest["control_rate"]}
+    cases = [
+        batch_case(64, 1),
+        batch_case(64, 1, {"plant": plant}),
+        Case("scipy", f"SciPy {method} rtol {rtol:.0e}", 1, 1, scipy_step),
+    ]
+    run_rounds(cases, rounds, block)
+    core, fast, sp = (c.result() for c in cases)
+    return {
+        "core_us": core["us_per_stride"],
+        "fastest_us": fast["us_per_stride"],
+        "fastest": plant,
+        "scipy_us": sp["us_per_stride"],
+        "scipy_method": method,
+        "scipy_rtol": rtol,
+        "scipy_rhs_evals_per_stride": sp["rhs_evals_per_stride"],
+        "num_envs_core": 64,
+    }
+
+
+def paired_overhead(env_step: Callable[[], Any], raw_step: Callable[[], Any], pairs: int) -> dict[str, float]:
+    """Median time of one call of each, alternating call by call: the medians shrug off the preemptions
+    that a busy machine puts into a few calls."""
+    a, b = np.empty(pairs), np.empty(pairs)
+    clock = time.perf_counter_ns
+    for i in range(pairs):
+        t0 = clock()
+        env_step()
+        t1 = clock()
+        raw_step()
+        a[i], b[i] = t1 - t0, clock() - t1
+    return {"env_us": float(np.median(a)) / 1e3, "raw_us": float(np.median(b)) / 1e3}
+
+
 def rust_fixed_point() -> np.ndarray:
     a = json.loads(rhex_gym._rhex.analyze_json(None, gait="jogging"))
     return np.array(a["fixed_point"]["values"], float)
@@ -419,8 +458,16 @@ def run(quick: bool = False, benchmarks: str | None = None, criterion: str | Non
     n_vec, n_sync = 1024, (16 if quick else 64)
     extra: dict[str, Case | dict[str, Any]] = {
         "gym_make": optional("gym_make", "gymnasium.make", gym_make_case),
-        f"vector_env_n{n_vec}": optional("vector_env", "gymnasium.make_vec (native)", lambda: vector_case(n_vec, 2)),
-        f"sb3_vec_env_n{n_vec}": optional("sb3_vec_env", "SB3 VecEnv (RHexSLIPVecEnv)", lambda: sb3_case(n_vec, 2)),
+        **{
+            f"vector_env_t{t}_n{n_vec}": optional(
+                "vector_env", "gymnasium.make_vec (native)", lambda t=t: vector_case(n_vec, t)
+            )
+            for t in (1, 2)
+        },
+        **{
+            f"sb3_vec_env_t{t}_n{n_vec}": optional("sb3", "SB3 VecEnv (RHexSLIPVecEnv)", lambda t=t: sb3_case(n_vec, t))
+            for t in (1, 2)
+        },
         f"sync_vector_env_n{n_sync}": optional("sync", "SyncVectorEnv of gymnasium.make", lambda: sync_case(n_sync)),
     }
     cases += [c for c in extra.values() if isinstance(c, Case)]
@@ -434,6 +481,11 @@ def run(quick: bool = False, benchmarks: str | None = None, criterion: str | Non
             thr[k] = v
     out["throughput"] = thr
     out["batch_step_call_us"] = call_overhead_us(rounds)
+    g = extra["gym_make"]
+    if isinstance(g, Case):
+        raw = batch_case(1, 1)
+        raw.calibrate(0.0)
+        out["gym_make_paired"] = paired_overhead(g._step, raw._step, 300 if quick else 2000)
 
     # 2. Accuracy against speed: the core's integrators and ticks.
     say("accuracy: the core's integrators and ticks")
@@ -491,11 +543,13 @@ def run(quick: bool = False, benchmarks: str | None = None, criterion: str | Non
     needed = min(
         (r for r in rust_rows if r["map_error"] <= default["map_error"]), key=lambda r: r["rhs_evals_per_stride"]
     )
-    ns = reg["ns_per_rhs_eval"] if reg else math.nan
-    source = "rk2_rk4_regression"
+    raw1 = thr["batch_t1_n1024"]
+    if reg and reg["ns_per_rhs_eval"] > 0:
+        ns, source = reg["ns_per_rhs_eval"], "rk2_rk4_regression"
+    else:  # too noisy a run for the slope: the all-in cost per evaluation, an upper bound
+        ns, source = raw1["ns_per_rhs_eval_all_in"], "all_in (the rk2/rk4 regression failed)"
     if crit and "ns_per_rhs_eval_eval" in crit:
         ns, source = crit["ns_per_rhs_eval_eval"], "criterion rhs/eval"
-    raw1 = thr["batch_t1_n1024"]
     limit = {
         "ns_per_rhs_eval": ns,
         "ns_per_rhs_eval_source": source,
@@ -509,6 +563,16 @@ def run(quick: bool = False, benchmarks: str | None = None, criterion: str | Non
         "floor_us": needed["rhs_evals_per_stride"] * ns * 1e-3,
     }
     limit["time_over_floor_at_own_evals"] = raw1["us_per_stride"] / limit["floor_us_at_own_evals"]
+    # The same with the cost of an evaluation inside an RK4 step (dependent stages plus their arithmetic).
+    step_ns = crit.get("ns_per_rhs_eval_rk4_step") if crit else None
+    step_ns = step_ns if step_ns is not None else (reg["ns_per_rhs_eval"] if reg else None)
+    step_ns = step_ns if step_ns is not None and step_ns > 0 else None
+    if step_ns:
+        limit["ns_per_rhs_eval_in_rk4_step"] = step_ns
+        limit["time_over_floor_in_rk4_step"] = raw1["us_per_stride"] / (needed["rhs_evals_per_stride"] * step_ns * 1e-3)
+        limit["time_over_floor_in_rk4_step_at_own_evals"] = raw1["us_per_stride"] / (
+            raw1["rhs_evals_per_stride"] * step_ns * 1e-3
+        )
     limit["time_over_floor"] = raw1["us_per_stride"] / limit["floor_us"]
     out["rhs_limit"] = limit
 
@@ -520,20 +584,25 @@ def run(quick: bool = False, benchmarks: str | None = None, criterion: str | Non
         "time_over_rhs_limit": limit["time_over_floor"],
         "time_over_rhs_limit_at_own_evals": limit["time_over_floor_at_own_evals"],
     }
-    vec = thr.get(f"vector_env_n{n_vec}", {})
-    if vec.get("available"):
-        ratios["vector_env_over_batch_n1024"] = vec["strides_per_second"] / t2["strides_per_second"]
-    sb3 = thr.get(f"sb3_vec_env_n{n_vec}", {})
-    if sb3.get("available"):
-        ratios["sb3_over_batch_n1024"] = sb3["strides_per_second"] / t2["strides_per_second"]
-    g = thr.get("gym_make", {})
+    # Wrapper against raw batch at the same thread count; the target is judged on one thread, where the
+    # wrapper's (serial) Python cost shows and the other load of a shared machine hits both alike.
+    for name, prefix in (("vector_env", "vector_env"), ("sb3", "sb3_vec_env")):
+        for t, raw in ((1, t1), (2, t2)):
+            row = thr.get(f"{prefix}_t{t}_n{n_vec}", {})
+            if row.get("available"):
+                ratios[f"{name}_over_batch_t{t}_n1024"] = row["strides_per_second"] / raw["strides_per_second"]
+    if "vector_env_over_batch_t1_n1024" in ratios:
+        ratios["vector_env_over_batch_n1024"] = ratios["vector_env_over_batch_t1_n1024"]
+    gm = thr.get("gym_make", {})
     call = out["batch_step_call_us"]
-    if g.get("available"):
-        # The stride's own simulation: raw BatchSim(1) less its per-call cost (measured on a finished env).
-        python_layers = g["us_per_stride"] - thr["batch_t1_n1"]["us_per_stride"]
+    if gm.get("available"):
+        # The stride's own simulation: raw BatchSim(1) less its per-call cost (measured on a finished env);
+        # env and raw steps alternate call by call (medians).
+        pp = out["gym_make_paired"]
+        python_layers = pp["env_us"] - pp["raw_us"]
         ratios["gym_make_overhead_us"] = python_layers + call
         ratios["gym_make_python_layers_us"] = python_layers
-        ratios["gym_make_overhead_vs_batch_n1024_us"] = g["us_per_stride"] - t1["us_per_stride"]
+        ratios["gym_make_overhead_vs_batch_n1024_us"] = gm["us_per_stride"] - t1["us_per_stride"]
     sync = thr.get(f"sync_vector_env_n{n_sync}", {})
     if sync.get("available"):
         ratios["sync_vector_env_over_batch_t1_n64"] = (
@@ -543,16 +612,22 @@ def run(quick: bool = False, benchmarks: str | None = None, criterion: str | Non
         m = {k: v for k, v in scipy["matched"].items() if v is not None}
         if m:
             method, best = min(m.items(), key=lambda kv: kv[1]["us_per_stride"])
-            ratios["scipy_matched"] = {"method": method, "rtol": best["rtol"], "map_error": best["map_error"]}
-            ratios["batch_vs_scipy_per_core"] = best["us_per_stride"] / t1["us_per_stride"]
-            ratios["batch_vs_scipy_per_core_interpolated"] = best["us_per_stride_interpolated"] / t1["us_per_stride"]
             fastest = min(
                 (r for r in rust_rows if r["map_error"] <= default["map_error"]), key=lambda r: r["us_per_stride"]
             )
+            # Head to head, interleaved: the core at its defaults, the fastest core setting as accurate, and
+            # SciPy at the matched tolerance, one core each.
+            say("head to head: core vs SciPy at matched accuracy")
+            h2h = head_to_head(sb, x, method, best["rtol"], fastest, rounds, block)
+            scipy["head_to_head"] = h2h
+            interp = best["us_per_stride_interpolated"] / best["us_per_stride"]
+            ratios["scipy_matched"] = {"method": method, "rtol": best["rtol"], "map_error": best["map_error"]}
+            ratios["batch_vs_scipy_per_core"] = h2h["scipy_us"] / h2h["core_us"]
+            ratios["batch_vs_scipy_per_core_interpolated"] = interp * h2h["scipy_us"] / h2h["core_us"]
             ratios["fastest_rust_config_vs_scipy_per_core"] = {
                 "integrator": fastest["integrator"],
                 "control_rate": fastest["control_rate"],
-                "ratio": best["us_per_stride"] / fastest["us_per_stride"],
+                "ratio": h2h["scipy_us"] / h2h["fastest_us"],
             }
             if not scipy["agrees"]:
                 ratios["batch_vs_scipy_note"] = (
@@ -571,7 +646,7 @@ def targets(r: dict[str, Any]) -> list[dict[str, Any]]:
     spec = [
         ("batch_vs_scipy_per_core", ">=", "raw batch (1 thread, N=1024) vs SciPy at matched accuracy, per core"),
         ("time_over_rhs_limit", "<=", "time per stride / (RHS evaluations the accuracy needs x ns per RHS)"),
-        ("vector_env_over_batch_n1024", ">=", "Gymnasium vector env vs raw BatchSim, N=1024, 2 threads"),
+        ("vector_env_over_batch_n1024", ">=", "Gymnasium vector env vs raw BatchSim, N=1024, 1 thread each"),
         ("threads_2_over_1_n1024", ">=", "raw BatchSim N=1024: 2 threads vs 1"),
         ("gym_make_overhead_us", "<=", "gymnasium.make env: us per step beyond the stride's simulation"),
     ]
@@ -620,10 +695,11 @@ def format_report(r: dict) -> str:
     if sp.get("available") and r["ratios"].get("scipy_matched"):
         sm = r["ratios"]["scipy_matched"]
         row = next(x for x in sp["rows"] if x["method"] == sm["method"] and x["rtol"] == sm["rtol"])
+        us = sp["head_to_head"]["scipy_us"]
         lines.append(
             f"{'SciPy solve_ivp ' + sm['method'] + ' rtol ' + format(sm['rtol'], '.0e'):<34}{1:>6}{1:>4}"
-            f"{row['strides_per_second']:>12.0f}{row['sim_seconds_per_second']:>10.1f}{row['us_per_stride']:>11.1f}"
-            f"{row['rhs_evals_per_stride']:>11}{row['ns_per_rhs_eval_all_in']:>8.0f}"
+            f"{1e6 / us:>12.0f}{row['sim_seconds_per_second'] * row['us_per_stride'] / us:>10.1f}{us:>11.1f}"
+            f"{row['rhs_evals_per_stride']:>11}{us / row['rhs_evals_per_stride'] * 1e3:>8.0f}"
         )
     elif not sp.get("available"):
         lines.append(f"{'SciPy solve_ivp':<34}  not available ({sp.get('reason')})")
@@ -665,6 +741,9 @@ def format_report(r: dict) -> str:
         f"time per stride {lim['us_per_stride']:.1f} us = {lim['time_over_floor']:.2f} x the floor "
         f"{lim['floor_us']:.1f} us ({lim['time_over_floor_at_own_evals']:.2f} x {lim['floor_us_at_own_evals']:.1f} us "
         f"at the evaluations used)",
+        f"with the cost of an evaluation inside an RK4 step ({_f(lim.get('ns_per_rhs_eval_in_rk4_step'), '.1f')} ns):"
+        f" {_f(lim.get('time_over_floor_in_rk4_step'), '.2f')} x"
+        f" ({_f(lim.get('time_over_floor_in_rk4_step_at_own_evals'), '.2f')} x at the evaluations used)",
         "",
         "== Ratios (same run)",
     ]

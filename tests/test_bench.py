@@ -1,0 +1,87 @@
+"""``rhex-gym bench --quick --json``: a smoke test of the benchmark's keys. Speed is measured by the bench
+itself, never asserted here: only that every number is there, finite and positive."""
+
+import json
+import math
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+BATCH_KEYS = [f"batch_t{t}_n{n}" for t in (1, 2) for n in (1, 64, 1024)]
+ROW_KEYS = {"strides_per_second", "sim_seconds_per_second", "us_per_stride", "rhs_evals_per_stride"}
+TARGETS = {
+    "batch_vs_scipy_per_core",
+    "time_over_rhs_limit",
+    "vector_env_over_batch_n1024",
+    "threads_2_over_1_n1024",
+    "gym_make_overhead_us",
+}
+
+
+@pytest.fixture(scope="module")
+def report():
+    exe = pathlib.Path(sys.executable).parent / "rhex-gym"
+    out = subprocess.run(
+        [str(exe), "bench", "--quick", "--json", "--benchmarks", str(ROOT / "benchmarks")],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
+def positive(v):
+    return isinstance(v, (int, float)) and math.isfinite(v) and v > 0
+
+
+def test_machine_is_described(report):
+    m = report["machine"]
+    assert m["cpu_model"] and m["logical_cpus"] >= 1
+    assert report["quick"] is True
+
+
+def test_every_case_is_there_with_positive_numbers(report):
+    thr = report["throughput"]
+    for key in BATCH_KEYS + ["gym_make", "vector_env_t1_n1024", "vector_env_t2_n1024"]:
+        assert thr[key]["available"], (key, thr[key])
+    assert any(k.startswith("sync_vector_env_n") for k in thr)
+    assert "sb3_vec_env_t2_n1024" in thr  # measured, or reported as not available with the reason
+    for key, row in thr.items():
+        if not row["available"]:
+            assert row["reason"], key
+            continue
+        assert ROW_KEYS <= set(row), key
+        for k in ROW_KEYS:
+            assert positive(row[k]), (key, k, row[k])
+    assert positive(report["batch_step_call_us"])
+
+
+def test_ratios_are_positive(report):
+    r = report["ratios"]
+    for key in ("threads_2_over_1_n1024", "time_over_rhs_limit", "vector_env_over_batch_n1024"):
+        assert positive(r[key]), (key, r[key])
+    assert math.isfinite(r["gym_make_overhead_us"])  # a difference of two times: its sign is noise near 0
+    lim = report["rhs_limit"]
+    for key in ("ns_per_rhs_eval", "rhs_evals_per_stride", "rhs_evals_needed_per_stride", "floor_us"):
+        assert positive(lim[key]), (key, lim[key])
+    assert {t["name"] for t in report["targets"]} == TARGETS
+
+
+def test_accuracy_sweep_and_scipy_agreement(report):
+    rows = report["accuracy"]["rust"]
+    assert {(r["integrator"], r["control_rate"]) for r in rows} >= {("rk4", 1000.0), ("rk2", 1000.0)}
+    for r in rows:
+        assert r["map_error"] >= 0 and positive(r["us_per_stride"]) and positive(r["rhs_evals_per_stride"])
+    sp = report["scipy"]
+    if not sp["available"]:
+        pytest.skip(sp["reason"])
+    # Correctness, not speed: the two implementations find the same jogging fixed point.
+    assert sp["agrees"] and sp["fixed_point_difference"] <= 1e-6
+    assert positive(report["ratios"]["batch_vs_scipy_per_core"])
+    for r in sp["rows"]:
+        assert positive(r["us_per_stride"]) and r["map_error"] >= 0
