@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test test-sb3 test-rust test-python lint bench sb3 clean figures fuzz
+.PHONY: setup demo test test-core test-sb3 test-rust test-python lint bench sb3 clean figures fuzz
 
 $(BIN)/activate:
 	python3 -m venv $(VENV)
@@ -43,7 +43,10 @@ test-rust:
 test-python:
 	$(BIN)/pytest -q tests
 
-test: setup lint test-rust test-python
+# Every test: lint, cargo test, pytest without SB3 (its tests skip), then pytest again with SB3 and torch.
+test: test-core test-sb3
+
+test-core: setup lint test-rust test-python
 
 bench: setup
 	$(BIN)/rhex-gym bench

@@ -92,9 +92,13 @@ def test_seed_options_attrs_and_methods():
     np.testing.assert_allclose(env.vector_env.action_to_physical(gait)[0], 0.44, rtol=1e-5)
     env.set_attr("max_episode_steps", 2)
     env.reset()
-    _, _, dones, infos = env.step(np.zeros((3, 6), dtype=np.float32))
-    _, _, dones, infos = env.step(np.zeros((3, 6), dtype=np.float32))
-    assert dones.all() and all("terminal_observation" in d for d in infos)
+    # Every episode ends within the 2-stride limit: by a fall in the first stride (env 1 carries 9 kg) or
+    # by the time limit in the second; each end comes with its terminal observation.
+    _, _, d1, i1 = env.step(np.zeros((3, 6), dtype=np.float32))
+    _, _, d2, i2 = env.step(np.zeros((3, 6), dtype=np.float32))
+    assert (d1 | d2).all()
+    for done, infos in ((d1, i1), (d2, i2)):
+        assert all("terminal_observation" in infos[k] for k in np.flatnonzero(done))
 
 
 def test_vec_normalize_and_wrappers():
