@@ -2,7 +2,7 @@
 //! (eqs. 8-10), tangential force (eq. 7) and the tripod's resultant (eq. 11).
 
 use crate::clock::wrap_angle;
-use crate::params::{Motor, PdSign, Robot, TorqueModel};
+use crate::params::{Motor, PdSign, Robot};
 
 /// Everything the stance equations give for one tripod at one instant.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -63,15 +63,6 @@ pub enum Drive {
     Held {
         voltage: f64,
     },
-}
-
-impl Drive {
-    pub fn from_model(torque: TorqueModel, pd: Drive) -> Drive {
-        match torque {
-            TorqueModel::Off => Drive::Off,
-            TorqueModel::Motor => pd,
-        }
-    }
 }
 
 /// The stance equations for a tripod with its foot at `(foot_y, 0)` and the body at `x = [y, z, vy, vz]`.
