@@ -93,25 +93,6 @@ fn bench_batch(c: &mut Criterion) {
     g.finish();
 }
 
-/// The right-hand side of eq. (12) as `Sim::rhs` computes it (the stance equations of each tripod in
-/// stance, summed), at the states of one settled jogging stride, one per control tick: the mix of
-/// flight, single and double stance a real stride evaluates.
-fn rhs(sim: &Sim, t: f64, x: &State, d: &mut State) {
-    let mut f = [0.0, 0.0];
-    let (mut pw, mut pd, mut pe) = (0.0, 0.0, 0.0);
-    for j in 0..2 {
-        if let Some(leg) = sim.stance_leg(j, t, x) {
-            f[0] += leg.force[0];
-            f[1] += leg.force[1];
-            pw += leg.motor_power;
-            pd += leg.damper_power;
-            pe += leg.electrical_power;
-        }
-    }
-    let m = sim.robot.mass;
-    *d = [x[2], x[3], f[0] / m, f[1] / m - sim.robot.gravity, pw, pd, pe];
-}
-
 /// Snapshots of a settled jogging robot at every control tick of one stride.
 fn stride_snapshots() -> Vec<Sim> {
     let mut sim = settled("jogging", Integrator::Rk4);
@@ -144,7 +125,7 @@ fn bench_rhs(c: &mut Criterion) {
             let mut d = [0.0; 7];
             let mut acc = 0.0;
             for s in &snaps {
-                rhs(s, black_box(s.t), black_box(&s.x), &mut d);
+                s.rhs(black_box(s.t), black_box(&s.x), &mut d);
                 acc += d[2];
             }
             black_box(acc)
@@ -157,7 +138,7 @@ fn bench_rhs(c: &mut Criterion) {
             b.iter(|| {
                 let mut acc = 0.0;
                 for s in &snaps {
-                    let mut f = |t: f64, x: &State, d: &mut State| rhs(s, t, x, d);
+                    let mut f = |t: f64, x: &State, d: &mut State| s.rhs(t, x, d);
                     let x = integrator::step(m, &mut f, s.t, black_box(&s.x), s.dt(), None);
                     acc += x[0];
                 }

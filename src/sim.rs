@@ -298,8 +298,9 @@ impl Sim {
         }
     }
 
-    /// Right-hand side of eq. (12), with the energy quadratures.
-    fn rhs(&self, t: f64, x: &State, d: &mut State) {
+    /// Right-hand side of eq. (12), with the energy quadratures, for the current contacts and clock
+    /// segment (public for the criterion benches, which time it alone).
+    pub fn rhs(&self, t: f64, x: &State, d: &mut State) {
         let mut f = [0.0, 0.0];
         let (mut pw, mut pd, mut pe) = (0.0, 0.0, 0.0);
         for j in 0..2 {
