@@ -11,7 +11,7 @@ use std::f64::consts::{PI, TAU};
 
 use serde::{Deserialize, Serialize};
 
-use crate::params::Gait;
+use crate::params::{Gait, SweepConvention};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SegmentKind {
@@ -54,6 +54,9 @@ pub struct Clock {
     pub seg: [Segment; 2],
     /// Start of tripod 1's slow sweep in its current cycle; tripod 2's slow sweeps are timed from it.
     sweep_start_1: f64,
+    /// How `phi_o` places the slow sweep (`[plant] phi_o_positive`, `sweep_anchor`).
+    #[serde(default)]
+    pub convention: SweepConvention,
 }
 
 /// The shortest recirculation, as a fraction of `t_c - t_s`, when tripod 2 re-times after a change of
@@ -64,13 +67,20 @@ impl Clock {
     /// The clock for constant parameters at time `t`, with tripod 1's cycle `k` on
     /// `[origin + k t_c, origin + (k+1) t_c)` (recirculation first) and tripod 2 half a period later.
     pub fn new(gait: Gait, t: f64, origin: f64) -> Clock {
-        let seg = [0, 1]
-            .map(|j| steady_segment(&gait, t - origin - 0.5 * j as f64 * gait.t_c, origin + 0.5 * j as f64 * gait.t_c));
+        Clock::with_convention(gait, t, origin, SweepConvention::default())
+    }
+
+    /// As `new`, with `phi_o` read by `convention`.
+    pub fn with_convention(gait: Gait, t: f64, origin: f64, convention: SweepConvention) -> Clock {
+        let start = convention.sweep_start(&gait);
+        let seg = [0, 1].map(|j| {
+            steady_segment(&gait, start, t - origin - 0.5 * j as f64 * gait.t_c, origin + 0.5 * j as f64 * gait.t_c)
+        });
         let sweep_start_1 = match seg[0].kind {
             SegmentKind::SlowSweep => seg[0].t0,
             SegmentKind::Recirculation => seg[0].t1,
         };
-        Clock { commanded: gait, active: [gait; 2], seg, sweep_start_1 }
+        Clock { commanded: gait, active: [gait; 2], seg, sweep_start_1, convention }
     }
 
     /// Reference angle of tripod `j` at `t` (unwrapped), eq. (4)'s phi_r.
@@ -157,7 +167,7 @@ impl Clock {
             (anchor + n * g.t_c).max(t + MIN_RECIRCULATION_FRACTION * nominal)
         };
         // The first copy of the new slow sweep's start angle above the current angle.
-        let base = g.phi_o - 0.5 * g.phi_s;
+        let base = self.convention.sweep_start(&g);
         let mut a1 = base + TAU * ((angle - base) / TAU).ceil();
         if a1 <= angle {
             a1 += TAU;
@@ -166,13 +176,14 @@ impl Clock {
     }
 }
 
-/// The segment of a steady clock that contains local time `u` (tripod time minus its origin).
-fn steady_segment(g: &Gait, u: f64, origin: f64) -> Segment {
+/// The segment of a steady clock that contains local time `u` (tripod time minus its origin); the slow
+/// sweep starts at angle `start` (plus whole turns).
+fn steady_segment(g: &Gait, sweep_start: f64, u: f64, origin: f64) -> Segment {
     let k = (u / g.t_c).floor();
     let tau = u - k * g.t_c;
     let start = origin + k * g.t_c;
     let recirc = g.t_c - g.t_s();
-    let lo = g.phi_o - 0.5 * g.phi_s + TAU * k;
+    let lo = sweep_start + TAU * k;
     if tau < recirc {
         Segment { kind: SegmentKind::Recirculation, t0: start, t1: start + recirc, a0: lo - TAU + g.phi_s, a1: lo }
     } else {

@@ -222,6 +222,55 @@ impl LiftoffRule {
     }
 }
 
+/// Which way a positive `phi_o` moves the slow sweep. Sec. 2.1 defines `phi_o` only in words ("an angle
+/// offset to break symmetry in the gait") and in Fig. 4, which the text does not carry; Table 3 uses
+/// both signs. Leg angles themselves are fixed by eqs. (3)-(4): `phi > 0` is the foot behind the hip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PhiOPositive {
+    /// A positive `phi_o` moves the sweep the way `phi` grows, towards the foot behind the hip.
+    Behind,
+    /// A positive `phi_o` moves the sweep towards the foot ahead of the hip (the sweep sits at `-phi_o`).
+    Ahead,
+}
+
+/// Where `phi_o` sits in the slow sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SweepAnchor {
+    /// `phi_o` is the sweep's centre: it runs over `phi_o -+ phi_s / 2`.
+    Centre,
+    /// `phi_o` is the sweep's start (the clock's touchdown angle): it runs over `[phi_o, phi_o + phi_s]`.
+    Start,
+}
+
+/// How the clock reads `phi_o` (the two open conventions of Sec. 2.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SweepConvention {
+    pub phi_o_positive: PhiOPositive,
+    pub anchor: SweepAnchor,
+}
+
+impl Default for SweepConvention {
+    fn default() -> Self {
+        SweepConvention { phi_o_positive: PhiOPositive::Behind, anchor: SweepAnchor::Centre }
+    }
+}
+
+impl SweepConvention {
+    /// The reference angle at which `g`'s slow sweep starts (before unwrapping).
+    pub fn sweep_start(&self, g: &Gait) -> f64 {
+        let offset = match self.phi_o_positive {
+            PhiOPositive::Behind => g.phi_o,
+            PhiOPositive::Ahead => -g.phi_o,
+        };
+        match self.anchor {
+            SweepAnchor::Centre => offset - 0.5 * g.phi_s,
+            SweepAnchor::Start => offset,
+        }
+    }
+}
+
 /// Sign of the PD law, eq. (8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -269,6 +318,10 @@ pub struct Plant {
     pub lo_rule: LiftoffRule,
     /// PD sign (default `"restoring"`).
     pub pd_sign: PdSign,
+    /// Which way a positive `phi_o` moves the slow sweep (default `"behind"`).
+    pub phi_o_positive: PhiOPositive,
+    /// Where `phi_o` sits in the slow sweep (default `"centre"`).
+    pub sweep_anchor: SweepAnchor,
     /// PD evaluation (default `"continuous"`).
     pub pd_mode: PdMode,
     /// Control rate, Hz: the simulator advances in ticks of 1/control_rate (default `1000`).
@@ -285,6 +338,13 @@ pub struct Plant {
     pub min_leg_fraction: f64,
 }
 
+impl Plant {
+    /// The clock's reading of `phi_o`.
+    pub fn sweep_convention(&self) -> SweepConvention {
+        SweepConvention { phi_o_positive: self.phi_o_positive, anchor: self.sweep_anchor }
+    }
+}
+
 impl Default for Plant {
     fn default() -> Self {
         Plant {
@@ -293,6 +353,8 @@ impl Default for Plant {
             touchdown_angle: -0.35,
             lo_rule: LiftoffRule::VerticalForce,
             pd_sign: PdSign::Restoring,
+            phi_o_positive: PhiOPositive::Behind,
+            sweep_anchor: SweepAnchor::Centre,
             pd_mode: PdMode::Continuous,
             control_rate: 1000.0,
             substeps: 1,

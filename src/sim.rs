@@ -187,7 +187,7 @@ impl Sim {
             }
         }
         let t0 = gait.t_c - gait.t_s() + tau;
-        let clock = Clock::new(gait, t0, 0.0);
+        let clock = Clock::with_convention(gait, t0, 0.0, cfg.plant.sweep_convention());
         let (robot, plant) = (cfg.robot, cfg.plant);
         let flight_angle = |j: usize| match plant.touchdown {
             TouchdownRule::Clock => clock.angle(j, t0),
