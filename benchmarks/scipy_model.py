@@ -71,12 +71,15 @@ def clock_piece(gait, tripod, t):
     """Linear piece of tripod `tripod`'s reference containing time t.
 
     Returns (t_a, t_b, phi_a, rate): phi_r(s) = phi_a + rate (s - t_a) on [t_a, t_b).
-    Tripod 1's cycle k is [k t_c, (k+1) t_c): recirculation from phi_o + phi_s/2 (+2 pi k) up to
-    phi_o - phi_s/2 + 2 pi (k+1), then the slow sweep up to phi_o + phi_s/2 + 2 pi (k+1).
+    Tripod 1's cycle k is [k t_c, (k+1) t_c): recirculation from c + phi_s/2 (+2 pi k) up to
+    c - phi_s/2 + 2 pi (k+1), then the slow sweep up to c + phi_s/2 + 2 pi (k+1), where the sweep's
+    centre c is -phi_o (a positive offset moves the sweep towards the foot ahead, the default
+    reading) or +phi_o with gait["phi_o_positive"] = "behind".
     Tripod 2 is tripod 1 delayed by t_c / 2.  Callers pass a segment midpoint so that a time
     at a corner never picks the wrong side.
     """
-    t_c, phi_s, phi_o = gait["t_c"], gait["phi_s"], gait["phi_o"]
+    t_c, phi_s = gait["t_c"], gait["phi_s"]
+    phi_o = gait["phi_o"] if gait.get("phi_o_positive", "ahead") == "behind" else -gait["phi_o"]
     t_s = gait["duty"] * t_c
     t_r = t_c - t_s
     delay = 0.5 * t_c if tripod == 1 else 0.0

@@ -147,3 +147,6 @@ def section_trajectory(
     x: list[float], strides: int, config: Any = None, gait: str | None = None, lo_rule: str | None = None
 ) -> dict[str, npt.NDArray[np.float64]]:
     """Control-rate samples of ``strides`` strides from the section state ``x``."""
+
+def slow_sweep(config: Any = None, gait: str | None = None) -> tuple[float, float]:
+    """The clock's slow sweep (start, end), rad, as the config's ``[plant]`` reads ``phi_o``."""

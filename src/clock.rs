@@ -223,7 +223,8 @@ mod tests {
             let g = preset(name).unwrap().gait;
             let mut c = Clock::new(g, 0.0, 0.0);
             assert_eq!(c.seg[0].kind, SegmentKind::Recirculation);
-            assert!((c.angle(0, 0.0) - (g.phi_o + 0.5 * g.phi_s - TAU)).abs() < 1e-12);
+            let start = c.convention.sweep_start(&g);
+            assert!((c.angle(0, 0.0) - (start + g.phi_s - TAU)).abs() < 1e-12);
             let mut last = [c.angle(0, 0.0), c.angle(1, 0.0)];
             run(&mut c, 5.0, |c, t| {
                 for j in 0..2 {
@@ -238,7 +239,7 @@ mod tests {
                 if c.seg[0].kind == SegmentKind::SlowSweep {
                     assert!((c.seg[0].a1 - c.seg[0].a0 - g.phi_s).abs() < 1e-12);
                     assert!((c.seg[0].t1 - c.seg[0].t0 - g.t_s()).abs() < 1e-12);
-                    assert!((wrap_angle(0.5 * (c.seg[0].a0 + c.seg[0].a1)) - g.phi_o).abs() < 1e-12);
+                    assert!((wrap_angle(c.seg[0].a0) - start).abs() < 1e-12);
                 }
             });
             let c1 = Clock::new(g, 0.3, 0.0);
@@ -273,7 +274,7 @@ mod tests {
                 if c.seg[j].kind == SegmentKind::SlowSweep && c.seg[j].t0 == t {
                     let g = c.active[j];
                     assert!((c.seg[j].a1 - c.seg[j].a0 - g.phi_s).abs() < 1e-12);
-                    assert!((wrap_angle(c.seg[j].a0) - (g.phi_o - 0.5 * g.phi_s)).abs() < 1e-9);
+                    assert!((wrap_angle(c.seg[j].a0) - c.convention.sweep_start(&g)).abs() < 1e-9);
                 }
             }
         }

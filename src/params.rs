@@ -75,7 +75,8 @@ pub struct Gait {
     pub duty: f64,
     /// Leg angle swept during the slow (stance) sweep phi_s, rad.
     pub phi_s: f64,
-    /// Angle offset phi_o (centre of the slow sweep), rad.
+    /// Angle offset phi_o, rad: the centre of the slow sweep, read by `[plant] phi_o_positive` and
+    /// `sweep_anchor` (by default the sweep is centred on `-phi_o` in eq. (3)'s leg angle).
     pub phi_o: f64,
     /// Proportional gain K_p, V/rad.
     pub k_p: f64,
@@ -228,10 +229,12 @@ impl LiftoffRule {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PhiOPositive {
+    /// A positive `phi_o` moves the sweep towards the foot ahead of the hip: the sweep sits at `-phi_o`
+    /// in eq. (3)'s angle (default: under it the paper's own numbers agree with each other best,
+    /// docs/READINGS.md).
+    Ahead,
     /// A positive `phi_o` moves the sweep the way `phi` grows, towards the foot behind the hip.
     Behind,
-    /// A positive `phi_o` moves the sweep towards the foot ahead of the hip (the sweep sits at `-phi_o`).
-    Ahead,
 }
 
 /// Where `phi_o` sits in the slow sweep.
@@ -253,7 +256,7 @@ pub struct SweepConvention {
 
 impl Default for SweepConvention {
     fn default() -> Self {
-        SweepConvention { phi_o_positive: PhiOPositive::Behind, anchor: SweepAnchor::Centre }
+        SweepConvention { phi_o_positive: PhiOPositive::Ahead, anchor: SweepAnchor::Centre }
     }
 }
 
@@ -318,7 +321,7 @@ pub struct Plant {
     pub lo_rule: LiftoffRule,
     /// PD sign (default `"restoring"`).
     pub pd_sign: PdSign,
-    /// Which way a positive `phi_o` moves the slow sweep (default `"behind"`).
+    /// Which way a positive `phi_o` moves the slow sweep (default `"ahead"`).
     pub phi_o_positive: PhiOPositive,
     /// Where `phi_o` sits in the slow sweep (default `"centre"`).
     pub sweep_anchor: SweepAnchor,
@@ -353,7 +356,7 @@ impl Default for Plant {
             touchdown_angle: -0.35,
             lo_rule: LiftoffRule::VerticalForce,
             pd_sign: PdSign::Restoring,
-            phi_o_positive: PhiOPositive::Behind,
+            phi_o_positive: PhiOPositive::Ahead,
             sweep_anchor: SweepAnchor::Centre,
             pd_mode: PdMode::Continuous,
             control_rate: 1000.0,

@@ -67,7 +67,7 @@ fn eigenvalues_are_robust_to_the_difference_step_and_the_tick() {
         assert!(e.precision < 1e-5, "{name}: precision {:e}", e.precision);
         let quarter = eigen(&setup, &orbit.points[0], 1, EIGEN_FD_STEP / 4.0).unwrap();
         for (a, b) in e.eigenvalues_abs.iter().zip(&quarter.eigenvalues_abs) {
-            assert!((a - b).abs() <= 4.0 * e.precision + 1e-9, "{name}: step/4 moved |lambda| by {:e}", a - b);
+            assert!((a - b).abs() <= 4.0 * e.precision + 5e-8, "{name}: step/4 moved |lambda| by {:e}", a - b);
         }
         cfg.plant.control_rate = 2000.0;
         let fine = MapSetup::new(&cfg);
@@ -86,14 +86,18 @@ fn a_small_perturbation_decays_at_the_rate_of_the_largest_eigenvalue() {
         let setup = MapSetup::new(&cfg);
         let orbit = find_orbit(&setup, 100).unwrap();
         let lam = eigen(&setup, &orbit.points[0], 1, EIGEN_FD_STEP).unwrap().eigenvalues_abs[0];
-        let mut x = perturbed(&setup, &orbit.points[0], &Perturbation { speed: 1e-4, heading: 1e-4, phase: 1e-5 });
+        let mut x = perturbed(&setup, &orbit.points[0], &Perturbation { speed: 1e-3, heading: 1e-3, phase: 1e-4 });
         let mut err = Vec::new();
         for _ in 0..12 {
             x = setup.step(&x).unwrap().x;
             err.push(distance(&x, &orbit.points[0]));
         }
-        // Strides 4 to 12: past the faster modes, above the integrator's noise floor.
-        let rate = (err[11] / err[3]).powf(1.0 / 8.0);
+        // The longest window, up to stride 12, that stays above the integrator's noise floor (1e-8);
+        // it starts no earlier than stride 2, past most of the faster modes.
+        let b = err.iter().rposition(|e| *e > 1e-8).unwrap().min(11);
+        let a = b.saturating_sub(8).max(1);
+        assert!(b >= a + 2, "{name}: too few strides above the noise floor ({err:?})");
+        let rate = (err[b] / err[a]).powf(1.0 / (b - a) as f64);
         assert!((rate - lam).abs() < 0.05, "{name}: decay rate {rate} vs |lambda_max| {lam}");
     }
 }

@@ -19,11 +19,14 @@ fn mirrored_phi_o_equals_the_default_reading_of_the_opposite_offset() {
         let mut ahead = Config::for_preset(name).unwrap();
         ahead.plant.phi_o_positive = PhiOPositive::Ahead;
         let mut behind = Config::for_preset(name).unwrap();
+        behind.plant.phi_o_positive = PhiOPositive::Behind;
+        let same_offset = behind.clone();
         let g = behind.gait();
         behind.gait.phi_o = Some(-g.phi_o);
         assert_eq!(strides(&ahead, 8), strides(&behind, 8), "{name}");
-        // And it is a different gait from the default one (phi_o != 0 in every Table 3 row).
-        assert_ne!(strides(&ahead, 8), strides(&Config::for_preset(name).unwrap(), 8), "{name}");
+        // And it is a different gait from the other reading of the same offset (phi_o != 0 in every
+        // Table 3 row).
+        assert_ne!(strides(&ahead, 8), strides(&same_offset, 8), "{name}");
     }
 }
 
@@ -50,7 +53,8 @@ fn start_anchor_equals_a_centred_sweep_shifted_by_half_the_sweep() {
 #[test]
 fn the_clock_touchdown_angle_follows_the_reading() {
     // A run starts at tripod 1's touchdown at the start of the slow sweep: its leg angle there is the
-    // sweep's start, phi_o - phi_s/2 (default), -phi_o - phi_s/2 (mirrored), phi_o (start anchor).
+    // sweep's start: phi_o - phi_s/2 ("behind"), -phi_o - phi_s/2 ("ahead", the default), +-phi_o
+    // (start anchor).
     let base = Config::for_preset("jogging").unwrap();
     let g = base.gait();
     let zeta0 = base.robot.leg_length;
@@ -82,8 +86,9 @@ fn sim_foot(sim: &Sim) -> f64 {
 
 #[test]
 fn reading_keys_parse_and_reject_unknown_values() {
-    let c = Config::from_toml_str("[plant]\nphi_o_positive = \"ahead\"\nsweep_anchor = \"start\"\n").unwrap();
-    assert_eq!(c.plant.phi_o_positive, PhiOPositive::Ahead);
+    assert_eq!(Config::default().plant.phi_o_positive, PhiOPositive::Ahead, "the default reading");
+    let c = Config::from_toml_str("[plant]\nphi_o_positive = \"behind\"\nsweep_anchor = \"start\"\n").unwrap();
+    assert_eq!(c.plant.phi_o_positive, PhiOPositive::Behind);
     assert_eq!(c.plant.sweep_anchor, SweepAnchor::Start);
     let e = Config::from_toml_str("[plant]\nphi_o_positive = \"up\"\n").unwrap_err().to_string();
     assert!(e.contains("phi_o_positive"), "{e}");

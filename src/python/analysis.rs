@@ -113,3 +113,14 @@ pub fn section_trajectory<'py>(
     let samples = sim.record.take().unwrap_or_default();
     samples_dict(py, &samples)
 }
+
+/// The clock's slow sweep `(start, end)` in rad (leg angle from vertical, positive = foot behind the
+/// hip) for the config's gait as its `[plant]` reads `phi_o` (`phi_o_positive`, `sweep_anchor`).
+#[pyfunction]
+#[pyo3(signature = (config=None, gait=None))]
+pub fn slow_sweep(config: Option<&Bound<'_, PyAny>>, gait: Option<&str>) -> PyResult<(f64, f64)> {
+    let (cfg, _) = resolve(config, gait, None)?;
+    let g = cfg.gait();
+    let start = cfg.plant.sweep_convention().sweep_start(&g);
+    Ok((start, start + g.phi_s))
+}

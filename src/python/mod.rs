@@ -20,6 +20,7 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::attractor_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::atlas_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::section_trajectory, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::slow_sweep, m)?)?;
     m.add("RhexError", py.get_type::<errors::RhexError>())?;
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
     m.add("ActionError", py.get_type::<errors::ActionError>())?;
