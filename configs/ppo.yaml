@@ -1,4 +1,4 @@
-# PPO stride controller for RHexSLIP-v0: track a commanded speed (drawn per episode in [0.4, 1.0] m/s)
+# PPO stride controller for RHexSLIP-v0: track a commanded speed (drawn per episode in [0.3, 0.7] m/s)
 # under random touchdown perturbations and domain randomisation (configs/domain_default.yaml).
 #   rhex-gym train --config configs/ppo.yaml --seed 0
 # The RHexSLIP-v0 section is rl-zoo3's hyperparameter format (no eval'ed strings); rl-zoo3 ignores the
@@ -24,7 +24,7 @@ rhex_gym:
   domain: domain_default.yaml
   condition: perturbed_dr
   env_kwargs:
-    target_speed: [0.4, 1.0]
+    target_speed: [0.3, 0.7]
     speed_weight: 2.0
   checkpoint_every: 100000
   num_threads: 1

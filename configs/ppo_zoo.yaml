@@ -44,6 +44,6 @@ RHexSLIP-v0:
     - 0.0
     - 0.02
     target_speed:
-    - 0.4
-    - 1.0
+    - 0.3
+    - 0.7
     speed_weight: 2.0

@@ -20,6 +20,6 @@ rhex_gym:
   domain: domain_default.yaml
   condition: perturbed_dr
   env_kwargs:
-    target_speed: [0.4, 1.0]
+    target_speed: [0.3, 0.7]
     speed_weight: 2.0
   checkpoint_every: 50000

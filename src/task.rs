@@ -160,7 +160,8 @@ pub struct TaskSpec {
 impl Default for TaskSpec {
     fn default() -> Self {
         TaskSpec {
-            target_speed: Range::fixed(0.8),
+            // Near jogging's model speed (0.54 m/s); the Table 3 gaits run at 0.33-0.58 m/s.
+            target_speed: Range::fixed(0.55),
             speed_weight: 1.0,
             stability_weight: 0.5,
             energy_weight: 0.05,

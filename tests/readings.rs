@@ -36,8 +36,10 @@ fn start_anchor_equals_a_centred_sweep_shifted_by_half_the_sweep() {
     // to rounding of the angle), so the strides agree to rounding.
     for name in PAPER_GAITS {
         let mut start = Config::for_preset(name).unwrap();
+        start.plant.phi_o_positive = PhiOPositive::Behind;
         start.plant.sweep_anchor = SweepAnchor::Start;
         let mut centre = Config::for_preset(name).unwrap();
+        centre.plant.phi_o_positive = PhiOPositive::Behind;
         let g = centre.gait();
         centre.gait.phi_o = Some(g.phi_o + 0.5 * g.phi_s);
         let (a, b) = (strides(&start, 6), strides(&centre, 6));

@@ -68,8 +68,15 @@ def test_benchmark_end_to_end(tmp_path, capsys):
     by = {(r["policy"], r["condition"]): r for r in rows}
     assert by[("jogging", "nominal")]["falls"] == 0
     assert by[("random", "nominal")]["falls"] == 4
-    assert abs(by[("jogging", "nominal")]["mean_speed"] - 0.766) < 0.01  # the README's jogging speed
-    assert res["schedule"]["by_target"]["0.40"] == "running" and res["schedule"]["by_target"]["1.00"] == "jogging"
+    # The env's jogging runs at the gait table's speed (an independent path through the core).
+    from rhex_gym.commands import gaits as gait_table
+
+    table = {r["gait"]: r for r in gait_table.rows(strides=100)}
+    assert abs(by[("jogging", "nominal")]["mean_speed"] - table["jogging"]["mean_speed"]) < 0.01
+    speeds = res["schedule"]["gaits"]
+    by_target = res["schedule"]["by_target"]
+    assert by_target[min(by_target, key=float)] == min(speeds, key=speeds.get), "slowest target, slowest gait"
+    assert by_target[max(by_target, key=float)] == max(speeds, key=speeds.get), "fastest target, fastest gait"
     # the schedule is at least as good as each single gait at tracking, nominally
     assert by[("best_gait", "nominal")]["speed_error"] <= min(
         by[(g, "nominal")]["speed_error"] for g in ("jogging", "running")) + 1e-12

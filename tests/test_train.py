@@ -30,7 +30,7 @@ def test_shipped_ppo_config_parses():
     assert cfg.env_kwargs["perturbation_probability"] == 0.1
     assert cfg.env_kwargs["c"] == (10.0, 25.0)
     assert cfg.env_kwargs["lo_rule"] == {"vertical_force": 0.7, "leg_force": 0.3}
-    assert cfg.env_kwargs["target_speed"] == (0.4, 1.0) and cfg.env_kwargs["speed_weight"] == 2.0
+    assert cfg.env_kwargs["target_speed"] == (0.3, 0.7) and cfg.env_kwargs["speed_weight"] == 2.0
     assert not any(k in cfg.algo_kwargs for k in C.ZOO_KEYS)
 
 

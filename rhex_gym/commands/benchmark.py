@@ -27,7 +27,8 @@ def add_parser(sub) -> None:
     p.add_argument("--episodes", type=int, default=32, help="episodes per policy and condition (default 32)")
     p.add_argument("--strides", type=int, default=200, help="strides per episode (default 200)")
     p.add_argument("--seed", type=int, default=10_000, help="first episode seed (episode i: seed + i)")
-    p.add_argument("--target-speed", default="0.4:1.0", help="target speed range lo:hi, m/s (default 0.4:1.0)")
+    p.add_argument("--target-speed", default="0.3:0.7", help="target speed range lo:hi, m/s (default 0.3:0.7, "
+                   "around the Table 3 gaits' model speeds 0.33-0.58)")
     p.add_argument("--out", default="results/benchmark", help="output dir for JSON, CSV and plot")
     p.add_argument("--no-plot", action="store_true")
     p.add_argument("--no-progress", action="store_true")
@@ -48,7 +49,7 @@ def parse_range(text: str) -> tuple[float, float]:
     try:
         lo, hi = (float(x) for x in text.split(":"))
     except ValueError:
-        raise ConfigError(f"target speed range {text!r} must be lo:hi, e.g. 0.4:1.0") from None
+        raise ConfigError(f"target speed range {text!r} must be lo:hi, e.g. 0.3:0.7") from None
     if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
         raise ConfigError(f"target speed range {text!r}: need 0 <= lo <= hi")
     return lo, hi

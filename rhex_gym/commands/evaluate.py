@@ -29,7 +29,7 @@ def add_parser(sub) -> None:
     p.add_argument("--episodes", type=int, default=64, help="episodes per condition (default 64)")
     p.add_argument("--strides", type=int, default=200, help="strides per episode (default 200)")
     p.add_argument("--seed", type=int, default=20_000, help="first episode seed (default 20000; training used others)")
-    p.add_argument("--target-speed", default=None, help="lo:hi (default: the run's training range, else 0.4:1.0)")
+    p.add_argument("--target-speed", default=None, help="lo:hi (default: the run's training range, else 0.3:0.7)")
     p.add_argument("--eigen-targets", default="0.6,0.8", help="target speeds for the eigenvalues ('' to skip)")
     p.add_argument("--out", default="results/evaluate", help="output dir (evaluate.json)")
     p.add_argument("--no-progress", action="store_true")
@@ -202,7 +202,7 @@ def main(args) -> int:
     if args.target_speed:
         target = parse_range(args.target_speed)
     else:
-        ts = info0["env_kwargs"].get("target_speed", (0.4, 1.0))
+        ts = info0["env_kwargs"].get("target_speed", (0.3, 0.7))
         target = (float(ts), float(ts)) if isinstance(ts, (int, float)) else tuple(float(x) for x in ts)
     domain = load_domain(args.domain or info0["domain"] or domain_path(None))
     task = _task(info0["env_kwargs"], target)

@@ -258,7 +258,7 @@ class RHexSLIPEnv(gym.Env):
     | Parameter                  | Type              | Default         | Description                               |
     |----------------------------|-------------------|-----------------|-------------------------------------------|
     | `config`                   | str, dict, None   | `None`          | Plant config: TOML path or dict (a)       |
-    | `target_speed`             | float, (lo, hi)   | `0.8`           | Target speed, m/s, drawn per episode      |
+    | `target_speed`             | float, (lo, hi)   | `0.55`          | Target speed, m/s, drawn per episode      |
     | `speed_weight`             | float             | `1.0`           | Weight of `reward_speed`                  |
     | `stability_weight`         | float             | `0.5`           | Weight of `reward_stability`              |
     | `energy_weight`            | float             | `0.05`          | Weight of `reward_energy`                 |
@@ -315,7 +315,7 @@ class RHexSLIPEnv(gym.Env):
     def __init__(
         self,
         config: str | Mapping[str, Any] | None = None,
-        target_speed: float | Sequence[float] = 0.8,
+        target_speed: float | Sequence[float] = 0.55,
         speed_weight: float = 1.0,
         stability_weight: float = 0.5,
         energy_weight: float = 0.05,

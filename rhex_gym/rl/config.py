@@ -15,7 +15,7 @@ A training config has two top-level sections::
       max_episode_steps: 200
       domain: domain_default.yaml   # relative to this file
       condition: perturbed_dr       # nominal | perturbed | perturbed_dr | strong
-      env_kwargs: {target_speed: [0.4, 1.0]}   # over the condition's kwargs
+      env_kwargs: {target_speed: [0.3, 0.7]}   # over the condition's kwargs
       checkpoint_every: 100000      # timesteps
 
 Nothing is eval'ed: ``policy_kwargs`` is a mapping whose ``activation_fn`` is a name (``tanh``, ``relu``,

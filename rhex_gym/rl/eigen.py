@@ -179,12 +179,12 @@ def closed_loop_eigenvalues(policy, env_kwargs: dict[str, Any] | None = None, se
     """Eigenvalues of the (p-stride) closed-loop map at the policy's periodic gait.
 
     ``env_kwargs`` should be a nominal task with a fixed ``target_speed`` (perturbations off); the default is
-    the paper's plant at 0.8 m/s. ``h`` defaults to 1e-6 for an open-loop policy and 1e-4 otherwise (the
+    the paper's plant at 0.55 m/s. ``h`` defaults to 1e-6 for an open-loop policy and 1e-4 otherwise (the
     policy sees float32 observations). Returns ``eigenvalues`` ([re, im], largest first), ``eigenvalues_abs``,
     ``nontrivial_abs`` (those above ``tol``), ``precision`` (largest change of the nontrivial ones when
     the step is halved), ``period``, ``residual``, ``coords``, ``rank`` and ``stable``.
     """
-    kw = {"target_speed": 0.8, **(env_kwargs or {})}
+    kw = {"target_speed": 0.55, **(env_kwargs or {})}
     kw["perturbation_probability"] = 0.0
     if h is None:
         h = 1e-6 if getattr(policy, "open_loop", False) else 1e-4
