@@ -64,7 +64,10 @@ figures: setup
 	$(BIN)/rhex-gym analyze --config configs/slip.toml > docs/figures/analyze_slip.txt
 	$(BIN)/rhex-gym attractor --gait jogging --lo-rule leg_force --plot docs/figures > docs/figures/attractor.txt
 	$(BIN)/rhex-gym attractor --config configs/nonperiodic_leg_force.toml --lo-rule leg_force --plot docs/figures >> docs/figures/attractor.txt
-	$(BIN)/rhex-gym attractor --config configs/nonperiodic_leg_force.toml --lo-rule vertical_force --strides 100 >> docs/figures/attractor.txt
+	$(BIN)/rhex-gym attractor --config configs/nonperiodic_leg_force.toml --lo-rule vertical_force --strides 400 >> docs/figures/attractor.txt
+	$(BIN)/rhex-gym claims > docs/figures/claims.txt
+	$(BIN)/rhex-gym claims --json > docs/figures/claims.json
+	$(BIN)/rhex-gym claims --readings --out docs/figures/readings.json > docs/figures/readings.md
 	rm -f docs/figures/atlas_jogging.json
 	$(BIN)/rhex-gym atlas --out docs/figures/atlas_jogging.json --plot docs/figures
 

@@ -103,7 +103,7 @@ def test_open_loop_eigenvalues_match_analyze(gait):
 def test_evaluate_open_loop_gait_cli(tmp_path):
     out = tmp_path / "ev"
     assert main(["evaluate", "gait:jogging", "--conditions", "nominal,strong", "--episodes", "4", "--strides", "30",
-                 "--eigen-targets", "0.8", "--out", str(out), "--no-progress"]) == 0
+                 "--eigen-targets", "0.54", "--out", str(out), "--no-progress"]) == 0
     res = json.loads((out / "evaluate.json").read_text())
     e = res["eigen"][0]
     assert e["gait"] == "jogging"
