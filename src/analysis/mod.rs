@@ -3,7 +3,9 @@
 
 pub mod atlas;
 pub mod attractor;
+pub mod control;
 pub mod eigen;
+pub mod library;
 pub mod map;
 pub mod periodic;
 pub mod recovery;
