@@ -150,3 +150,11 @@ def section_trajectory(
 
 def slow_sweep(config: Any = None, gait: str | None = None) -> tuple[float, float]:
     """The clock's slow sweep (start, end), rad, as the config's ``[plant]`` reads ``phi_o``."""
+
+def gait_library_json(
+    speeds: list[float], seeds: list[str], t_lo: float = 0.25, t_hi: float = 1.0, config: Any = None
+) -> str:
+    """Period-1 gait branches over t_c from each seed preset and the library entry at each speed, as JSON."""
+
+def linear_design_json(x: list[float], gait: list[float], q: list[float], r: list[float], config: Any = None) -> str:
+    """A, B_prev, B, controllability, the LQR gain and the predicted closed loop at a gait, as JSON."""

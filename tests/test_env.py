@@ -218,8 +218,10 @@ def test_time_limit_is_gymnasium_s():
 def test_a_terminated_episode_repeats_its_last_result():
     env = gym.make(ENV).unwrapped
     env.reset(seed=0)
+    # A slow clock with weak gains cannot carry the robot: it falls in its first stride.
+    weak = env.physical_to_action(np.array([1.0, 0.8, 1.2, 0.4, 5.0, 0.1]))
     for _ in range(20):
-        last = env.step(env.physical_to_action("slow_walking"))
+        last = env.step(weak)
         if last[2]:
             break
     assert last[2] and last[4]["reason"] == 1.0  # a fall
@@ -235,7 +237,7 @@ def test_reset_options_are_one_shot():
     obs, _, _, _, info = env.step(jog(env))
     assert obs[21] == pytest.approx(1.25) and info["c"] == 9.0
     obs, info = env.reset()
-    assert info["c"] == 17.5 and info["lo_rule"] == 0.0 and obs[21] == pytest.approx(0.8)
+    assert info["c"] == 17.5 and info["lo_rule"] == 0.0 and obs[21] == pytest.approx(0.55)
     with pytest.raises(ConfigError):
         env.reset(options={"leg_stiffness": 1.0})
 
@@ -262,7 +264,7 @@ def test_set_task_applies_from_the_next_reset():
     env.reset(seed=0)
     env.set_domain(mass=8.0)
     env.set_task(target_speed=(1.0, 1.2), perturbation_probability=1.0)
-    assert env.task["target_speed"] == 0.8  # pending
+    assert env.task["target_speed"] == 0.55  # pending
     obs, info = env.reset(seed=1)
     assert env.task["target_speed"] == (1.0, 1.2)
     assert 1.0 <= obs[21] <= 1.2 and info["mass"] == 8.0

@@ -74,11 +74,11 @@ def test_seed_options_attrs_and_methods():
     env.set_options([{"target_speed": 1.2}, {}, {"c": 9.0}])  # per-env options
     env.seed(0)
     obs = env.reset()
-    assert obs[0, 21] == pytest.approx(1.2) and obs[1, 21] == pytest.approx(0.8)
+    assert obs[0, 21] == pytest.approx(1.2) and obs[1, 21] == pytest.approx(0.55)
     assert env.reset_infos[2]["c"] == 9.0 and env.reset_infos[1]["c"] == 17.5
     env.seed(0)
     again = env.reset()  # options were used once; seeds again
-    assert again[0, 21] == pytest.approx(0.8)
+    assert again[0, 21] == pytest.approx(0.55)
     np.testing.assert_array_equal(again[1], obs[1])
     env.env_method("set_domain", indices=[1], mass=9.0)
     env.reset()

@@ -76,14 +76,11 @@ fn nudge(g: &Gait, i: usize, d: f64) -> Gait {
     Gait::from_array(a)
 }
 
+/// (A, B_prev, B).
+type Jacobians = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+
 /// A, B_prev and B at `(x, u)` with steps `hx` (state, own units) and `hu` (in `GAIT_SCALE` units).
-fn jacobians(
-    setup: &MapSetup,
-    x: &[f64],
-    u: &Gait,
-    hx: f64,
-    hu: f64,
-) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>), RunEnd> {
+fn jacobians(setup: &MapSetup, x: &[f64], u: &Gait, hx: f64, hu: f64) -> Result<Jacobians, RunEnd> {
     let n = x.len();
     let f = |x: &[f64], up: &Gait, uk: &Gait| -> Result<Vec<f64>, RunEnd> {
         let y = control_step(setup, x, up, uk)?.x;

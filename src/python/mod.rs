@@ -2,6 +2,7 @@
 
 mod analysis;
 mod batch_sim;
+mod control;
 mod convert;
 mod errors;
 mod functions;
@@ -21,6 +22,8 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::atlas_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::section_trajectory, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::slow_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(control::gait_library_json, m)?)?;
+    m.add_function(wrap_pyfunction!(control::linear_design_json, m)?)?;
     m.add("RhexError", py.get_type::<errors::RhexError>())?;
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
     m.add("ActionError", py.get_type::<errors::ActionError>())?;

@@ -1,0 +1,116 @@
+//! Module functions of the stride-map control (rhex_gym.control): the gait library and the linear
+//! design at a gait, as JSON.
+
+use nalgebra::{DMatrix, DVector};
+use pyo3::prelude::*;
+
+use super::convert::config_from;
+use super::errors::{to_py, ConfigError};
+use crate::analysis::control::{closed_loop, controllability, dlqr, linearise, GAIT_SCALE};
+use crate::analysis::library::{entry, trace_branch};
+use crate::analysis::MapSetup;
+use crate::params::Gait;
+
+fn json<T: serde::Serialize>(v: &T) -> PyResult<String> {
+    serde_json::to_string(v).map_err(|e| ConfigError::new_err(e.to_string()))
+}
+
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows()).map(|r| m.row(r).iter().copied().collect()).collect()
+}
+
+/// Branches of period-1 gaits over t_c from each seed preset, and the library entry at each target
+/// speed: `{"branches": [...], "entries": [...]}`.
+#[pyfunction]
+#[pyo3(signature = (speeds, seeds, t_lo=0.25, t_hi=1.0, config=None))]
+pub fn gait_library_json(
+    py: Python<'_>,
+    speeds: Vec<f64>,
+    seeds: Vec<String>,
+    t_lo: f64,
+    t_hi: f64,
+    config: Option<&Bound<'_, PyAny>>,
+) -> PyResult<String> {
+    if let Some(v) = speeds.iter().find(|v| !v.is_finite() || **v <= 0.0 || **v > 20.0) {
+        return Err(ConfigError::new_err(format!("speeds: {v} is outside the allowed range (0, 20] m/s")));
+    }
+    if !(t_lo.is_finite() && t_hi.is_finite() && 0.05 <= t_lo && t_lo < t_hi && t_hi <= 5.0) {
+        return Err(ConfigError::new_err(format!("t_range = ({t_lo}, {t_hi}) must satisfy 0.05 <= lo < hi <= 5 s")));
+    }
+    let cfg = config_from(config)?;
+    let out = py.detach(|| -> Result<serde_json::Value, String> {
+        let mut branches = Vec::new();
+        let mut failed = Vec::new();
+        for s in &seeds {
+            match trace_branch(&cfg, s, t_lo, t_hi) {
+                Ok(b) => branches.push(b),
+                Err(e) => failed.push(format!("{s}: {e}")),
+            }
+        }
+        let entries: Vec<_> = speeds.iter().map(|v| entry(&cfg, &branches, *v)).collect();
+        Ok(serde_json::json!({"branches": branches, "entries": entries, "failed_seeds": failed}))
+    });
+    json(&out.map_err(ConfigError::new_err)?)
+}
+
+/// The linear design at the period-1 gait `gait` with touchdown state `x`: A, B_prev, B, their
+/// precision, controllability, and with diagonal weights `q` (one per section coordinate) and `r`
+/// (one per gait field, in `GAIT_SCALE` units) the LQR gain K of the augmented state
+/// (x - x*, u_prev - u*) and the closed-loop eigenvalues it predicts.
+#[pyfunction]
+#[pyo3(signature = (x, gait, q, r, config=None))]
+pub fn linear_design_json(
+    py: Python<'_>,
+    x: Vec<f64>,
+    gait: [f64; 6],
+    q: Vec<f64>,
+    r: Vec<f64>,
+    config: Option<&Bound<'_, PyAny>>,
+) -> PyResult<String> {
+    let cfg = config_from(config)?;
+    let u = Gait::from_array(gait);
+    u.validate("gait").map_err(to_py)?;
+    if q.len() != x.len() || r.len() != 6 {
+        return Err(ConfigError::new_err(format!(
+            "q has {} weights for a {}-dimensional section state and r has {} for 6 gait fields",
+            q.len(),
+            x.len(),
+            r.len()
+        )));
+    }
+    if let Some(w) = q.iter().chain(&r).find(|w| !w.is_finite() || **w < 0.0) {
+        return Err(ConfigError::new_err(format!("weights must be finite and >= 0, got {w}")));
+    }
+    if r.contains(&0.0) {
+        return Err(ConfigError::new_err("r: every input weight must be > 0".to_string()));
+    }
+    let setup = MapSetup { cfg, gait: u };
+    let out = py.detach(|| -> Result<serde_json::Value, String> {
+        let lin = linearise(&setup, &x).map_err(|e| format!("a perturbed stride failed ({})", e.name()))?;
+        let labels = setup.labels(x.len());
+        let ctrl = controllability(&lin, &labels);
+        let (a, b) = lin.augmented();
+        let n = x.len();
+        let mut qm = DMatrix::zeros(n + 6, n + 6);
+        for i in 0..n {
+            qm[(i, i)] = q[i];
+        }
+        let rm =
+            DMatrix::from_diagonal(&DVector::from_iterator(6, (0..6).map(|i| r[i] / (GAIT_SCALE[i] * GAIT_SCALE[i]))));
+        let k = dlqr(&a, &b, &qm, &rm)?;
+        Ok(serde_json::json!({
+            "labels": labels,
+            "x": x,
+            "gait": gait,
+            "A": rows(&lin.a),
+            "B_prev": rows(&lin.b_prev),
+            "B": rows(&lin.b),
+            "precision": lin.precision,
+            "controllability": ctrl,
+            "K": rows(&k),
+            "closed_loop": closed_loop(&a, &b, &k),
+            "open_loop": crate::analysis::eigen::eigenvalues(&a),
+        }))
+    });
+    json(&out.map_err(ConfigError::new_err)?)
+}
