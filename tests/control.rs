@@ -3,7 +3,9 @@
 //! the linearisation matches the one measured on the full plant, and library gaits are periodic at
 //! their speed when re-simulated from scratch.
 
-use _rhex::analysis::control::{closed_loop, control_step, controllability, dlqr, linearise, GAIT_SCALE};
+use _rhex::analysis::control::{
+    basin_along, closed_loop, control_step, controllability, dlqr, linearise, run_closed_loop, GAIT_SCALE,
+};
 use _rhex::analysis::eigen::eigenvalues;
 use _rhex::analysis::library::{entry, trace_branch};
 use _rhex::analysis::{find_orbit, MapSetup};
@@ -33,13 +35,16 @@ fn a_controlled_stride_with_an_unchanged_gait_is_the_stride_map() {
     }
 }
 
-/// Weights of the design used in the tests: state in (0.1 m/s, 0.1 rad, 0.01 s, 0.01 m), input in
-/// `GAIT_SCALE` units; the previous gait's entries unweighted.
+/// The design's weights (rhex_gym.control's defaults): state in (0.1 m/s, 0.1 rad, 0.01 s, 0.01 m),
+/// the gait in force and the input in `GAIT_SCALE` units.
 fn weights(n: usize, rho: f64) -> (DMatrix<f64>, DMatrix<f64>) {
     let xs = [0.1, 0.1, 0.01, 0.01];
     let mut q = DMatrix::zeros(n + 6, n + 6);
     for i in 0..n {
         q[(i, i)] = 1.0 / (xs[i] * xs[i]);
+    }
+    for i in 0..6 {
+        q[(n + i, n + i)] = 1.0 / (GAIT_SCALE[i] * GAIT_SCALE[i]);
     }
     let r = DMatrix::from_diagonal(&DVector::from_iterator(6, GAIT_SCALE.iter().map(|s| rho / (s * s))));
     (q, r)
@@ -130,4 +135,33 @@ fn library_gaits_are_periodic_at_their_speed_when_simulated_from_scratch() {
         assert!(d < 1e-6, "{v}: not periodic, moved {d:e}");
         assert!((s.distance / s.duration - v).abs() < 1e-6, "{v}: speed {}", s.distance / s.duration);
     }
+}
+
+#[test]
+fn the_controller_recovers_a_kick_the_open_loop_gait_does_not_where_its_basin_says_so() {
+    // Running, along the paper's combined kick (-0.4 m/s, -0.4 rad, -0.04 s): the basin of each loop
+    // along that ray by bisection, then a kick between the two edges.
+    let (setup, x) = fixed_point("running");
+    let lin = linearise(&setup, &x).unwrap();
+    let (a, b) = lin.augmented();
+    let (q, r) = weights(x.len(), 1.0);
+    let k = dlqr(&a, &b, &q, &r).unwrap();
+    let dir = [-0.4, -0.4, -0.04];
+    let open = basin_along(&setup, &x, None, &dir, 3.0, 0.01);
+    let closed = basin_along(&setup, &x, Some(&k), &dir, 3.0, 0.01);
+    assert!(closed > open + 0.05, "the controller enlarges running's basin along the kick: {open} vs {closed}");
+    // Survival along the ray need not be monotone: look for a kick between the two edges that the
+    // open loop does not come back from and the controller does.
+    let back = |k: Option<&DMatrix<f64>>, s: f64| {
+        let x0: Vec<f64> = x.iter().zip(&dir).map(|(p, d)| p + s * d).collect();
+        matches!(run_closed_loop(&setup, &x, k, &x0, 30), Ok(e) if e.last().is_some_and(|v| *v < 1e-3))
+    };
+    let n = ((closed - open) / 0.02).ceil() as usize;
+    let s = (0..=n)
+        .map(|i| open + 0.02 * i as f64)
+        .find(|s| !back(None, *s) && back(Some(&k), *s))
+        .unwrap_or_else(|| panic!("no kick in [{open}, {closed}] separates the loops"));
+    let x0: Vec<f64> = x.iter().zip(&dir).map(|(p, d)| p + s * d).collect();
+    // Deterministic: the same run twice is bit-identical.
+    assert_eq!(run_closed_loop(&setup, &x, Some(&k), &x0, 30), run_closed_loop(&setup, &x, Some(&k), &x0, 30));
 }

@@ -225,3 +225,85 @@ pub fn dlqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f6
 pub fn closed_loop(a: &DMatrix<f64>, b: &DMatrix<f64>, k: &DMatrix<f64>) -> Vec<[f64; 2]> {
     eigenvalues(&(a - b * k))
 }
+
+/// The gait `u* - K z` for the augmented deviation `z`, or `None` where it leaves the gait bounds
+/// (the env clips it; here a clipped step would no longer be the linear law).
+fn feedback(u_star: &Gait, k: &DMatrix<f64>, z: &nalgebra::DVector<f64>) -> Gait {
+    let du = -(k * z);
+    let base = u_star.to_array();
+    let mut a = [0.0; 6];
+    for i in 0..6 {
+        let (lo, hi, _, _) = crate::params::GAIT_BOUNDS[i];
+        // Inside the closed bounds by a hair, as the env's action bounds clip.
+        a[i] = (base[i] + du[i]).clamp(lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo));
+    }
+    Gait::from_array(a)
+}
+
+/// Strides from the touchdown `x0` with the gait in force `u*` under the law `u_k = u* - K z_k`
+/// (`k = None`: open loop, `u_k = u*`). Returns the distance of each touchdown to `x*`, or the reason
+/// the run ended.
+pub fn run_closed_loop(
+    setup: &MapSetup,
+    x_star: &[f64],
+    k: Option<&DMatrix<f64>>,
+    x0: &[f64],
+    strides: usize,
+) -> Result<Vec<f64>, RunEnd> {
+    let n = x_star.len();
+    let u_star = setup.gait;
+    let (mut x, mut u_prev) = (x0.to_vec(), u_star);
+    let mut err = Vec::with_capacity(strides);
+    for _ in 0..strides {
+        let u = match k {
+            Some(k) if x.len() == n => {
+                let z = nalgebra::DVector::from_iterator(
+                    n + 6,
+                    (0..n).map(|i| x[i] - x_star[i]).chain((0..6).map(|i| u_prev.to_array()[i] - u_star.to_array()[i])),
+                );
+                feedback(&u_star, k, &z)
+            }
+            _ => u_star,
+        };
+        let s = control_step(setup, &x, &u_prev, &u)?;
+        x = s.x;
+        u_prev = u;
+        err.push(if x.len() == n { super::map::distance(&x, x_star) } else { f64::INFINITY });
+    }
+    Ok(err)
+}
+
+/// Strides a run is followed for when it is judged recovered or not.
+pub const BASIN_STRIDES: usize = 30;
+
+/// The largest multiple `s` of the kick `direction` (added to `x*`) from which the run survives
+/// `BASIN_STRIDES` strides and ends within 1e-3 of `x*`, by bisection on `[0, s_max]` to `tol`.
+pub fn basin_along(
+    setup: &MapSetup,
+    x_star: &[f64],
+    k: Option<&DMatrix<f64>>,
+    direction: &[f64],
+    s_max: f64,
+    tol: f64,
+) -> f64 {
+    let ok = |s: f64| {
+        let x0: Vec<f64> = x_star.iter().zip(direction).map(|(a, d)| a + s * d).collect();
+        if x0[0] <= 0.0 {
+            return false;
+        }
+        matches!(run_closed_loop(setup, x_star, k, &x0, BASIN_STRIDES), Ok(e) if e.last().is_some_and(|v| *v < 1e-3))
+    };
+    if ok(s_max) {
+        return s_max;
+    }
+    let (mut lo, mut hi) = (0.0, s_max);
+    while hi - lo > tol {
+        let mid = 0.5 * (lo + hi);
+        if ok(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}

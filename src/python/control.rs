@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 
 use super::convert::config_from;
 use super::errors::{to_py, ConfigError};
-use crate::analysis::control::{closed_loop, controllability, dlqr, linearise, GAIT_SCALE};
+use crate::analysis::control::{basin_along, closed_loop, controllability, dlqr, linearise, GAIT_SCALE};
 use crate::analysis::library::{entry, trace_branch};
 use crate::analysis::MapSetup;
 use crate::params::Gait;
@@ -54,8 +54,9 @@ pub fn gait_library_json(
 }
 
 /// The linear design at the period-1 gait `gait` with touchdown state `x`: A, B_prev, B, their
-/// precision, controllability, and with diagonal weights `q` (one per section coordinate) and `r`
-/// (one per gait field, in `GAIT_SCALE` units) the LQR gain K of the augmented state
+/// precision, controllability, and with diagonal weights `q` (one per section coordinate, then
+/// optionally one per field of the gait in force, in `GAIT_SCALE` units) and `r` (one per gait field,
+/// in `GAIT_SCALE` units) the LQR gain K of the augmented state
 /// (x - x*, u_prev - u*) and the closed-loop eigenvalues it predicts.
 #[pyfunction]
 #[pyo3(signature = (x, gait, q, r, config=None))]
@@ -70,11 +71,14 @@ pub fn linear_design_json(
     let cfg = config_from(config)?;
     let u = Gait::from_array(gait);
     u.validate("gait").map_err(to_py)?;
-    if q.len() != x.len() || r.len() != 6 {
+    if (q.len() != x.len() && q.len() != x.len() + 6) || r.len() != 6 {
         return Err(ConfigError::new_err(format!(
-            "q has {} weights for a {}-dimensional section state and r has {} for 6 gait fields",
+            "q has {} weights for a {}-dimensional section state (give {} or, with the gait in force, {}) \
+             and r has {} for 6 gait fields",
             q.len(),
             x.len(),
+            x.len(),
+            x.len() + 6,
             r.len()
         )));
     }
@@ -92,13 +96,29 @@ pub fn linear_design_json(
         let (a, b) = lin.augmented();
         let n = x.len();
         let mut qm = DMatrix::zeros(n + 6, n + 6);
-        for i in 0..n {
-            qm[(i, i)] = q[i];
+        // State weights in their own units; weights of the gait in force in `GAIT_SCALE` units.
+        for (i, w) in q.iter().enumerate() {
+            qm[(i, i)] = if i < n { *w } else { w / (GAIT_SCALE[i - n] * GAIT_SCALE[i - n]) };
         }
         let rm =
             DMatrix::from_diagonal(&DVector::from_iterator(6, (0..6).map(|i| r[i] / (GAIT_SCALE[i] * GAIT_SCALE[i]))));
         let k = dlqr(&a, &b, &qm, &rm)?;
+        // Basin along the paper's combined kick (0.4 m/s, 0.4 rad, 0.04 s) of both signs, in multiples
+        // of it, for the open and the closed loop (bisection to 0.01, up to 3).
+        let basin: Vec<serde_json::Value> = [-1.0, 1.0]
+            .iter()
+            .map(|sign| {
+                let mut d = vec![0.4 * sign, 0.4 * sign, 0.04 * sign];
+                d.resize(n, 0.0);
+                serde_json::json!({
+                    "direction": d,
+                    "open_loop": basin_along(&setup, &x, None, &d, 3.0, 0.01),
+                    "closed_loop": basin_along(&setup, &x, Some(&k), &d, 3.0, 0.01),
+                })
+            })
+            .collect();
         Ok(serde_json::json!({
+            "basin": basin,
             "labels": labels,
             "x": x,
             "gait": gait,

@@ -1,0 +1,133 @@
+"""Stride-to-stride control on the Poincare map: a gait library over speed and a linear (LQR)
+feedback policy scheduled over it, the classical baseline for a learned stride controller.
+
+The work runs in the core (``src/analysis/control.rs``, ``library.rs``): see their doc comments for
+the action timing (a new gait takes effect at the stride boundary, after the observed touchdown, so
+the design state is the touchdown state and the gait in force) and the library's parametrisation
+(branches over t_c from Table 3 seeds, the other fields at the seed's values).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+
+import numpy as np
+
+from rhex_gym import _rhex
+from rhex_gym.envs import spaces as rspaces
+
+LIBRARY_SEEDS = ("slow_walking", "jogging")
+# The t_c range the branches are followed over, s: inside the env's default action bounds (0.2-1.0 s).
+LIBRARY_T_RANGE = (0.25, 1.0)
+# LQR weights. State: deviations of (v, delta, tau, p_rel) of 0.1 m/s, 0.1 rad, 0.01 s and 0.01 m cost
+# one unit each. Input: a deviation of one GAIT_SCALE unit of each field (0.1 s, 0.1, 0.1 rad, 0.1 rad,
+# 10 V/rad, 0.5 V s/rad) from u* costs R_WEIGHT, and the same deviation of the gait in force (the
+# augmented state's other half) Q_GAIT_WEIGHT. Without the latter, oscillating gait sequences that the
+# touchdown state does not see go undamped (the closed loop is then slower than the open loop).
+Q_SCALES = (0.1, 0.1, 0.01, 0.01)
+Q_GAIT_WEIGHT = 1.0
+R_WEIGHT = 1.0
+
+_OBS = list(rspaces.BatchSim.obs_names)
+_X_COLS = [_OBS.index(n) for n in ("td_speed", "td_heading", "td_phase", "td_other_foot")]
+_DOUBLE = _OBS.index("td_double_stance")
+_U_COLS = [_OBS.index(n) for n in rspaces.ACTION_NAMES]
+_TARGET = _OBS.index("target_speed")
+
+
+def parse_speeds(text: str) -> list[float]:
+    """``lo:hi:n`` (n evenly spaced speeds) or a comma-separated list, m/s."""
+    try:
+        if ":" in text:
+            lo, hi, n = text.split(":")
+            return [float(v) for v in np.linspace(float(lo), float(hi), int(n))]
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        raise _rhex.ConfigError(f"speeds {text!r} must be lo:hi:n (e.g. 0.3:1.2:19) or a list like 0.4,0.6") from None
+
+
+def library(speeds: Sequence[float], config=None, seeds: Sequence[str] = LIBRARY_SEEDS,
+            t_range: tuple[float, float] = LIBRARY_T_RANGE) -> dict:
+    """Branches of period-1 gaits and the library entry at each speed (``rhex-gym library --json``)."""
+    return json.loads(_rhex.gait_library_json([float(v) for v in speeds], list(seeds), float(t_range[0]),
+                                              float(t_range[1]), config))
+
+
+def linear_design(x: Sequence[float], gait: Sequence[float], q_scales: Sequence[float] = Q_SCALES,
+                  r_weight: float = R_WEIGHT, q_gait: float = Q_GAIT_WEIGHT, config=None) -> dict:
+    """A, B_prev, B, controllability, the LQR gain K, the predicted closed loop and the basin along the
+    paper's combined kick at one gait."""
+    n = len(x)
+    q = [1.0 / s**2 for s in q_scales[:n]] + [float(q_gait)] * 6
+    return json.loads(_rhex.linear_design_json([float(v) for v in x], [float(v) for v in gait], q,
+                                               [float(r_weight)] * 6, config))
+
+
+class LinearStridePolicy:
+    """u_k = u*(v) - K(v) [x_k - x*(v); u_{k-1} - u*(v)], with (x*, u*, K) scheduled over the library by
+    the episode's target speed (the nearest library speed), clipped to the action bounds.
+
+    ``x_k`` is the touchdown state of the observation (``td_speed``, ``td_heading``, ``td_phase`` and, for
+    a gait with tripod 2 in stance at touchdown, ``td_other_foot``); ``u_{k-1}`` is the gait in force.
+    A callable ``obs (N, 22) -> actions (N, 6)`` like the other baselines, with ``predict`` as in SB3.
+    """
+
+    open_loop = False
+
+    def __init__(self, doc: dict, q_scales=Q_SCALES, r_weight: float = R_WEIGHT, q_gait: float = Q_GAIT_WEIGHT,
+                 bounds=None, config=None, name: str = "lqr"):
+        self.name = name
+        self.bounds = rspaces.action_bounds(bounds)
+        self.designs = []
+        for e in doc["entries"]:
+            p = e.get("point")
+            if not e["found"] or not p["stable"]:
+                continue
+            d = linear_design(p["x"], p["gait"], q_scales, r_weight, q_gait, config)
+            self.designs.append({"speed": e["target_speed"], "x": np.array(p["x"]), "u": np.array(p["gait"]),
+                                 "K": np.array(d["K"]), "closed_loop": d["closed_loop"],
+                                 "open_loop": d["open_loop"], "branch": e["branch"]})
+        if not self.designs:
+            raise _rhex.ConfigError("LinearStridePolicy: the library has no stable gait at any of its speeds")
+        self.speeds = np.array([d["speed"] for d in self.designs])
+
+    @classmethod
+    def build(cls, speeds: Sequence[float], config=None, **kw) -> LinearStridePolicy:
+        return cls(library(speeds, config), config=config, **kw)
+
+    def design_for(self, target: float) -> dict:
+        return self.designs[int(np.argmin(np.abs(self.speeds - target)))]
+
+    def physical(self, obs: np.ndarray) -> np.ndarray:
+        """The physical gaits (N, 6) the policy commands."""
+        obs = np.asarray(obs, dtype=np.float64)
+        out = np.empty((len(obs), 6))
+        for i, o in enumerate(obs):
+            d = self.design_for(o[_TARGET])
+            n = len(d["x"])
+            x = o[_X_COLS[:n]].copy()
+            if n == 4 and o[_DOUBLE] < 0.5:
+                x[3] = d["x"][3]  # tripod 2 not in stance at this touchdown: no foot deviation to feed back
+            z = np.concatenate([x - d["x"], o[_U_COLS] - d["u"]])
+            out[i] = d["u"] - d["K"] @ z
+        return np.clip(out, self.bounds[0], self.bounds[1])
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return rspaces.physical_to_action(self.physical(obs), self.bounds).astype(np.float32)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        o = np.atleast_2d(np.asarray(obs))
+        a = self(o)
+        return (a if np.ndim(obs) > 1 else a[0]), None
+
+
+class OpenLoopLibraryPolicy(LinearStridePolicy):
+    """The library gait for the target speed held open loop (K = 0): the linear controller's feed-forward."""
+
+    open_loop = True
+
+    def physical(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float64)
+        out = np.stack([self.design_for(o[_TARGET])["u"] for o in obs])
+        return np.clip(out, self.bounds[0], self.bounds[1])
