@@ -53,7 +53,8 @@ class BatchSim:
     ``config``: plant config (TOML path, dict, or object with ``to_dict()``; None: the paper's
     values). ``task``: task dict (target speed, reward weights, perturbations, domain
     randomisation, starting states). ``seed``: int (env i gets seed + i) or a per-env list.
-    ``num_threads``: worker threads (default: all cores). Results are bit-identical whatever the
+    ``num_threads``: worker threads (default: the CPUs this process may use, capped by
+    ``OMP_NUM_THREADS``, which Ray sets to a worker's allotment). Results are bit-identical whatever the
     batch size and thread count.
     """
 

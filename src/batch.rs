@@ -26,6 +26,21 @@ fn build_pool(threads: usize) -> Result<Option<rayon::ThreadPool>> {
         .map_err(|e| SimError::Config(format!("num_threads = {threads}: cannot start the thread pool: {e}")))
 }
 
+/// Threads of a batch whose `num_threads` is not given: the CPUs this process may use, so a BatchSim in
+/// a 1-CPU Ray worker, under `taskset` or in a CPU-limited container does not oversubscribe its share.
+/// `available_parallelism` reads the affinity mask and the cgroup quota; `OMP_NUM_THREADS`, the usual
+/// per-process thread budget, which Ray sets to a task's or actor's CPU allotment, lowers it further.
+pub fn default_threads() -> usize {
+    let cpus = std::thread::available_parallelism().map(|v| v.get()).unwrap_or(1);
+    threads_within(cpus, std::env::var("OMP_NUM_THREADS").ok().as_deref())
+}
+
+/// `cpus` capped by an `OMP_NUM_THREADS` value (ignored unless a whole number >= 1) and by 1024.
+fn threads_within(cpus: usize, omp: Option<&str>) -> usize {
+    let budget = omp.and_then(|v| v.trim().parse::<usize>().ok()).filter(|&n| n >= 1);
+    budget.map_or(cpus, |n| n.min(cpus)).clamp(1, 1024)
+}
+
 /// Seed of env `i` for a batch seed: `seed + i`, Gymnasium's convention for vector envs, so env `i`
 /// equals a single env seeded with `seed + i`. Each seed is expanded by ChaCha8's `seed_from_u64`
 /// into an independent stream.
@@ -162,5 +177,21 @@ impl Batch {
             let _ = env.sim.advance(t_end, Default::default());
             env.last
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::threads_within;
+
+    #[test]
+    fn default_threads_follow_the_cpu_budget() {
+        assert_eq!(threads_within(8, None), 8);
+        assert_eq!(threads_within(8, Some("2")), 2);
+        assert_eq!(threads_within(2, Some("16")), 2); // a budget above the CPUs allowed does not raise it
+        assert_eq!(threads_within(4, Some("0")), 4); // 0, junk and fractions are not budgets
+        assert_eq!(threads_within(4, Some("two")), 4);
+        assert_eq!(threads_within(4, Some("1.5")), 4);
+        assert_eq!(threads_within(4096, None), 1024);
     }
 }

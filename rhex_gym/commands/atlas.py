@@ -26,7 +26,7 @@ def add_parser(sub) -> None:
     p.add_argument("--gait", default="jogging", help="base preset for the other parameters (default jogging)")
     p.add_argument("--lo-rule", help="liftoff rule")
     p.add_argument("--config", help="plant config TOML")
-    p.add_argument("--threads", type=int, help="worker threads (default: all cores)")
+    p.add_argument("--threads", type=int, help="worker threads (default: the CPUs this process may use)")
     p.add_argument("--out", help="JSON result file (default atlas_<gait>.json); resumed if it matches")
     p.add_argument("--plot", metavar="DIR", help="write the heat map PNG into DIR")
     p.set_defaults(run=main)

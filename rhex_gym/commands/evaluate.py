@@ -2,7 +2,8 @@
 and conditions, as a table (per model and, for several models, mean and spread across them); and the
 closed-loop stride-map eigenvalues of policy + plant beside the open-loop gait's.
 
-MODEL is a run directory of ``rhex-gym train`` (its last checkpoint) or ``gait:NAME`` for a Table 3 gait
+MODEL is a run directory of ``rhex-gym train`` (its last checkpoint), of ``examples/rllib_ppo.py`` (its RLlib
+checkpoint) or ``gait:NAME`` for a Table 3 gait
 as an open-loop policy (whose eigenvalues then match ``rhex-gym analyze --gait NAME``)."""
 
 from __future__ import annotations
@@ -77,6 +78,10 @@ def load_model(spec: str):
         pol = ConstantGait(spec[5:])
         return pol, {"kind": "open_loop", "gait": spec[5:], "env_kwargs": {}, "domain": None}
     run = pathlib.Path(spec)
+    if (run / "rllib_run.json").exists():  # an RLlib checkpoint (examples/rllib_ppo.py)
+        from rhex_gym.rllib import load_run
+
+        return load_run(run)
     if not (run / "checkpoint.json").exists():
         raise ConfigError(f"{spec}: neither gait:NAME nor a run directory with checkpoint.json")
     try:

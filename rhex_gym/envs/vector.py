@@ -48,7 +48,7 @@ class RHexSLIPVectorEnv(VectorEnv):
       ``SAME_STEP`` (reset within the step that ended it; the last observation and info are in
       ``info["final_obs"]`` and ``info["final_info"]``) or ``DISABLED`` (reset with
       ``reset(options={"reset_mask": mask})``).
-    - ``num_threads`` (default: all cores): threads of the BatchSim's pool. Results never depend on it.
+    - ``num_threads`` (default: the CPUs this process may use: affinity mask, ``OMP_NUM_THREADS``, a Ray allotment): threads of the BatchSim's pool. Results never depend on it.
 
     Env ``i`` of ``reset(seed=s)`` equals ``RHexSLIPEnv`` reset with ``seed=s + i``, step for step; a list
     seeds each env (None: not reseeded). ``info`` is a dict of ``(num_envs,)`` arrays with Gymnasium's
@@ -71,6 +71,10 @@ class RHexSLIPVectorEnv(VectorEnv):
     ):
         self._settings = env_settings(**kwargs)
         mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
+        if mode != AutoresetMode.NEXT_STEP:
+            from rhex_gym.rllib import check_autoreset
+
+            check_autoreset(mode)  # RLlib needs NEXT_STEP: an error there, not corrupted episode ends
         self.num_envs = int(num_envs)
         self._max_episode_steps = _episode_limit(max_episode_steps)
         self._limit = self._max_episode_steps  # the limit of the BatchSim in use

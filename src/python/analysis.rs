@@ -77,7 +77,7 @@ pub fn atlas_json(
     num_threads: Option<usize>,
 ) -> PyResult<String> {
     let (cfg, _) = resolve(config, gait, lo_rule)?;
-    let threads = num_threads.unwrap_or_else(|| std::thread::available_parallelism().map(|v| v.get()).unwrap_or(1));
+    let threads = num_threads.unwrap_or_else(crate::batch::default_threads);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.clamp(1, 1024))
         .build()

@@ -196,7 +196,7 @@ impl PyBatchSim {
         }
         let n = num_envs as usize;
         let threads = match num_threads {
-            None => std::thread::available_parallelism().map(|v| v.get()).unwrap_or(1),
+            None => crate::batch::default_threads(),
             Some(t) if (1..=1024).contains(&t) => t as usize,
             Some(t) => {
                 return Err(ConfigError::new_err(format!("num_threads = {t} is outside the allowed range [1, 1024]")))

@@ -1,4 +1,6 @@
 //! The exception tree: `RhexError`, with `ConfigError`, `ActionError` and `IntegrationError` below it.
+//! Their module is the importable `rhex_gym._rhex` (not `_rhex`), so pickle finds them again and an error
+//! raised in a Ray worker arrives as the same `rhex_gym.ConfigError` class.
 
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
@@ -6,15 +8,15 @@ use pyo3::PyErr;
 
 use crate::error::SimError;
 
-create_exception!(_rhex, RhexError, PyException, "Root of every error raised by rhex-gym's core.");
+create_exception!(rhex_gym._rhex, RhexError, PyException, "Root of every error raised by rhex-gym's core.");
 create_exception!(
-    _rhex,
+    rhex_gym._rhex,
     ConfigError,
     RhexError,
     "A configuration value is unknown, of the wrong type or out of range."
 );
-create_exception!(_rhex, ActionError, RhexError, "An action is malformed or outside its allowed range.");
-create_exception!(_rhex, IntegrationError, RhexError, "The simulation could not continue.");
+create_exception!(rhex_gym._rhex, ActionError, RhexError, "An action is malformed or outside its allowed range.");
+create_exception!(rhex_gym._rhex, IntegrationError, RhexError, "The simulation could not continue.");
 
 pub fn to_py(e: SimError) -> PyErr {
     match e {

@@ -1,0 +1,40 @@
+"""``rhex-gym sweep``: Ray Tune over ``rhex-gym train`` (the library is :mod:`rhex_gym.sweep`).
+
+Needs the ``ray`` extra (``pip install 'rhex-gym[ray]'``)."""
+
+from __future__ import annotations
+
+import pathlib
+
+from rhex_gym import ConfigError
+
+HELP = "Ray Tune sweep over train: hyperparameters x seeds, retried and resumable trials (needs the ray extra)"
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("sweep", help=HELP, description=HELP)
+    p.add_argument("--config", required=True, help="sweep YAML (e.g. configs/sweep_ppo.yaml)")
+    p.add_argument("--address", help="join a running Ray cluster (HOST:PORT); default: start a local Ray "
+                   "sized to the CPUs this process may use")
+    p.add_argument("--out", help="experiment folder (default: the config's out)")
+    p.add_argument("--resume", action="store_true", help="continue the sweep in the experiment folder: finished "
+                   "trials stay, the others restart from their last checkpoint")
+    p.add_argument("--quiet", action="store_true", help="no Tune status table while running")
+    p.set_defaults(run=main)
+
+
+def main(args) -> int:
+    try:
+        import ray  # noqa: F401
+        import stable_baselines3  # noqa: F401
+    except ImportError:
+        raise ConfigError("rhex-gym sweep needs Ray Tune and stable-baselines3: pip install 'rhex-gym[ray]'") from None
+    from rhex_gym import sweep
+
+    cfg = sweep.load_sweep_config(args.config)
+    res = sweep.run_sweep(cfg, out=args.out, address=args.address, resume=args.resume, verbose=0 if args.quiet else 1)
+    exp = pathlib.Path(args.out or cfg.out)
+    print(sweep.format_table(res))
+    print(f"wrote {exp / sweep.RESULTS}, {exp / 'sweep_results.csv'}" + (f", {res['plot']}" if "plot" in res else ""))
+    failed = [t for t in res["trials"] if t["status"] != "done"]
+    return 1 if failed else 0
