@@ -13,7 +13,6 @@ hyperparameters follow it where RLlib has them (see ``rhex_gym.rllib.ppo_config`
 from __future__ import annotations
 
 import argparse
-import os
 import pathlib
 import sys
 import time
@@ -39,17 +38,14 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     import rhex_gym.rllib as rr
+    from rhex_gym.cluster import connect
     from rhex_gym.envs.rhex_slip import DOMAIN_KEYS
     from rhex_gym.rl.config import PERTURBATION_KEYS, load_train_config
 
     torch.set_num_threads(1)
     cfg = load_train_config(args.config)
     env_config = {**cfg.env_kwargs, "max_episode_steps": cfg.max_episode_steps}
-    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-    if args.address:
-        ray.init(address=args.address, log_to_driver=False)
-    else:
-        ray.init(num_cpus=len(os.sched_getaffinity(0)), include_dashboard=False, log_to_driver=False)
+    connect(args.address)
     config = rr.ppo_config(env_config, num_env_runners=args.env_runners, num_envs_per_env_runner=args.envs_per_runner,
                            seed=args.seed, train_batch_size=args.train_batch, minibatch_size=args.minibatch,
                            num_epochs=args.epochs)

@@ -328,7 +328,8 @@ def run_trial(config: dict[str, Any], spec: dict[str, Any]) -> None:
     log_path = trial_dir / "train.log"
     last = resumed_from
     with open(log_path, "ab") as log:
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, preexec_fn=_die_with_parent)
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=trial_dir,
+                                preexec_fn=_die_with_parent)
         try:
             while True:
                 rc = proc.poll()
@@ -365,20 +366,6 @@ def trial_config_from_spec(spec: dict[str, Any], params: Mapping[str, Any]) -> d
 # -- the driver ---------------------------------------------------------------------------------------
 
 
-def connect(address: str | None, cpus: int | None = None) -> None:
-    """Joins the cluster at ``address``, or starts a local Ray sized to the CPUs this process may use."""
-    import ray
-
-    if ray.is_initialized():
-        return
-    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-    if address:
-        ray.init(address=address, log_to_driver=False)
-    else:
-        n = cpus or len(os.sched_getaffinity(0))
-        ray.init(num_cpus=n, include_dashboard=False, log_to_driver=False)
-
-
 def run_sweep(cfg: SweepConfig, out: str | pathlib.Path | None = None, address: str | None = None,
               resume: bool = False, verbose: int = 1) -> dict[str, Any]:
     """Runs (or with ``resume`` continues) the sweep; writes ``sweep_results.json``, ``sweep_results.csv``
@@ -386,6 +373,8 @@ def run_sweep(cfg: SweepConfig, out: str | pathlib.Path | None = None, address: 
     from ray import tune
 
     exp = pathlib.Path(out or cfg.out).resolve()
+    from rhex_gym.cluster import connect
+
     connect(address)
     trainable = tune.with_resources(
         tune.with_parameters(run_trial, spec={"base": cfg.base, "domain": cfg.domain, "cpus": cfg.cpus,

@@ -9,6 +9,8 @@ import json
 import os
 import pathlib
 import pickle
+import secrets
+import shutil
 import signal
 import socket
 import subprocess
@@ -132,9 +134,12 @@ def test_env_creator_returns_a_single_or_a_vector_env_as_asked():
 # -- a two-node Ray cluster on loopback --------------------------------------------------------------------
 
 
+HEAD, SECOND = "127.0.0.2", "127.0.0.3"
+
+
 def _free_port() -> int:
     with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
+        s.bind((HEAD, 0))
         return s.getsockname()[1]
 
 
@@ -209,28 +214,42 @@ def cluster():
     pytest.importorskip("stable_baselines3")
     import ray
 
+    from rhex_gym.cluster import connect  # from a neutral directory: workers must not import ./rhex_gym
+
     port = _free_port()
     temp = tempfile.mkdtemp(prefix="rr", dir="/tmp")  # short: Ray's socket paths have a length limit
+    # Ray 2.61 starts clusters with token authentication: this cluster's own token, for its nodes and drivers.
+    token = secrets.token_hex(32)
+    saved = {k: os.environ.get(k) for k in ("RAY_AUTH_TOKEN", "RAY_AUTH_TOKEN_PATH")}
+    os.environ["RAY_AUTH_TOKEN"] = token
+    os.environ.pop("RAY_AUTH_TOKEN_PATH", None)
     env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
     env.pop("RAY_ADDRESS", None)
-    common = ["--block", "--node-ip-address", "127.0.0.1", "--num-cpus", "1", "--object-store-memory",
-              str(100 * 2**20), "--disable-usage-stats"]
+    # Loopback only, and each node on its own loopback address (127.0.0.2, 127.0.0.3): Ray rewrites
+    # "127.0.0.1" and "localhost" in an address to this host's network address, other 127.x it keeps.
+    common = ["--block", "--num-cpus", "1", "--object-store-memory", str(100 * 2**20), "--disable-usage-stats"]
     procs: list[subprocess.Popen] = []
     log = open(pathlib.Path(temp) / "ray_start.log", "ab")
     try:
-        procs.append(subprocess.Popen([str(BIN / "ray"), "start", "--head", "--port", str(port),
-                                       "--include-dashboard=false", "--temp-dir", temp, *common],
+        procs.append(subprocess.Popen([str(BIN / "ray"), "start", "--head", "--node-ip-address", HEAD, "--port",
+                                       str(port), "--include-dashboard=false", "--temp-dir", temp, *common],
                                       env=env, stdout=log, stderr=subprocess.STDOUT))
-        address = f"127.0.0.1:{port}"
-        _wait_port(port, procs[0], temp)
-        procs.append(subprocess.Popen([str(BIN / "ray"), "start", "--address", address, *common],
-                                      env=env, stdout=log, stderr=subprocess.STDOUT))
-        ray.init(address=address, log_to_driver=False)
-        deadline = time.monotonic() + 90
-        while len([n for n in ray.nodes() if n["Alive"]]) < 2:
-            assert time.monotonic() < deadline, "the second node did not join: " + _tail(temp)
-            assert all(p.poll() is None for p in procs), "ray start exited: " + _tail(temp)
-            time.sleep(0.5)
+        address = f"{HEAD}:{port}"
+        _wait_port(HEAD, port, procs[0], temp)
+        procs.append(subprocess.Popen([str(BIN / "ray"), "start", "--address", address, "--node-ip-address",
+                                       SECOND, *common], env=env, stdout=log, stderr=subprocess.STDOUT))
+        _record_pids(procs, temp)
+        # Both nodes up, seen by a probe driver that a timeout can stop (ray.init can block in C++).
+        probe = ("import ray, sys, time\n"
+                 "ray.init(address=sys.argv[1], log_to_driver=False)\n"
+                 "while len([n for n in ray.nodes() if n['Alive']]) < 2: time.sleep(0.5)\n")
+        try:
+            subprocess.run([sys.executable, "-c", probe, address], env=env, cwd=temp, timeout=120, check=True,
+                           capture_output=True)
+        except (subprocess.TimeoutExpired, subprocess.CalledProcessError) as e:
+            pytest.fail(f"the two-node cluster did not come up: {e}\n{_tail(temp)}")
+        connect(address)
+        _record_pids(procs, temp)
         yield Cluster(address, temp, procs)
     finally:
         try:
@@ -238,6 +257,12 @@ def cluster():
         finally:
             _stop(procs, temp)
             log.close()
+            shutil.rmtree(temp, ignore_errors=True)
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
 
 
 def _tail(temp: str) -> str:
@@ -245,15 +270,23 @@ def _tail(temp: str) -> str:
     return p.read_text(errors="replace")[-3000:] if p.exists() else ""
 
 
-def _wait_port(port: int, proc: subprocess.Popen, temp: str) -> None:
+def _wait_port(host: str, port: int, proc: subprocess.Popen, temp: str) -> None:
     deadline = time.monotonic() + 90
     while True:
         assert proc.poll() is None, "ray start --head exited: " + _tail(temp)
         assert time.monotonic() < deadline, "the head node did not start: " + _tail(temp)
         with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
+            if s.connect_ex((host, port)) == 0:
                 return
         time.sleep(0.3)
+
+
+def _record_pids(procs: list[subprocess.Popen], temp: str) -> None:
+    """The cluster's pids in TEMP/pids, for tests/ray_cleanup.py should pytest itself be killed."""
+    pids = {p.pid for p in procs} | _mentioning(temp)
+    for p in procs:
+        pids |= _children(p.pid)
+    (pathlib.Path(temp) / "pids").write_text("\n".join(str(p) for p in sorted(pids)))
 
 
 def test_two_nodes_and_a_worker_thread_per_allotted_cpu(cluster):
@@ -328,7 +361,7 @@ def straight(cluster, tmp_path_factory):
     """An uninterrupted 4-trial sweep (the reference for the others)."""
     tmp = tmp_path_factory.mktemp("sweep")
     out = subprocess.run(_sweep_cmd(tmp, "straight", cluster), env=cluster.env, capture_output=True, text=True,
-                         timeout=420)
+                         timeout=420, cwd=tmp)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     return tmp, tmp / "straight", out.stdout
 
@@ -356,7 +389,7 @@ def test_a_killed_trial_worker_is_retried_from_its_checkpoint(straight, cluster)
     tmp, ref, _ = straight
     exp = tmp / "killed"
     driver = subprocess.Popen(_sweep_cmd(tmp, "killed", cluster), env=cluster.env, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True)
+                              stderr=subprocess.STDOUT, text=True, cwd=tmp)
     try:
         deadline = time.monotonic() + 240
         victim = None
@@ -391,7 +424,7 @@ def test_an_interrupted_driver_resumes_bit_identical(straight, cluster):
     tmp, ref, _ = straight
     exp = tmp / "interrupted"
     driver = subprocess.Popen(_sweep_cmd(tmp, "interrupted", cluster), env=cluster.env, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True)
+                              stderr=subprocess.STDOUT, text=True, cwd=tmp)
     try:
         deadline = time.monotonic() + 240
         while not any(512 <= r["num_timesteps"] < 2048 for r in _result_lines(exp)):
@@ -408,13 +441,13 @@ def test_an_interrupted_driver_resumes_bit_identical(straight, cluster):
     unfinished = [t for t in _results(exp)["trials"] if t["status"] != "done"]
     assert unfinished, out[-2000:]
     done = subprocess.run(_sweep_cmd(tmp, "interrupted", cluster, "--resume"), env=cluster.env,
-                          capture_output=True, text=True, timeout=420)
+                          capture_output=True, text=True, timeout=420, cwd=tmp)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     a, b = _by_point(_results(ref)), _by_point(_results(exp))
     assert a.keys() == b.keys()
     assert all(b[k]["status"] == "done" and b[k]["policy_sha256"] == a[k]["policy_sha256"] for k in a)
     again = subprocess.run(_sweep_cmd(tmp, "interrupted", cluster), env=cluster.env, capture_output=True,
-                           text=True, timeout=120)
+                           text=True, timeout=120, cwd=tmp)
     assert again.returncode == 2 and "use --resume" in again.stderr
 
 
