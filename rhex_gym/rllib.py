@@ -9,7 +9,7 @@ The supported way (tested in ``tests/test_ray.py``; ``examples/rllib_ppo.py`` tr
     config = (PPOConfig()
               .environment(rhex_gym.rllib.ENV_ID, env_config={"target_speed": (0.4, 1.0)})
               .env_runners(num_env_runners=1, num_envs_per_env_runner=16,
-                           gym_env_vectorize_mode="VECTOR_ENTRY_POINT"))   # one BatchSim per env runner
+                           gym_env_vectorize_mode=gym.VectorizeMode.VECTOR_ENTRY_POINT))  # one BatchSim each
 
 - ``ENV_ID`` is ``"rhex_gym:RHexSLIP-v0"``: Gymnasium imports ``rhex_gym`` (which registers the env) in
   every worker before looking the id up. Plain ``"RHexSLIP-v0"`` works only where ``rhex_gym`` was imported;
@@ -94,6 +94,7 @@ def ppo_config(env_config: dict[str, Any] | None = None, num_env_runners: int = 
     """PPOConfig over the native vector env, with configs/ppo.yaml's hyperparameters where RLlib has them
     (gamma 0.97, GAE lambda 0.95, lr 3e-4, clip 0.2, 64x64 tanh MLP; no observation or reward
     normalisation, which SB3's run has through VecNormalize)."""
+    import gymnasium as gym
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 
@@ -101,7 +102,7 @@ def ppo_config(env_config: dict[str, Any] | None = None, num_env_runners: int = 
         PPOConfig()
         .environment(ENV_ID, env_config=dict(env_config or {}))
         .env_runners(num_env_runners=num_env_runners, num_envs_per_env_runner=num_envs_per_env_runner,
-                     gym_env_vectorize_mode="VECTOR_ENTRY_POINT", num_cpus_per_env_runner=1,
+                     gym_env_vectorize_mode=gym.VectorizeMode.VECTOR_ENTRY_POINT, num_cpus_per_env_runner=1,
                      rollout_fragment_length="auto")
         .learners(num_learners=0)
         .training(lr=3e-4, gamma=0.97, lambda_=0.95, clip_param=0.2, train_batch_size_per_learner=train_batch_size,
