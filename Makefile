@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test test-core test-sb3 test-rust test-python lint bench sb3 clean figures fuzz
+.PHONY: setup demo test test-core test-sb3 test-rust test-python lint bench sb3 clean figures fuzz ray test-ray wheel test-wheel
 
 $(BIN)/activate:
 	python3 -m venv $(VENV)
@@ -21,7 +21,32 @@ sb3: setup
 
 # Every test again with stable-baselines3 (and torch) installed: the SB3 VecEnv, PPO smoke, training.
 test-sb3: sb3
-	$(BIN)/pytest -q tests
+	$(BIN)/pytest -q -m "not ray and not wheel" tests
+
+# The `ray` extra by name (torch came with sb3): Ray Tune and RLlib.
+ray: sb3
+	$(PY) -m pip install -q "ray[tune,rllib]>=2.60,<3"
+
+# The Ray tests with Ray installed: they start a two-node loopback cluster themselves and stop it by pid;
+# tests/ray_cleanup.py then stops whatever a killed run left (by the pids it recorded), whatever the outcome.
+test-ray: ray
+	timeout 900 $(BIN)/pytest -q tests/test_ray.py; rc=$$?; $(PY) tests/ray_cleanup.py; exit $$rc
+
+# A portable wheel for cluster nodes without Rust (dist/): abi3 (CPython >= 3.10), manylinux2014
+# (glibc >= 2.17), linked by zig (ziglang from PyPI) so that the tag holds. maturin finds zig through
+# the venv's python, hence the PATH.
+wheel: setup
+	$(PY) -m pip install -q "ziglang>=0.13"
+	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/maturin build --release --zig --compatibility manylinux2014 --out dist
+
+# The same wheel built without LTO (faster; it is the portability under test, not the speed) into
+# target/wheel-test, installed into a fresh venv with no Rust on PATH, where the smoke tests run.
+test-wheel: setup
+	$(PY) -m pip install -q "ziglang>=0.13"
+	rm -rf target/wheel-test
+	PATH="$(abspath $(BIN)):$$PATH" CARGO_PROFILE_RELEASE_LTO=false CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16 \
+		$(BIN)/maturin build --release --zig --compatibility manylinux2014 --out target/wheel-test
+	RHEX_WHEEL_DIR=target/wheel-test RHEX_REQUIRE_WHEEL=1 $(BIN)/pytest -q tests/test_wheel.py
 
 # The main job: the gait table, then the open-loop baselines on RHexSLIP-v0 (about 30 s on 2 cores;
 # table, JSON, CSV and plot in results/benchmark).
@@ -41,10 +66,11 @@ test-rust:
 
 # pytest runs from the repo root with importlib mode, so it imports the installed wheel, not ./rhex_gym.
 test-python:
-	$(BIN)/pytest -q tests
+	$(BIN)/pytest -q -m "not ray and not wheel" tests
 
-# Every test: lint, cargo test, pytest without SB3 (its tests skip), then pytest again with SB3 and torch.
-test: test-core test-sb3
+# Every test: lint, cargo test, pytest without SB3 (its tests skip), then pytest again with SB3 and torch,
+# then the Ray tests (two-node loopback cluster) and the portable wheel in a fresh venv.
+test: test-core test-sb3 test-ray test-wheel
 
 test-core: setup lint test-rust test-python
 

@@ -289,6 +289,7 @@ def _record_pids(procs: list[subprocess.Popen], temp: str) -> None:
     (pathlib.Path(temp) / "pids").write_text("\n".join(str(p) for p in sorted(pids)))
 
 
+@pytest.mark.ray
 def test_two_nodes_and_a_worker_thread_per_allotted_cpu(cluster):
     import ray
 
@@ -302,6 +303,7 @@ def test_two_nodes_and_a_worker_thread_per_allotted_cpu(cluster):
     assert {t for _, t in got} == {1}  # a BatchSim in a 1-CPU worker runs one thread
 
 
+@pytest.mark.ray
 def test_remote_config_error_arrives_as_rhex_gym_config_error(cluster):
     import ray
 
@@ -366,6 +368,7 @@ def straight(cluster, tmp_path_factory):
     return tmp, tmp / "straight", out.stdout
 
 
+@pytest.mark.ray
 def test_sweep_runs_every_trial_on_both_nodes(straight, cluster):
     import ray
 
@@ -385,6 +388,7 @@ def test_sweep_runs_every_trial_on_both_nodes(straight, cluster):
         assert all(v is not None and np.isfinite(v) for v in c["mean_episode_return"])  # VecMonitor statistics
 
 
+@pytest.mark.ray
 def test_a_killed_trial_worker_is_retried_from_its_checkpoint(straight, cluster):
     tmp, ref, _ = straight
     exp = tmp / "killed"
@@ -420,6 +424,7 @@ def test_a_killed_trial_worker_is_retried_from_its_checkpoint(straight, cluster)
             _results(ref)["curves"][a[k]["trial"]]["mean_episode_return"]
 
 
+@pytest.mark.ray
 def test_an_interrupted_driver_resumes_bit_identical(straight, cluster):
     tmp, ref, _ = straight
     exp = tmp / "interrupted"
@@ -456,6 +461,7 @@ def test_an_interrupted_driver_resumes_bit_identical(straight, cluster):
 TINY_ENV = {"target_speed": (0.6, 0.9), "max_episode_steps": 20}
 
 
+@pytest.mark.ray
 def test_rllib_ppo_trains_on_the_native_vector_env_and_evaluates(cluster, tmp_path):
     pytest.importorskip("ray.rllib")
     from rhex_gym import rllib
@@ -488,6 +494,7 @@ def test_rllib_ppo_trains_on_the_native_vector_env_and_evaluates(cluster, tmp_pa
     assert "rllib-ppo[rl]" in json.dumps(ev)
 
 
+@pytest.mark.ray
 def test_rllib_register_env_creator_builds_the_vector_env(cluster):
     pytest.importorskip("ray.rllib")
     from ray.tune.registry import register_env
@@ -507,6 +514,7 @@ def test_rllib_register_env_creator_builds_the_vector_env(cluster):
         algo.stop()
 
 
+@pytest.mark.ray
 def test_rllib_same_step_autoreset_is_a_clear_error(cluster):
     pytest.importorskip("ray.rllib")
     from rhex_gym import rllib
@@ -520,3 +528,26 @@ def test_rllib_same_step_autoreset_is_a_clear_error(cluster):
         chain.append(e)
         e = e.__cause__ or e.__context__
     assert any(isinstance(x, rhex_gym.ConfigError) and "NextStep" in str(x) for x in chain), chain
+
+
+# -- atlas --ray -------------------------------------------------------------------------------------------
+
+
+@pytest.mark.ray
+def test_atlas_on_ray_equals_the_local_atlas_and_resumes(cluster, tmp_path):
+    from rhex_gym.analysis import Axis
+    from rhex_gym.atlas_ray import run as run_ray
+    from rhex_gym.commands.atlas import run as run_local
+
+    x, y = Axis.parse("t_c:0.45:0.6:3"), Axis.parse("phi_s:0.6:0.8:4")
+    local = run_local(x, y, "jogging", None, str(ROOT / "configs" / "default.toml"), 1, None, progress=False)
+    out = tmp_path / "atlas.json"
+    remote = run_ray(x, y, "jogging", None, str(ROOT / "configs" / "default.toml"), out, address=cluster.address,
+                     progress=False)
+    assert remote["rows_done"] == 4 and remote["cells"] == local["cells"]
+    # a file cut back to two rows is resumed: only the missing rows are computed, the result is the same
+    cut = dict(remote, rows_done=2, cells=[c for c in remote["cells"] if c["j"] < 2])
+    out.write_text(json.dumps(cut))
+    again = run_ray(x, y, "jogging", None, str(ROOT / "configs" / "default.toml"), out, address=cluster.address,
+                    progress=False)
+    assert again["cells"] == local["cells"] and json.loads(out.read_text())["rows_done"] == 4

@@ -29,6 +29,10 @@ def add_parser(sub) -> None:
     p.add_argument("--threads", type=int, help="worker threads (default: the CPUs this process may use)")
     p.add_argument("--out", help="JSON result file (default atlas_<gait>.json); resumed if it matches")
     p.add_argument("--plot", metavar="DIR", help="write the heat map PNG into DIR")
+    p.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",
+                   help="rows as Ray tasks on the cluster at ADDRESS (default: a local Ray); pays only on a "
+                   "cluster with more cores than this machine: on one machine the thread pool is faster, and for "
+                   "small grids always (Ray's start-up costs seconds); needs the ray extra")
     p.set_defaults(run=main)
 
 
@@ -58,7 +62,12 @@ def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, threads=Non
 def main(args) -> int:
     x, y = Axis.parse(args.x), Axis.parse(args.y)
     out = args.out or f"atlas_{args.gait}.json"
-    r = run(x, y, args.gait, args.lo_rule, args.config, args.threads, out)
+    if args.ray is not None:
+        from rhex_gym import atlas_ray
+
+        r = atlas_ray.run(x, y, args.gait, args.lo_rule, args.config, out, address=args.ray or None)
+    else:
+        r = run(x, y, args.gait, args.lo_rule, args.config, args.threads, out)
     cells = r["cells"]
     found = sum(c["periodic"] for c in cells)
     stable = sum(c["stable"] for c in cells)
