@@ -155,7 +155,8 @@ def load_run(run_dir: str | pathlib.Path):
         raise ConfigError("evaluating an RLlib checkpoint needs the ray extra: pip install 'rhex-gym[ray]'") from None
     run = pathlib.Path(run_dir)
     meta = json.loads((run / RUN_FILE).read_text())
-    path = run / meta["checkpoint"] / COMPONENT_LEARNER_GROUP / COMPONENT_LEARNER / COMPONENT_RL_MODULE / DEFAULT_MODULE_ID
+    path = run / meta["checkpoint"] / COMPONENT_LEARNER_GROUP / COMPONENT_LEARNER / COMPONENT_RL_MODULE
+    path = path / DEFAULT_MODULE_ID
     if not path.exists():
         raise ConfigError(f"{run}: no RLModule checkpoint at {path}")
     torch.set_num_threads(1)

@@ -79,7 +79,8 @@ def test_wheel_installs_and_runs_without_rust(wheel, tmp_path):
                            capture_output=True, text=True, timeout=120)
     assert gaits.returncode == 0 and "jogging" in gaits.stdout, gaits.stderr
     # the repository's smoke tests against the installed wheel (importlib mode: not ./rhex_gym)
-    tests = subprocess.run([str(py), "-m", "pytest", "-q", "-p", "no:cacheprovider", *SMOKE_TESTS], env=env,
+    # (the pytest script, not python -m pytest, which would put this checkout on sys.path)
+    tests = subprocess.run([str(venv / "bin" / "pytest"), "-q", "-p", "no:cacheprovider", *SMOKE_TESTS], env=env,
                            cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert tests.returncode == 0, tests.stdout[-3000:] + tests.stderr[-2000:]
     assert re.search(r"\d+ passed", tests.stdout) and " failed" not in tests.stdout

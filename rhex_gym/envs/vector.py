@@ -48,7 +48,8 @@ class RHexSLIPVectorEnv(VectorEnv):
       ``SAME_STEP`` (reset within the step that ended it; the last observation and info are in
       ``info["final_obs"]`` and ``info["final_info"]``) or ``DISABLED`` (reset with
       ``reset(options={"reset_mask": mask})``).
-    - ``num_threads`` (default: the CPUs this process may use: affinity mask, ``OMP_NUM_THREADS``, a Ray allotment): threads of the BatchSim's pool. Results never depend on it.
+    - ``num_threads`` (default: the CPUs this process may use: affinity mask, ``OMP_NUM_THREADS``, a Ray
+      allotment): threads of the BatchSim's pool. Results never depend on it.
 
     Env ``i`` of ``reset(seed=s)`` equals ``RHexSLIPEnv`` reset with ``seed=s + i``, step for step; a list
     seeds each env (None: not reseeded). ``info`` is a dict of ``(num_envs,)`` arrays with Gymnasium's
