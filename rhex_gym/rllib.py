@@ -153,7 +153,7 @@ def load_run(run_dir: str | pathlib.Path):
         from ray.rllib.core.rl_module.rl_module import RLModule
     except ImportError:
         raise ConfigError("evaluating an RLlib checkpoint needs the ray extra: pip install 'rhex-gym[ray]'") from None
-    run = pathlib.Path(run_dir)
+    run = pathlib.Path(run_dir).resolve()  # RLModule.from_checkpoint reads a relative path as a bad URI
     meta = json.loads((run / RUN_FILE).read_text())
     path = run / meta["checkpoint"] / COMPONENT_LEARNER_GROUP / COMPONENT_LEARNER / COMPONENT_RL_MODULE
     path = path / DEFAULT_MODULE_ID

@@ -373,6 +373,9 @@ def run_sweep(cfg: SweepConfig, out: str | pathlib.Path | None = None, address: 
     from ray import tune
 
     exp = pathlib.Path(out or cfg.out).resolve()
+    # Each reported checkpoint forces an experiment snapshot (what makes --resume exact); Tune warns about
+    # their rate, which for these small files is no bottleneck.
+    os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
     from rhex_gym.cluster import connect
 
     connect(address)
