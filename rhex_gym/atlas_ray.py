@@ -11,7 +11,6 @@ more cores than this machine. Measured numbers are in the README (Scaling out)."
 
 from __future__ import annotations
 
-import json
 import pathlib
 import time
 from typing import Any
@@ -43,15 +42,9 @@ def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, out=None, a
     import ray
 
     from rhex_gym.cluster import connect
+    from rhex_gym.commands.atlas import start
 
-    result = {"gait": gait, "lo_rule": lo_rule or "as configured", "x": {"name": x.name, "values": x.values().tolist()},
-              "y": {"name": y.name, "values": y.values().tolist()}, "axes": [x.spec(), y.spec()],
-              "cells": [], "rows_done": 0, "seconds": 0.0}
-    path = pathlib.Path(out) if out else None
-    if path and path.exists():
-        old = json.loads(path.read_text())
-        if old.get("axes") == result["axes"] and old.get("gait") == gait and old.get("lo_rule") == result["lo_rule"]:
-            result = old
+    result, path = start(x, y, gait, lo_rule, out)
     config_text = pathlib.Path(config).read_text() if config else None
     t0 = time.perf_counter() - result["seconds"]
     connect(address)

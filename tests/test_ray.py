@@ -358,6 +358,25 @@ def _result_lines(exp: pathlib.Path) -> list[dict]:
     return out
 
 
+def _drive(tmp: pathlib.Path, name: str, cluster: Cluster, act):
+    """Runs a sweep driver, calls ``act(result lines, driver)`` until it returns True (within 240 s), then waits for
+    the driver to end; returns ``(driver, output)``. The driver is killed if the test fails meanwhile."""
+    driver = subprocess.Popen(_sweep_cmd(tmp, name, cluster), env=cluster.env, stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True, cwd=tmp)
+    try:
+        deadline = time.monotonic() + 240
+        while not act(_result_lines(tmp / name), driver):
+            assert driver.poll() is None, "the sweep ended before the test could act"
+            assert time.monotonic() < deadline, "no trial reported a checkpoint"
+            time.sleep(0.2)
+        out, _ = driver.communicate(timeout=420)
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+            driver.wait()
+    return driver, out
+
+
 @pytest.fixture(scope="module")
 def straight(cluster, tmp_path_factory):
     """An uninterrupted 4-trial sweep (the reference for the others)."""
@@ -392,24 +411,13 @@ def test_sweep_runs_every_trial_on_both_nodes(straight, cluster):
 def test_a_killed_trial_worker_is_retried_from_its_checkpoint(straight, cluster):
     tmp, ref, _ = straight
     exp = tmp / "killed"
-    driver = subprocess.Popen(_sweep_cmd(tmp, "killed", cluster), env=cluster.env, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True, cwd=tmp)
-    try:
-        deadline = time.monotonic() + 240
-        victim = None
-        while victim is None:
-            assert driver.poll() is None, "the sweep ended before a trial could be killed"
-            assert time.monotonic() < deadline, "no trial reported a checkpoint"
-            first = [r for r in _result_lines(exp) if r.get("resumed_from") == -1 and 512 <= r["num_timesteps"] < 2048]
-            if first:
-                victim = first[0]
-            time.sleep(0.2)
-        os.kill(int(victim["pid"]), signal.SIGKILL)  # the Ray worker running the trial
-        out, _ = driver.communicate(timeout=420)
-    finally:
-        if driver.poll() is None:
-            driver.kill()
-            driver.wait()
+    def kill_one(lines, driver):  # a trial's first attempt, at least 1024 strides from its end: kill its Ray worker
+        first = [r for r in lines if r.get("resumed_from") == -1 and 512 <= r["num_timesteps"] <= 1024]
+        if first:
+            os.kill(int(first[0]["pid"]), signal.SIGKILL)
+        return bool(first)
+
+    driver, out = _drive(tmp, "killed", cluster, kill_one)
     assert driver.returncode == 0, out[-3000:]
     res = _results(exp)
     retried = [r for r in _result_lines(exp) if r.get("resumed_from", -1) > 0]
@@ -428,20 +436,14 @@ def test_a_killed_trial_worker_is_retried_from_its_checkpoint(straight, cluster)
 def test_an_interrupted_driver_resumes_bit_identical(straight, cluster):
     tmp, ref, _ = straight
     exp = tmp / "interrupted"
-    driver = subprocess.Popen(_sweep_cmd(tmp, "interrupted", cluster), env=cluster.env, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True, cwd=tmp)
-    try:
-        deadline = time.monotonic() + 240
-        while not any(512 <= r["num_timesteps"] < 2048 for r in _result_lines(exp)):
-            assert driver.poll() is None, "the sweep ended before it could be interrupted"
-            assert time.monotonic() < deadline, "no trial reported a checkpoint"
-            time.sleep(0.2)
-        driver.send_signal(signal.SIGINT)  # Ctrl-C
-        out, _ = driver.communicate(timeout=120)
-    finally:
-        if driver.poll() is None:
-            driver.kill()
-            driver.wait()
+
+    def interrupt(lines, driver):
+        if any(512 <= r["num_timesteps"] < 2048 for r in lines):
+            driver.send_signal(signal.SIGINT)  # Ctrl-C
+            return True
+        return False
+
+    driver, out = _drive(tmp, "interrupted", cluster, interrupt)
     assert driver.returncode != 0, "the interrupted sweep claims to have finished"
     unfinished = [t for t in _results(exp)["trials"] if t["status"] != "done"]
     assert unfinished, out[-2000:]

@@ -36,8 +36,8 @@ def add_parser(sub) -> None:
     p.set_defaults(run=main)
 
 
-def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, threads=None, out=None, progress=True) -> dict:
-    """Computes (or resumes) the atlas; returns the result dict written to ``out``."""
+def start(x: Axis, y: Axis, gait, lo_rule, out) -> tuple[dict, pathlib.Path | None]:
+    """The result so far: ``out``'s if it holds the same atlas (to resume), else an empty one."""
     result = {"gait": gait, "lo_rule": lo_rule or "as configured", "x": {"name": x.name, "values": x.values().tolist()},
               "y": {"name": y.name, "values": y.values().tolist()}, "axes": [x.spec(), y.spec()],
               "cells": [], "rows_done": 0, "seconds": 0.0}
@@ -46,6 +46,12 @@ def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, threads=Non
         old = json.loads(path.read_text())
         if old.get("axes") == result["axes"] and old.get("gait") == gait and old.get("lo_rule") == result["lo_rule"]:
             result = old
+    return result, path
+
+
+def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, threads=None, out=None, progress=True) -> dict:
+    """Computes (or resumes) the atlas; returns the result dict written to ``out``."""
+    result, path = start(x, y, gait, lo_rule, out)
     t0 = time.perf_counter() - result["seconds"]
     rows = range(result["rows_done"], y.n)
     for j in tqdm(rows, total=y.n, initial=result["rows_done"], desc="atlas rows", disable=not progress):
