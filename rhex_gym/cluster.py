@@ -14,7 +14,6 @@ import contextlib
 import os
 import tempfile
 
-
 LOCAL_ONLY = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"  # "0": a Ray that no other node may join, on 127.0.0.1
 
 
