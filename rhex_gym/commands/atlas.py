@@ -26,14 +26,18 @@ def add_parser(sub) -> None:
     p.add_argument("--gait", default="jogging", help="base preset for the other parameters (default jogging)")
     p.add_argument("--lo-rule", help="liftoff rule")
     p.add_argument("--config", help="plant config TOML")
-    p.add_argument("--threads", type=int, help="worker threads (default: all cores)")
+    p.add_argument("--threads", type=int, help="worker threads (default: the CPUs this process may use)")
     p.add_argument("--out", help="JSON result file (default atlas_<gait>.json); resumed if it matches")
     p.add_argument("--plot", metavar="DIR", help="write the heat map PNG into DIR")
+    p.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",
+                   help="rows as Ray tasks on the cluster at ADDRESS (default: a local Ray); pays only on a "
+                   "cluster with more cores than this machine: on one machine the thread pool is faster, and for "
+                   "small grids always (Ray's start-up costs seconds); needs the ray extra")
     p.set_defaults(run=main)
 
 
-def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, threads=None, out=None, progress=True) -> dict:
-    """Computes (or resumes) the atlas; returns the result dict written to ``out``."""
+def start(x: Axis, y: Axis, gait, lo_rule, out) -> tuple[dict, pathlib.Path | None]:
+    """The result so far: ``out``'s if it holds the same atlas (to resume), else an empty one."""
     result = {"gait": gait, "lo_rule": lo_rule or "as configured", "x": {"name": x.name, "values": x.values().tolist()},
               "y": {"name": y.name, "values": y.values().tolist()}, "axes": [x.spec(), y.spec()],
               "cells": [], "rows_done": 0, "seconds": 0.0}
@@ -42,6 +46,12 @@ def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, threads=Non
         old = json.loads(path.read_text())
         if old.get("axes") == result["axes"] and old.get("gait") == gait and old.get("lo_rule") == result["lo_rule"]:
             result = old
+    return result, path
+
+
+def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, threads=None, out=None, progress=True) -> dict:
+    """Computes (or resumes) the atlas; returns the result dict written to ``out``."""
+    result, path = start(x, y, gait, lo_rule, out)
     t0 = time.perf_counter() - result["seconds"]
     rows = range(result["rows_done"], y.n)
     for j in tqdm(rows, total=y.n, initial=result["rows_done"], desc="atlas rows", disable=not progress):
@@ -58,7 +68,12 @@ def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, threads=Non
 def main(args) -> int:
     x, y = Axis.parse(args.x), Axis.parse(args.y)
     out = args.out or f"atlas_{args.gait}.json"
-    r = run(x, y, args.gait, args.lo_rule, args.config, args.threads, out)
+    if args.ray is not None:
+        from rhex_gym import atlas_ray
+
+        r = atlas_ray.run(x, y, args.gait, args.lo_rule, args.config, out, address=args.ray or None)
+    else:
+        r = run(x, y, args.gait, args.lo_rule, args.config, args.threads, out)
     cells = r["cells"]
     found = sum(c["periodic"] for c in cells)
     stable = sum(c["stable"] for c in cells)
