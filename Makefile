@@ -27,7 +27,7 @@ test-sb3: sb3
 # table, JSON, CSV and plot in results/benchmark).
 demo: setup
 	$(BIN)/rhex-gym gaits
-	$(BIN)/rhex-gym benchmark
+	$(BIN)/rhex-gym baselines
 
 lint:
 	cargo fmt --check

@@ -55,6 +55,10 @@ class BatchSim:
     randomisation, starting states). ``seed``: int (env i gets seed + i) or a per-env list.
     ``num_threads``: worker threads (default: all cores). Results are bit-identical whatever the
     batch size and thread count.
+
+    One object may be shared by several Python threads: their calls are serialised (each call runs
+    whole, the others wait with the GIL released). A pickled state is untrusted input: unpickling
+    checks it as construction checks its arguments and raises ``ConfigError`` naming the field.
     """
 
     obs_names: ClassVar[list[str]]
@@ -120,6 +124,9 @@ def limits() -> dict[str, Any]:
 
 def load_config(config: Any = None) -> str:
     """Validates a config and returns it as TOML with every default filled in."""
+
+def config_json(config: Any = None) -> str:
+    """Validates a config and returns it as JSON with every default filled in."""
 
 def gait_table_json(config: Any = None, strides: int = 100, lo_rule: str | None = None) -> str:
     """Every preset gait simulated for ``strides`` strides, as JSON rows."""

@@ -21,6 +21,15 @@ PAPER_GAITS = ("slow_walking", "medium_walking", "jogging", "running")
 PAPER_PERTURBATION = {"speed": 0.4, "heading": 0.4, "phase": 0.04}
 
 
+# Strides at the end of an attractor run over which its mean speed is taken (src/analysis/attractor.rs).
+ATTRACTOR_TAIL = 400
+
+
+def config_value(config, table: str, key: str):
+    """A value of a plant config with every default filled in (``config_value(None, "plant", "lo_rule")``)."""
+    return json.loads(_rhex.config_json(config))[table][key]
+
+
 def analyze(gait: str | None = None, lo_rule: str | None = None, config=None) -> dict:
     """Periodic gait (settle, then Newton to 1e-9), eigenvalues of DP, recovery from the paper's
     perturbations. Keys as ``rhex-gym analyze --json``."""

@@ -9,7 +9,7 @@ import sys
 from rhex_gym import RhexError
 
 # Subcommand -> module in rhex_gym.commands (imported when used, so `gaits` never loads matplotlib).
-COMMANDS = ("gaits", "analyze", "attractor", "atlas", "bench", "benchmark", "train", "evaluate")
+COMMANDS = ("gaits", "analyze", "attractor", "atlas", "bench", "baselines", "train", "evaluate")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -111,6 +111,28 @@ class RHexSLIPVecEnv(VecEnv):
     def close(self) -> None:
         self.vector_env.close()
 
+    # -- state as plain data (checkpoints) --------------------------------------------------------------
+
+    def get_state(self) -> dict[str, Any]:
+        """The VecEnv's dynamic state as plain data (see :meth:`RHexSLIPVectorEnv.get_state`)."""
+        return {
+            "vector_env": self.vector_env.get_state(),
+            "seeds": list(self._seeds),
+            "options": [dict(o) for o in self._options],
+            "reset_infos": [dict(d) for d in self.reset_infos],
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        from rhex_gym._rhex import ConfigError
+
+        for key in ("seeds", "options", "reset_infos"):
+            if len(state[key]) != self.num_envs:
+                raise ConfigError(f"env state: {key} must have {self.num_envs} entries")
+        self.vector_env.set_state(state["vector_env"])
+        self._seeds = list(state["seeds"])
+        self._options = [dict(o) for o in state["options"]]
+        self.reset_infos = [dict(d) for d in state["reset_infos"]]
+
     # -- rendering -------------------------------------------------------------------------------------
 
     def get_images(self) -> Sequence[np.ndarray | None]:

@@ -26,6 +26,25 @@ fn build_pool(threads: usize) -> Result<Option<rayon::ThreadPool>> {
         .map_err(|e| SimError::Config(format!("num_threads = {threads}: cannot start the thread pool: {e}")))
 }
 
+/// The allowed batch sizes and thread counts.
+fn check_sizes(n: usize, threads: usize) -> Result<()> {
+    if n == 0 || n > 1 << 20 {
+        return Err(SimError::Config(format!("num_envs = {n} is outside the allowed range [1, 1048576]")));
+    }
+    if threads == 0 || threads > 1024 {
+        return Err(SimError::Config(format!("num_threads = {threads} is outside the allowed range [1, 1024]")));
+    }
+    Ok(())
+}
+
+/// A config error with `prefix` before the field it names (`envs[3].` + `sim.robot.mass = ...`).
+fn prefixed(prefix: &str, e: SimError) -> SimError {
+    match e {
+        SimError::Config(m) => SimError::Config(format!("{prefix}{m}")),
+        other => other,
+    }
+}
+
 /// Seed of env `i` for a batch seed: `seed + i`, Gymnasium's convention for vector envs, so env `i`
 /// equals a single env seeded with `seed + i`. Each seed is expanded by ChaCha8's `seed_from_u64`
 /// into an independent stream.
@@ -35,14 +54,9 @@ pub fn env_seed(seed: u64, i: usize) -> u64 {
 
 impl Batch {
     pub fn new(n: usize, base: Config, task: TaskSpec, seeds: &[u64], threads: usize) -> Result<Batch> {
-        if n == 0 || n > 1 << 20 {
-            return Err(SimError::Config(format!("num_envs = {n} is outside the allowed range [1, 1048576]")));
-        }
+        check_sizes(n, threads)?;
         if seeds.len() != n {
             return Err(SimError::Config(format!("seed: {} seeds given for num_envs = {n}", seeds.len())));
-        }
-        if threads == 0 || threads > 1024 {
-            return Err(SimError::Config(format!("num_threads = {threads} is outside the allowed range [1, 1024]")));
         }
         base.validate()?;
         task.validate()?;
@@ -54,7 +68,24 @@ impl Batch {
         Ok(Batch { envs, pool, threads })
     }
 
+    /// A batch of envs restored from bytes (an unpickled `BatchSim`): checked as `new` checks its
+    /// arguments, each env as `RobotEnv::check_restored` does, and the envs must share one config and
+    /// task as a constructed batch does. Errors start with `BatchSim state:` and name the env and field.
     pub fn from_envs(envs: Vec<RobotEnv>, threads: usize) -> Result<Batch> {
+        let named = |e: SimError| match e {
+            SimError::Config(m) => SimError::Config(format!("BatchSim state: {m}")),
+            other => other,
+        };
+        let n = envs.len();
+        check_sizes(n, threads).map_err(named)?;
+        for (i, env) in envs.iter().enumerate() {
+            env.check_restored().map_err(|e| named(prefixed(&format!("envs[{i}]."), e)))?;
+            if env.base != envs[0].base || env.task != envs[0].task {
+                return Err(named(SimError::Config(format!(
+                    "envs[{i}] has another config or task than envs[0]; the envs of a batch share both"
+                ))));
+            }
+        }
         Ok(Batch { envs, pool: build_pool(threads)?, threads })
     }
 

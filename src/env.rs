@@ -172,7 +172,7 @@ pub struct RobotEnv {
     pub target_speed: f64,
     pub strides: u32,
     /// Touchdown state after any perturbation, at the previous stride.
-    prev_td: Option<Touchdown>,
+    pub(crate) prev_td: Option<Touchdown>,
     pub last: StepResult,
     pub done: bool,
 }
@@ -185,16 +185,22 @@ fn sample(rng: &mut ChaCha8Rng, r: Range) -> f64 {
     }
 }
 
+/// The checks of construction: each input valid, and the task's fall height below the leg length.
+pub(crate) fn check_inputs(base: &Config, task: &TaskSpec) -> Result<()> {
+    base.validate()?;
+    task.validate()?;
+    if task.fall_height >= base.robot.leg_length {
+        return Err(crate::error::SimError::Config(format!(
+            "task.fall_height = {} must be below robot.leg_length = {}",
+            task.fall_height, base.robot.leg_length
+        )));
+    }
+    Ok(())
+}
+
 impl RobotEnv {
     pub fn new(base: Config, task: TaskSpec, seed: u64) -> Result<RobotEnv> {
-        base.validate()?;
-        task.validate()?;
-        if task.fall_height >= base.robot.leg_length {
-            return Err(crate::error::SimError::Config(format!(
-                "task.fall_height = {} must be below robot.leg_length = {}",
-                task.fall_height, base.robot.leg_length
-            )));
-        }
+        check_inputs(&base, &task)?;
         let domain = DomainParams {
             c: base.robot.c,
             k: base.robot.k,
@@ -249,14 +255,7 @@ impl RobotEnv {
         }
         self.domain = self.sample_domain()?;
         self.target_speed = sample(&mut self.rng, self.task.target_speed);
-        let mut cfg = self.base.clone();
-        cfg.robot.c = self.domain.c;
-        cfg.robot.k = self.domain.k;
-        cfg.robot.mass = self.domain.mass;
-        cfg.motor.supply_voltage = self.domain.supply_voltage;
-        cfg.plant.lo_rule = self.domain.lo_rule;
-        cfg.plant.min_height = cfg.plant.min_height.max(self.task.fall_height);
-        cfg.validate()?;
+        let cfg = self.episode_config()?;
         let gait = preset(&self.task.initial_gait)?.gait;
         let v = sample(&mut self.rng, self.task.initial_speed);
         let heading = sample(&mut self.rng, self.task.initial_heading);
@@ -280,7 +279,24 @@ impl RobotEnv {
         Ok(r)
     }
 
-    /// Applies a perturbation at tripod 1's touchdown: speed and heading of the COM, and a clock shift.
+    /// The plant of this episode: the base config with the episode's domain parameters.
+    pub(crate) fn episode_config(&self) -> Result<Config> {
+        let mut cfg = self.base.clone();
+        cfg.robot.c = self.domain.c;
+        cfg.robot.k = self.domain.k;
+        cfg.robot.mass = self.domain.mass;
+        cfg.motor.supply_voltage = self.domain.supply_voltage;
+        cfg.plant.lo_rule = self.domain.lo_rule;
+        cfg.plant.min_height = cfg.plant.min_height.max(self.task.fall_height);
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Applies a perturbation at tripod 1's touchdown: speed and heading of the COM, and a clock kick
+    /// that delays the reference by `dt` and keeps the body where it is (`analyze`'s phase
+    /// perturbation instead moves the touchdown along the section and rebuilds the state there). The
+    /// recorded touchdown phase is read back from the shifted clock: the touchdown now comes `dt`
+    /// earlier relative to tripod 1's slow sweep.
     fn perturb(&mut self, dv: f64, dh: f64, dt: f64) {
         let (vy, vz) = (self.sim.x[2], self.sim.x[3]);
         let v = (vy.hypot(vz) + dv).max(0.0);
@@ -291,7 +307,7 @@ impl RobotEnv {
         if let Some(td) = self.sim.last_touchdown.as_mut() {
             td.v = v;
             td.delta = h;
-            td.tau += dt;
+            td.tau = self.sim.clock.phase_1(td.t);
         }
     }
 

@@ -19,8 +19,11 @@ pub use sim::Sim;
 pub mod batch;
 pub mod env;
 pub mod gaits;
+pub mod restore;
 pub mod task;
 
+#[cfg(feature = "alloc-count")]
+pub mod alloc_count;
 pub mod analysis;
 #[cfg(feature = "python")]
 mod python;

@@ -1,7 +1,9 @@
 """The batch API: parity with single runs, determinism across threads and batch sizes, named errors,
 isolation of a diverging env, pickling, and agreement with ``rhex-gym gaits``."""
 
+import json
 import pickle
+import re
 
 import numpy as np
 import pytest
@@ -257,3 +259,109 @@ def test_capture_continues_across_resets():
     assert np.sum(np.diff(tr["t"]) < 0) == 1, "two episodes in one capture, each in time order"
     st = sim.get_state()
     assert st["phi"].shape == (1, 2) and st["zeta"].shape == (1, 2)
+
+
+class _Forged:
+    """Pickles as a BatchSim whose state is the given bytes (as a tampered file would)."""
+
+    def __init__(self, state: bytes):
+        self.state = state
+
+    def __reduce__(self):
+        return (BatchSim, (1,), self.state)
+
+
+def _state(sim) -> tuple[list, int]:
+    return json.loads(sim.__getstate__())
+
+
+def _restored(state) -> BatchSim:
+    b = BatchSim(1, seed=0)
+    b.__setstate__(json.dumps(state).encode())
+    return b
+
+
+@pytest.mark.parametrize(
+    "where, value, named",
+    [
+        (("base", "robot", "mass"), -5.0, "robot.mass = -5"),
+        (("base", "robot", "leg_length"), 0.0, "robot.leg_length = 0"),
+        (("base", "robot", "gravity"), 1e300, "robot.gravity"),
+        (("sim", "robot", "gravity"), 1e300, "sim.robot.gravity"),
+        (("sim", "robot", "mass"), 9.0, "sim.robot differs"),
+        (("domain", "mass"), -5.0, "domain.mass = -5"),
+        (("sim", "clock", "commanded", "t_c"), 100.0, "sim.clock.commanded.t_c = 100"),
+        (("sim", "next_sub"), 0, "sim.next_sub = 0"),
+        (("sim", "contact", 0), {"Stance": {"foot_y": 1e3, "armed": True}}, "sim.contact[0]"),
+    ],
+)
+def test_an_unpickled_state_is_checked_as_construction_is(where, value, named):
+    a = BatchSim(2, seed=3, task=TASK)
+    a.step(np.tile(JOG, (2, 1)))
+    state = _state(a)
+    at = state[0][1]
+    for key in where[:-1]:
+        at = at[key]
+    at[where[-1]] = value
+    with pytest.raises(ConfigError, match=re.escape(named)) as e:
+        _restored(state)
+    assert "BatchSim state: envs[1]." in str(e.value)
+    with pytest.raises(ConfigError, match=re.escape(named)):
+        pickle.loads(pickle.dumps(_Forged(json.dumps(state).encode())))
+
+
+def test_the_constructor_names_the_same_field():
+    with pytest.raises(ConfigError, match=re.escape("robot.mass = -5")):
+        BatchSim(1, config={"robot": {"mass": -5.0}})
+
+
+def test_truncated_and_type_confused_states_are_refused():
+    a = BatchSim(2, seed=3, task=TASK)
+    raw = a.__getstate__()
+    for cut in (0, 1, len(raw) // 2, len(raw) - 1):
+        with pytest.raises(ConfigError, match="BatchSim state"):
+            BatchSim(1).__setstate__(raw[:cut])
+    for bad in ([], [[], 1], [_state(a)[0], 0], [_state(a)[0], "two"], {"envs": 1}, "x", 3):
+        with pytest.raises(ConfigError, match="BatchSim state"):
+            BatchSim(1).__setstate__(json.dumps(bad).encode())
+    with pytest.raises(TypeError):
+        BatchSim(1).__setstate__("not bytes")
+
+
+def test_a_refused_state_leaves_the_object_as_it_was():
+    b = BatchSim(3, seed=4)
+    before = b.__getstate__()
+    with pytest.raises(ConfigError):
+        b.__setstate__(b"{}")
+    assert b.__getstate__() == before and b.num_envs == 3
+
+
+def test_threads_sharing_one_batch_are_serialised():
+    # step releases the GIL, so without the core's lock a second thread's call would meet pyo3's
+    # borrow flag ("Already borrowed"). Each call is atomic: 4 threads x 5 steps of one action end
+    # exactly where 20 steps from one thread end.
+    import threading
+
+    acts = np.tile(JOG, (64, 1))
+    shared = BatchSim(64, seed=9, num_threads=2, task=TASK)
+    errors: list[BaseException] = []
+
+    def work():
+        try:
+            for _ in range(5):
+                shared.step(acts)
+                shared.get_state()
+                shared.get_params(3)
+        except BaseException as e:  # noqa: BLE001 - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
+    alone = BatchSim(64, seed=9, num_threads=2, task=TASK)
+    for _ in range(20):
+        alone.step(acts)
+    assert shared.__getstate__() == alone.__getstate__()

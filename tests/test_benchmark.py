@@ -1,4 +1,4 @@
-"""rhex-gym benchmark and the evaluation helpers (no SB3 needed): the recovery metric on hand-made
+"""rhex-gym baselines (alias benchmark) and the evaluation helpers (no SB3 needed): the recovery metric on hand-made
 sequences, a small benchmark end to end (table, JSON, CSV, plot), same-seed evaluation, and the
 closed-loop stride-map eigenvalues of open-loop gaits against rhex-gym analyze."""
 
@@ -59,7 +59,7 @@ def test_gait_schedule_picks_nearest_speed():
 
 def test_benchmark_end_to_end(tmp_path, capsys):
     out = tmp_path / "bm"
-    assert main(["benchmark", "--episodes", "4", "--strides", "40", "--out", str(out), "--no-progress"]) == 0
+    assert main(["baselines", "--episodes", "4", "--strides", "40", "--out", str(out), "--no-progress"]) == 0
     text = capsys.readouterr().out
     assert "best_gait" in text and "perturbed_dr" in text and "random" in text
     res = json.loads((out / "benchmark.json").read_text())

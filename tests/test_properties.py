@@ -5,6 +5,7 @@ message that names the field and the allowed range. Never a crash, a hang or a N
 ``HYPOTHESIS_PROFILE=nightly`` (``make fuzz``) runs 25 000 cases per test (10^5 in all); CI runs 150.
 """
 
+import json
 import math
 import os
 
@@ -137,3 +138,56 @@ def test_configs_build_or_raise_a_named_error(config):
         pytest.fail(f"unexpected {type(e).__name__}: {e}")
     out = sim.step(np.array([JOG]))
     assert np.isfinite(out[0]).all() and math.isfinite(float(out[1][0]))
+
+
+def _leaves(x, path=()):
+    """Every leaf path of a JSON value."""
+    if isinstance(x, dict):
+        for k, v in x.items():
+            yield from _leaves(v, (*path, k))
+    elif isinstance(x, list) and x:
+        for i, v in enumerate(x):
+            yield from _leaves(v, (*path, i))
+    else:
+        yield path
+
+
+def _valid_state() -> bytes:
+    b = BatchSim(2, seed=2, num_threads=1, task={"perturbation": {"probability": 0.5}})
+    for _ in range(3):
+        b.step(np.tile(JOG, (2, 1)))
+    return b.__getstate__()
+
+
+STATE = _valid_state()
+STATE_LEAVES = [p for p in _leaves(json.loads(STATE)) if "record" not in p]
+state_values = st.one_of(edgy.filter(math.isfinite), st.integers(-(2**70), 2**70), st.text(max_size=4),
+                         st.none(), st.booleans(), st.lists(st.floats(allow_nan=False), max_size=3),
+                         st.sampled_from([{}, [], {"Stance": {"foot_y": 0.0, "armed": True}}]))
+
+
+def _restore_and_step(raw: bytes) -> None:
+    b = BatchSim(1, seed=0)
+    try:
+        b.__setstate__(raw)
+    except ConfigError as e:
+        assert "BatchSim state" in str(e), e
+        return
+    out = b.step(np.tile(JOG, (b.num_envs, 1)))
+    assert np.isfinite(out[0]).all() and np.isfinite(out[1]).all()
+
+
+@given(edits=st.lists(st.tuples(st.sampled_from(STATE_LEAVES), state_values), min_size=1, max_size=3))
+def test_mutated_states_restore_and_run_or_raise_a_named_error(edits):
+    state = json.loads(STATE)
+    for path, value in edits:
+        at = state
+        for key in path[:-1]:
+            at = at[key]
+        at[path[-1]] = value
+    _restore_and_step(json.dumps(state).encode())
+
+
+@given(cut=st.integers(0, len(STATE)), junk=st.binary(max_size=8))
+def test_truncated_states_raise_a_named_error(cut, junk):
+    _restore_and_step(STATE[:cut] + junk)

@@ -101,6 +101,89 @@ def test_train_without_sb3_or_config_is_a_clean_error(tmp_path):
     assert main(["train", "--out", str(tmp_path / "r")]) == 2
 
 
+# -- checkpoints as a trust boundary (no SB3 needed) ----------------------------------------------------
+
+
+class _Evil:
+    """Unpickling this writes a file: the stand-in for a malicious checkpoint."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def __reduce__(self):
+        return (pathlib.Path.write_text, (self.path, "unpickled"))
+
+
+def test_a_checkpoint_with_a_wrong_checksum_is_refused_before_anything_is_unpickled(tmp_path):
+    import hashlib
+    import pickle
+
+    from rhex_gym.rl import checkpoint as ck
+
+    marker = tmp_path / "written_by_the_payload"
+    payload = pickle.dumps(_Evil(marker))
+    run = tmp_path / "run"
+    run.mkdir()
+    files = {"model": "model_1.zip", "state": "state_1.json", "replay": "replay_1.pkl"}
+    for name in files.values():
+        (run / name).write_bytes(payload)
+    rec = {"format": ck.FORMAT, "num_timesteps": 1, "files": files, "sha256": {k: "0" * 64 for k in files},
+           "algo": "sac", "seed": 0}
+    (run / ck.CHECKPOINT).write_text(json.dumps(rec))
+    with pytest.raises(ConfigError, match="checksum"):
+        ck.load_policy(run)
+    with pytest.raises(ConfigError, match="checksum"):
+        ck.load_bytes(run, ck.read(run))
+    assert not marker.exists()
+    # With matching checksums the state file is still only parsed as JSON: the pickle in it never runs.
+    rec["sha256"] = {k: hashlib.sha256(payload).hexdigest() for k in files}
+    (run / ck.CHECKPOINT).write_text(json.dumps(rec))
+    data = ck.load_bytes(run, ck.read(run))
+    with pytest.raises(ConfigError, match="not valid JSON"):
+        ck.load_state(data["state"])
+    assert not marker.exists()
+    # A file name in checkpoint.json cannot point outside the run directory.
+    rec["files"]["state"] = "../state_1.json"
+    (run / ck.CHECKPOINT).write_text(json.dumps(rec))
+    with pytest.raises(ConfigError, match="must not leave the run directory"):
+        ck.load_bytes(run, ck.read(run))
+    pickle.loads(payload)  # the payload is live: the checks above are what kept it from running
+    assert marker.read_text() == "unpickled"
+
+
+def test_checkpoint_state_is_plain_data_that_round_trips_exactly():
+    import random
+
+    import numpy as np
+
+    from rhex_gym.rl import checkpoint as ck
+
+    rng = np.random.default_rng(1)
+    state = {
+        "f32": rng.normal(size=(3, 22)).astype(np.float32),
+        "f64": np.array([np.pi, 1e-310, -0.0, np.inf]),
+        "flags": np.array([True, False]),
+        "numpy_rng": np.random.get_state(),
+        "python_rng": random.getstate(),
+        "generator": rng.bit_generator.state,
+        "bytes": b"\x00\xff",
+        "nested": [{"r": np.float64(1.5), "l": np.int64(3)}, None, "x"],
+    }
+    back = ck.decode(json.loads(json.dumps(ck.encode(state))))
+    for k in ("f32", "f64", "flags"):
+        assert back[k].dtype == state[k].dtype and back[k].tobytes() == state[k].tobytes()
+    np.random.set_state(back["numpy_rng"])
+    random.setstate(back["python_rng"])
+    assert back["generator"] == state["generator"] and back["bytes"] == state["bytes"]
+    assert back["nested"] == [{"r": 1.5, "l": 3}, None, "x"]
+    with pytest.raises(TypeError, match="not plain data"):
+        ck.encode({"obj": np.array([object()])})
+    with pytest.raises(TypeError, match="not plain data"):
+        ck.encode({"f": lambda: 0})
+    with pytest.raises(ConfigError, match="malformed"):
+        ck.decode({"__ndarray__": "|O", "shape": [1], "data": ""})
+
+
 # -- SB3: checkpoints and resume ------------------------------------------------------------------------
 
 TINY = {
@@ -129,7 +212,7 @@ def test_interrupted_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
     # the checkpoint written on interrupt is the last rollout boundary before step 700
     assert rec["num_timesteps"] == 512 and rec["seed"] == 3
     files = sorted(p.name for p in broken.iterdir())
-    assert files == ["checkpoint.json", "config.yaml", "log.json", "model_512.zip", "state_512.pkl"]
+    assert files == ["checkpoint.json", "config.yaml", "log.json", "model_512.zip", "state_512.json"]
     # a second run into the same directory without --resume refuses
     assert main(["train", "--config", str(cfg), "--out", str(broken), "--no-progress"]) == 2
     assert main(["train", "--resume", "--out", str(broken), "--no-progress"]) == 0

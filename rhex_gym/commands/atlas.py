@@ -23,8 +23,9 @@ def add_parser(sub) -> None:
     p = sub.add_parser("atlas", help=HELP, description=HELP)
     p.add_argument("--x", default="t_c:0.3:1.0:40", help="x axis name:lo:hi:n (default t_c:0.3:1.0:40)")
     p.add_argument("--y", default="phi_s:0.3:1.2:40", help="y axis name:lo:hi:n (default phi_s:0.3:1.2:40)")
-    p.add_argument("--gait", default="jogging", help="base preset for the other parameters (default jogging)")
-    p.add_argument("--lo-rule", help="liftoff rule")
+    p.add_argument("--gait", help="base preset for the other parameters (default: the config's gait, or jogging "
+                   "without --config)")
+    p.add_argument("--lo-rule", help="liftoff rule (default: the config's)")
     p.add_argument("--config", help="plant config TOML")
     p.add_argument("--threads", type=int, help="worker threads (default: all cores)")
     p.add_argument("--out", help="JSON result file (default atlas_<gait>.json); resumed if it matches")
@@ -32,15 +33,17 @@ def add_parser(sub) -> None:
     p.set_defaults(run=main)
 
 
-def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, threads=None, out=None, progress=True) -> dict:
+def run(x: Axis, y: Axis, gait=None, lo_rule=None, config=None, threads=None, out=None, progress=True) -> dict:
     """Computes (or resumes) the atlas; returns the result dict written to ``out``."""
-    result = {"gait": gait, "lo_rule": lo_rule or "as configured", "x": {"name": x.name, "values": x.values().tolist()},
+    result = {"gait": gait or "as configured", "lo_rule": lo_rule or "as configured", "config": config,
+              "x": {"name": x.name, "values": x.values().tolist()},
               "y": {"name": y.name, "values": y.values().tolist()}, "axes": [x.spec(), y.spec()],
               "cells": [], "rows_done": 0, "seconds": 0.0}
     path = pathlib.Path(out) if out else None
     if path and path.exists():
         old = json.loads(path.read_text())
-        if old.get("axes") == result["axes"] and old.get("gait") == gait and old.get("lo_rule") == result["lo_rule"]:
+        same = all(old.get(k) == result[k] for k in ("axes", "gait", "lo_rule", "config"))
+        if same:
             result = old
     t0 = time.perf_counter() - result["seconds"]
     rows = range(result["rows_done"], y.n)
@@ -57,7 +60,10 @@ def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, threads=Non
 
 def main(args) -> int:
     x, y = Axis.parse(args.x), Axis.parse(args.y)
-    out = args.out or f"atlas_{args.gait}.json"
+    if args.config is None:
+        args.gait = args.gait or "jogging"
+    name = args.gait or pathlib.Path(args.config).stem
+    out = args.out or f"atlas_{name}.json"
     r = run(x, y, args.gait, args.lo_rule, args.config, args.threads, out)
     cells = r["cells"]
     found = sum(c["periodic"] for c in cells)
@@ -66,5 +72,5 @@ def main(args) -> int:
     if args.plot:
         from rhex_gym import plots
 
-        print(f"wrote {plots.atlas_heatmap(r, pathlib.Path(args.plot) / f'atlas_{args.gait}.png')}")
+        print(f"wrote {plots.atlas_heatmap(r, pathlib.Path(args.plot) / f'atlas_{name}.png')}")
     return 0

@@ -14,7 +14,7 @@ HELP = "long-run attractor of a gait and liftoff rule: periodic, quasi-periodic 
 def add_parser(sub) -> None:
     p = sub.add_parser("attractor", help=HELP, description=HELP)
     p.add_argument("--gait", help="preset name (default: the config's gait, or jogging without --config)")
-    p.add_argument("--lo-rule", default="leg_force", help="liftoff rule (default leg_force, as Fig. 12)")
+    p.add_argument("--lo-rule", help="liftoff rule (default: the config's; leg_force, as Fig. 12, without --config)")
     p.add_argument("--strides", type=int, default=6000, help="strides to simulate (default 6000, as Fig. 12)")
     p.add_argument("--config", help="plant config TOML")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -26,27 +26,36 @@ SUMMARY_KEYS = ("strides", "end", "kind", "period_strides", "distinct_states", "
 
 
 def main(args) -> int:
-    if args.gait is None and args.config is None:
-        args.gait = "jogging"
+    if args.config is None:
+        # Without a config: Fig. 12's jogging under leg_force. With one, an option left unset keeps the
+        # config's value.
+        args.gait = args.gait or "jogging"
+        args.lo_rule = args.lo_rule or "leg_force"
     r = analysis.attractor(args.gait, args.lo_rule, args.strides, args.config)
     name = args.gait or pathlib.Path(args.config).stem
-    summary = {"gait": name, "lo_rule": args.lo_rule, **{k: r[k] for k in SUMMARY_KEYS}}
+    rule = args.lo_rule or analysis.config_value(args.config, "plant", "lo_rule")
+    window = min(analysis.ATTRACTOR_TAIL, r["strides"])
+    summary = {"gait": name, "lo_rule": rule, **{k: r[k] for k in SUMMARY_KEYS}, "mean_speed_strides": window}
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         lyap = "-" if r["lyapunov"] is None else f"{r['lyapunov']:.4g} per stride"
+        # The mean speed is over the last strides of the run, which for a short run still include
+        # the transient from the starting state.
+        short = " (a run this short may still include the transient)" if r["strides"] < 2 * window else ""
         print(
-            f"{name} with LO rule {args.lo_rule}: {r['kind']} after {r['strides']} strides ({r['end']}); "
+            f"{name} with LO rule {rule}: {r['kind']} after {r['strides']} strides ({r['end']}); "
             f"period {r['period_strides']}, {r['distinct_states']} distinct touchdown states in the tail, "
-            f"largest Lyapunov exponent {lyap}, mean speed {r['mean_speed']:.4f} m/s"
+            f"largest Lyapunov exponent {lyap}, mean speed {r['mean_speed']:.4f} m/s over the last {window} "
+            f"strides{short}"
         )
     if args.plot:
         from rhex_gym import plots
 
         out = pathlib.Path(args.plot)
-        write_json(out / f"attractor_{name}_{args.lo_rule}.json", {**summary, **r})
+        write_json(out / f"attractor_{name}_{rule}.json", {**summary, **r})
         seg = _segment(args, r) if r["kind"] != "fell" else None
-        print(f"wrote {plots.fig12(r, seg, out / f'fig12_{name}_{args.lo_rule}.png')}")
+        print(f"wrote {plots.fig12(r, seg, out / f'fig12_{name}_{rule}.png')}")
     return 0
 
 

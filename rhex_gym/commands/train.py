@@ -51,6 +51,7 @@ def _make_callback(run_dir, cfg, meta, total, progress, interrupt_at, t0):
     from stable_baselines3.common.callbacks import BaseCallback
 
     from rhex_gym.rl import checkpoint as ck
+    from rhex_gym.rl.training import raw_env, vecnorm
 
     class Checkpointer(BaseCallback):
         """Snapshots at every rollout start (a consistent point: the last update is done, no partial
@@ -109,38 +110,6 @@ def _make_callback(run_dir, cfg, meta, total, progress, interrupt_at, t0):
     return Checkpointer()
 
 
-def raw_env(model):
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    env = model.get_env()
-    return env.venv if isinstance(env, VecNormalize) else env
-
-
-def vecnorm(model):
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    env = model.get_env()
-    return env if isinstance(env, VecNormalize) else None
-
-
-def build_env(cfg, seed: int):
-    """VecNormalize(VecMonitor(RHexSLIPVecEnv)) per the config (no VecNormalize if normalize is off)."""
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
-
-    from rhex_gym.sb3_vec_env import RHexSLIPVecEnv
-
-    venv = RHexSLIPVecEnv(
-        num_envs=cfg.n_envs, max_episode_steps=cfg.max_episode_steps, num_threads=cfg.num_threads, **cfg.env_kwargs
-    )
-    venv.seed(seed)
-    env = VecMonitor(venv)
-    if cfg.normalize is not None:
-        kw = dict(cfg.normalize)
-        kw.setdefault("gamma", cfg.algo_kwargs.get("gamma", 0.99))
-        env = VecNormalize(env, **kw)
-    return env
-
-
 def main(args) -> int:
     if args.export_zoo:
         import yaml
@@ -158,7 +127,8 @@ def main(args) -> int:
     import yaml
 
     from rhex_gym.rl import checkpoint as ck
-    from rhex_gym.rl.config import load_train_config, parse_train_config, sb3_policy_kwargs
+    from rhex_gym.rl.config import load_train_config, sb3_policy_kwargs
+    from rhex_gym.rl.training import build_env, raw_env, run_config, vecnorm
 
     torch.set_num_threads(max(1, args.threads))
     if args.resume:
@@ -167,8 +137,7 @@ def main(args) -> int:
                 raise ConfigError("--resume needs --out RUN_DIR (or the --config and --seed of the run)")
         run_dir = pathlib.Path(args.out or f"runs/{pathlib.Path(args.config).stem}-seed{args.seed}")
         rec = ck.read(run_dir)
-        data = yaml.safe_load((run_dir / "config.yaml").read_text())
-        cfg = parse_train_config(data, base_dir=run_dir, source=str(run_dir / "config.yaml"))
+        cfg = run_config(run_dir)
         seed = int(rec["seed"])
     else:
         if not args.config:
@@ -210,7 +179,7 @@ def main(args) -> int:
 
     meta = {"algo": cfg.algo, "seed": seed, "config": cfg.source, "n_timesteps_target": cfg.n_timesteps}
     if rec is not None:
-        model, _raw, _vn, rec = ck.restore(run_dir, algo_cls, tensorboard_log=tb)
+        model, rec = ck.restore(run_dir, algo_cls, build_env(cfg, seed), tensorboard_log=tb)
         meta["wall_time_prev_s"] = float(rec.get("wall_time_s", 0.0))
         meta["resumed_from"] = int(rec["num_timesteps"])
         print(f"resuming {run_dir} at {model.num_timesteps} timesteps", file=sys.stderr)

@@ -205,6 +205,55 @@ class RHexSLIPVectorEnv(VectorEnv):
             return tuple(f.stride_frames() for f in self._frames)
         return tuple(f.frame() for f in self._frames)
 
+    # -- state as plain data (checkpoints) --------------------------------------------------------------
+
+    def get_state(self) -> dict[str, Any]:
+        """The env's dynamic state as plain data (numbers, strings, arrays, bytes; no pickle): the core's
+        state (JSON bytes) and the Python front's episode bookkeeping and random stream."""
+        rng = self._np_random
+        return {
+            "sim": self._sim.__getstate__(),
+            "settings": dict(self._settings),
+            "pending_task": self._pending_task,
+            "domain_override": list(self._domain_override),
+            "max_episode_steps": self._max_episode_steps,
+            "limit": self._limit,
+            "autoreset": self._autoreset.copy(),
+            "core_seeded": self._core_seeded.copy(),
+            "np_random": None if rng is None else rng.bit_generator.state,
+            "np_random_seed": self._np_random_seed,
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restores :meth:`get_state`; the core checks its part as construction checks its arguments."""
+        from rhex_gym._rhex import ConfigError
+
+        n = self.num_envs
+        for key in ("autoreset", "core_seeded"):
+            v = state[key]
+            if not (isinstance(v, np.ndarray) and v.dtype == np.bool_ and v.shape == (n,)):
+                raise ConfigError(f"env state: {key} must be a bool array of shape ({n},)")
+        sim = BatchSim(1, seed=0)
+        sim.__setstate__(state["sim"])
+        if sim.num_envs != n:
+            raise ConfigError(f"env state: the BatchSim has {sim.num_envs} envs; this env has {n}")
+        rng = None
+        if state["np_random"] is not None:
+            if state["np_random"].get("bit_generator") != "PCG64":
+                raise ConfigError("env state: np_random must be a PCG64 state")
+            rng = np.random.Generator(np.random.PCG64())
+            rng.bit_generator.state = state["np_random"]
+        self._sim = sim
+        self._settings = dict(state["settings"])
+        self._pending_task = state["pending_task"]
+        self._domain_override = list(state["domain_override"])
+        self._max_episode_steps = _episode_limit(state["max_episode_steps"])
+        self._limit = _episode_limit(state["limit"])
+        self._autoreset = state["autoreset"].copy()
+        self._core_seeded = state["core_seeded"].copy()
+        self._np_random = rng
+        self._np_random_seed = state["np_random_seed"]
+
     # -- internals -------------------------------------------------------------------------------------
 
     def _apply_pending_task(self) -> None:

@@ -1,5 +1,7 @@
 //! `rhex_gym._rhex.BatchSim`: N robots in Rust, stepped one stride per call with the GIL released.
 
+use std::sync::{Mutex, MutexGuard, TryLockError};
+
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -14,9 +16,12 @@ use crate::env::{
 use crate::params::LiftoffRule;
 use crate::task::{limit, DOMAIN_LIMITS};
 
-#[pyclass(module = "rhex_gym._rhex", name = "BatchSim")]
+/// `frozen`: pyo3 keeps no borrow flag, and the batch sits behind a mutex instead, so that calls from
+/// several Python threads are serialised rather than failing with "Already borrowed" (`step` releases
+/// the GIL, so another thread can call in while it runs).
+#[pyclass(module = "rhex_gym._rhex", name = "BatchSim", frozen)]
 pub struct PyBatchSim {
-    batch: Batch,
+    batch: Mutex<Batch>,
 }
 
 fn entropy_seed() -> u64 {
@@ -165,15 +170,25 @@ fn domain_dict<'py>(py: Python<'py>, p: &DomainParams) -> PyResult<Bound<'py, Py
     Ok(d)
 }
 
+fn index_of(batch: &Batch, i: usize) -> PyResult<usize> {
+    if i >= batch.len() {
+        return Err(ConfigError::new_err(format!("index = {i} is outside the allowed range [0, {})", batch.len())));
+    }
+    Ok(i)
+}
+
 impl PyBatchSim {
-    fn index(&self, i: usize) -> PyResult<usize> {
-        if i >= self.batch.len() {
-            return Err(ConfigError::new_err(format!(
-                "index = {i} is outside the allowed range [0, {})",
-                self.batch.len()
-            )));
+    /// The batch, for the whole of one call. A call made while another thread's call runs waits for it,
+    /// with the GIL released so that the other call can finish (it needs the GIL to return).
+    fn lock<'a>(&'a self, py: Python<'_>) -> MutexGuard<'a, Batch> {
+        loop {
+            match self.batch.try_lock() {
+                Ok(guard) => return guard,
+                // A panic in an earlier call was reported to Python; the envs it touched ended alone.
+                Err(TryLockError::Poisoned(p)) => return p.into_inner(),
+                Err(TryLockError::WouldBlock) => py.detach(|| drop(self.batch.lock())),
+            }
         }
-        Ok(i)
     }
 }
 
@@ -215,17 +230,17 @@ impl PyBatchSim {
             }
         };
         let batch = py.detach(|| Batch::new(n, cfg, task, &seeds, threads)).map_err(to_py)?;
-        Ok(PyBatchSim { batch })
+        Ok(PyBatchSim { batch: Mutex::new(batch) })
     }
 
     #[getter]
-    fn num_envs(&self) -> usize {
-        self.batch.len()
+    fn num_envs(&self, py: Python<'_>) -> usize {
+        self.lock(py).len()
     }
 
     #[getter]
-    fn num_threads(&self) -> usize {
-        self.batch.threads()
+    fn num_threads(&self, py: Python<'_>) -> usize {
+        self.lock(py).threads()
     }
 
     #[getter]
@@ -251,13 +266,15 @@ impl PyBatchSim {
     /// Resets the selected envs; returns `(obs, info)`.
     #[pyo3(signature = (seed=None, mask=None, options=None))]
     fn reset<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         seed: Option<&Bound<'py, PyAny>>,
         mask: Option<Vec<bool>>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-        let n = self.batch.len();
+        let mut guard = self.lock(py);
+        let batch: &mut Batch = &mut guard;
+        let n = batch.len();
         let seeds = seeds_arg(seed, n)?;
         if let Some(m) = &mask {
             if m.len() != n {
@@ -283,7 +300,7 @@ impl PyBatchSim {
                     domain.set_item(k, v)?;
                 }
             }
-            for (i, env) in self.batch.envs.iter_mut().enumerate() {
+            for (i, env) in batch.envs.iter_mut().enumerate() {
                 if mask.as_ref().is_some_and(|m| !m[i]) {
                     continue;
                 }
@@ -295,10 +312,10 @@ impl PyBatchSim {
                 }
             }
         }
-        let out = py.detach(|| self.batch.reset(seeds.as_deref(), mask.as_deref()));
+        let out = py.detach(|| batch.reset(seeds.as_deref(), mask.as_deref()));
         for (i, o, t) in saved {
-            self.batch.envs[i].overrides = o;
-            self.batch.envs[i].task.target_speed = t;
+            batch.envs[i].overrides = o;
+            batch.envs[i].task.target_speed = t;
         }
         let res = out.map_err(to_py)?;
         let packed = pack(py, &res)?;
@@ -312,12 +329,14 @@ impl PyBatchSim {
     /// checked. Returns `(obs, reward, terminated, truncated, info)`.
     #[pyo3(signature = (actions, mask=None))]
     fn step<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
         mask: Option<Vec<bool>>,
     ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-        let n = self.batch.len();
+        let mut guard = self.lock(py);
+        let batch: &mut Batch = &mut guard;
+        let n = batch.len();
         if let Some(m) = &mask {
             if m.len() != n {
                 return Err(ConfigError::new_err(format!("mask has {} entries; expected {n}", m.len())));
@@ -328,21 +347,23 @@ impl PyBatchSim {
             // Rows of masked-out envs are not used: replace them by a valid gait before checking.
             for (i, row) in flat.chunks_exact_mut(6).enumerate() {
                 if !m[i] {
-                    row.copy_from_slice(&self.batch.envs[i].sim.clock.commanded.to_array());
+                    row.copy_from_slice(&batch.envs[i].sim.clock.commanded.to_array());
                 }
             }
         }
-        let gaits = self.batch.validate_actions(&flat).map_err(to_py)?;
-        let res = py.detach(|| self.batch.step(&gaits, mask.as_deref()));
+        let gaits = batch.validate_actions(&flat).map_err(to_py)?;
+        let res = py.detach(|| batch.step(&gaits, mask.as_deref()));
         pack(py, &res)
     }
 
     /// Advances every env by `ticks` control ticks with its current gait.
-    fn advance(&mut self, py: Python<'_>, ticks: i64) -> PyResult<()> {
+    fn advance(&self, py: Python<'_>, ticks: i64) -> PyResult<()> {
         if !(0..=10_000_000).contains(&ticks) {
             return Err(ConfigError::new_err(format!("ticks = {ticks} is outside the allowed range [0, 10000000]")));
         }
-        py.detach(|| self.batch.advance(ticks as u64));
+        let mut guard = self.lock(py);
+        let batch: &mut Batch = &mut guard;
+        py.detach(|| batch.advance(ticks as u64));
         Ok(())
     }
 
@@ -350,7 +371,8 @@ impl PyBatchSim {
     /// COM), `phi` (leg angle) and `zeta` (leg length) (N, 2).
     fn get_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        let e = &self.batch.envs;
+        let guard = self.lock(py);
+        let e = &guard.envs;
         let col = |k: usize| e.iter().map(|v| v.sim.x[k]).collect::<Vec<f64>>().into_pyarray(py);
         d.set_item("t", e.iter().map(|v| v.sim.t).collect::<Vec<f64>>().into_pyarray(py))?;
         for (k, name) in ["y", "z", "vy", "vz"].iter().enumerate() {
@@ -379,9 +401,10 @@ impl PyBatchSim {
     }
 
     /// Sets the COM state of env `index` (keys among `y`, `z`, `vy`, `vz`).
-    fn set_state(&mut self, index: usize, state: &Bound<'_, PyDict>) -> PyResult<()> {
-        let i = self.index(index)?;
-        let mut x = self.batch.envs[i].sim.x;
+    fn set_state(&self, py: Python<'_>, index: usize, state: &Bound<'_, PyDict>) -> PyResult<()> {
+        let mut batch = self.lock(py);
+        let i = index_of(&batch, index)?;
+        let mut x = batch.envs[i].sim.x;
         for (k, v) in state.iter() {
             let key: String = k.extract()?;
             let val: f64 = v.extract()?;
@@ -401,22 +424,24 @@ impl PyBatchSim {
                 }
             }
         }
-        self.batch.envs[i].sim.x = x;
+        batch.envs[i].sim.x = x;
         Ok(())
     }
 
     /// The plant parameters in force in env `index`.
     fn get_params<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
-        let i = self.index(index)?;
-        domain_dict(py, &self.batch.envs[i].domain)
+        let batch = self.lock(py);
+        let i = index_of(&batch, index)?;
+        domain_dict(py, &batch.envs[i].domain)
     }
 
     /// Fixes plant parameters of env `index` for its following episodes (overrides randomisation).
     /// `None` clears the override.
     #[pyo3(signature = (index, params=None))]
-    fn set_params(&mut self, index: usize, params: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
-        let i = self.index(index)?;
-        let env = &mut self.batch.envs[i];
+    fn set_params(&self, py: Python<'_>, index: usize, params: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+        let mut batch = self.lock(py);
+        let i = index_of(&batch, index)?;
+        let env = &mut batch.envs[i];
         env.overrides = match params {
             None => DomainOverride::default(),
             Some(p) => domain_from(env.overrides, p)?,
@@ -426,10 +451,11 @@ impl PyBatchSim {
 
     /// Starts (or with `enabled=False` stops) trajectory capture at the control rate for `indices`.
     #[pyo3(signature = (indices, enabled=true))]
-    fn capture(&mut self, indices: Vec<usize>, enabled: bool) -> PyResult<()> {
+    fn capture(&self, py: Python<'_>, indices: Vec<usize>, enabled: bool) -> PyResult<()> {
+        let mut batch = self.lock(py);
         for i in indices {
-            let i = self.index(i)?;
-            self.batch.envs[i].sim.record = if enabled { Some(Vec::new()) } else { None };
+            let i = index_of(&batch, i)?;
+            batch.envs[i].sim.record = if enabled { Some(Vec::new()) } else { None };
         }
         Ok(())
     }
@@ -437,9 +463,10 @@ impl PyBatchSim {
     /// The captured trajectory of env `index` since capture started (or the last call with
     /// `clear=True`): `t`, `y`, `z`, `vy`, `vz`, `power` (N,), `phi`, `zeta`, `stance`, `tau` (N, 2).
     #[pyo3(signature = (index, clear=true))]
-    fn trajectory<'py>(&mut self, py: Python<'py>, index: usize, clear: bool) -> PyResult<Bound<'py, PyDict>> {
-        let i = self.index(index)?;
-        let rec = &mut self.batch.envs[i].sim.record;
+    fn trajectory<'py>(&self, py: Python<'py>, index: usize, clear: bool) -> PyResult<Bound<'py, PyDict>> {
+        let mut batch = self.lock(py);
+        let i = index_of(&batch, index)?;
+        let rec = &mut batch.envs[i].sim.record;
         let samples = match rec {
             Some(v) if clear => std::mem::take(v),
             Some(v) => v.clone(),
@@ -450,32 +477,36 @@ impl PyBatchSim {
 
     /// The plant config shared by the envs, as TOML.
     #[getter]
-    fn config_toml(&self) -> String {
-        self.batch.envs.first().map(|e| e.base.to_toml_string()).unwrap_or_default()
+    fn config_toml(&self, py: Python<'_>) -> String {
+        self.lock(py).envs.first().map(|e| e.base.to_toml_string()).unwrap_or_default()
     }
 
     /// The plant config shared by the envs, as JSON (every default filled in).
     #[getter]
-    fn config_json(&self) -> String {
-        self.batch.envs.first().and_then(|e| serde_json::to_string(&e.base).ok()).unwrap_or_default()
+    fn config_json(&self, py: Python<'_>) -> String {
+        self.lock(py).envs.first().and_then(|e| serde_json::to_string(&e.base).ok()).unwrap_or_default()
     }
 
     /// The task spec, as JSON.
     #[getter]
-    fn task_json(&self) -> String {
-        self.batch.envs.first().and_then(|e| serde_json::to_string(&e.task).ok()).unwrap_or_default()
+    fn task_json(&self, py: Python<'_>) -> String {
+        self.lock(py).envs.first().and_then(|e| serde_json::to_string(&e.task).ok()).unwrap_or_default()
     }
 
     fn __getstate__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
-        let s = serde_json::to_vec(&(&self.batch.envs, self.batch.threads()))
-            .map_err(|e| ConfigError::new_err(e.to_string()))?;
+        let batch = self.lock(py);
+        let s = serde_json::to_vec(&(&batch.envs, batch.threads())).map_err(|e| ConfigError::new_err(e.to_string()))?;
         Ok(PyBytes::new(py, &s))
     }
 
-    fn __setstate__(&mut self, state: &Bound<'_, PyBytes>) -> PyResult<()> {
+    /// Restores a pickled batch. The bytes are untrusted input: they are parsed by the core's schema
+    /// and checked as construction checks its arguments (`Batch::from_envs`), or a `ConfigError`
+    /// naming the field is raised and the object keeps its state.
+    fn __setstate__(&self, py: Python<'_>, state: &Bound<'_, PyBytes>) -> PyResult<()> {
         let (envs, threads): (Vec<RobotEnv>, usize) = serde_json::from_slice(state.as_bytes())
-            .map_err(|e| ConfigError::new_err(format!("bad BatchSim state: {e}")))?;
-        self.batch = Batch::from_envs(envs, threads).map_err(to_py)?;
+            .map_err(|e| ConfigError::new_err(format!("BatchSim state: not a valid state: {e}")))?;
+        let restored = py.detach(|| Batch::from_envs(envs, threads)).map_err(to_py)?;
+        *self.lock(py) = restored;
         Ok(())
     }
 
@@ -483,11 +514,12 @@ impl PyBatchSim {
         (1,)
     }
 
-    fn __len__(&self) -> usize {
-        self.batch.len()
+    fn __len__(&self, py: Python<'_>) -> usize {
+        self.lock(py).len()
     }
 
-    fn __repr__(&self) -> String {
-        format!("BatchSim(num_envs={}, num_threads={})", self.batch.len(), self.batch.threads())
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let batch = self.lock(py);
+        format!("BatchSim(num_envs={}, num_threads={})", batch.len(), batch.threads())
     }
 }

@@ -34,6 +34,14 @@ pub fn load_config(config: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
     Ok(config_from(config)?.to_toml_string())
 }
 
+/// Parses and validates a config (path, dict or object with `to_dict()`); returns it as JSON with
+/// every default filled in (what a command reports as the settings it ran with).
+#[pyfunction]
+#[pyo3(signature = (config=None))]
+pub fn config_json(config: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
+    serde_json::to_string(&config_from(config)?).map_err(|e| ConfigError::new_err(e.to_string()))
+}
+
 pub fn with_rule(mut cfg: Config, lo_rule: Option<&str>) -> PyResult<Config> {
     if let Some(r) = lo_rule {
         cfg.plant.lo_rule = LiftoffRule::parse(r).map_err(to_py)?;
@@ -77,5 +85,17 @@ pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         d.set_item(key, t)?;
     }
     d.set_item("max_stride_periods", crate::env::MAX_STRIDE_PERIODS)?;
+    Ok(d)
+}
+
+/// `{"allocations", "frees", "live_bytes"}` of the core's heap (built with the `alloc-count` feature).
+#[cfg(feature = "alloc-count")]
+#[pyfunction]
+pub fn alloc_stats<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let (allocs, frees, live) = crate::alloc_count::stats();
+    let d = PyDict::new(py);
+    d.set_item("allocations", allocs)?;
+    d.set_item("frees", frees)?;
+    d.set_item("live_bytes", live)?;
     Ok(d)
 }

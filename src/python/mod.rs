@@ -14,6 +14,9 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<batch_sim::PyBatchSim>()?;
     m.add_function(wrap_pyfunction!(functions::presets, m)?)?;
     m.add_function(wrap_pyfunction!(functions::load_config, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::config_json, m)?)?;
+    #[cfg(feature = "alloc-count")]
+    m.add_function(wrap_pyfunction!(functions::alloc_stats, m)?)?;
     m.add_function(wrap_pyfunction!(functions::limits, m)?)?;
     m.add_function(wrap_pyfunction!(functions::gait_table_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::analyze_json, m)?)?;

@@ -1,6 +1,7 @@
-"""``rhex-gym benchmark``: fixed open-loop policies on RHexSLIP-v0 (each Table 3 gait as a constant
-action, the best of them per target speed, and a random policy) under three conditions: nominal, random
-perturbations, perturbations and domain randomisation. Prints a table, writes JSON and CSV, and plots."""
+"""``rhex-gym baselines`` (alias ``benchmark``): fixed open-loop policies on RHexSLIP-v0 (each Table 3 gait
+as a constant action, the best of them per target speed, and a random policy) under three conditions:
+nominal, random perturbations, perturbations and domain randomisation. Prints a table, writes JSON and
+CSV, and plots."""
 
 from __future__ import annotations
 
@@ -19,7 +20,8 @@ COLUMNS = ("mean_speed", "speed_error", "return", "falls", "recovery_strides", "
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("benchmark", help=HELP, description=HELP)
+    # `benchmark` is the command's first name, kept as an alias (`bench`, now `perf`, times the core).
+    p = sub.add_parser("baselines", aliases=["benchmark"], help=HELP, description=HELP)
     p.add_argument("--domain", help="domain randomisation spec (default configs/domain_default.yaml if present, "
                    "else the built-in copy of it)")
     p.add_argument("--conditions", default=",".join(DEFAULT_CONDITIONS),
@@ -87,7 +89,7 @@ def run(conditions, domain, episodes, strides, seed, target, threads, progress=T
 
     policies = [ConstantGait(g) for g in TABLE3_GAITS]
     total = len(conditions) * (len(policies) + 2 + len(extra_policies))
-    bar = tqdm(total=total, desc="benchmark", unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True)
+    bar = tqdm(total=total, desc="baselines", unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True)
     rows = []
     nominal: dict[str, dict] = {}
     schedule = None
