@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crate::env::{RobotEnv, StepResult};
+use crate::env::{ResetOptions, RobotEnv, StepResult};
 use crate::error::{Result, SimError};
 use crate::params::{Config, Gait, GAIT_BOUNDS, GAIT_FIELDS};
 use crate::task::TaskSpec;
@@ -26,22 +26,31 @@ fn build_pool(threads: usize) -> Result<Option<rayon::ThreadPool>> {
         .map_err(|e| SimError::Config(format!("num_threads = {threads}: cannot start the thread pool: {e}")))
 }
 
-/// The allowed batch sizes and thread counts.
-fn check_sizes(n: usize, threads: usize) -> Result<()> {
-    if n == 0 || n > 1 << 20 {
+/// The allowed batch sizes and thread counts (the binding checks its arguments here before it
+/// converts them).
+pub fn check_sizes(n: i64, threads: i64) -> Result<()> {
+    if !(1..=1 << 20).contains(&n) {
         return Err(SimError::Config(format!("num_envs = {n} is outside the allowed range [1, 1048576]")));
     }
-    if threads == 0 || threads > 1024 {
+    if !(1..=1024).contains(&threads) {
         return Err(SimError::Config(format!("num_threads = {threads} is outside the allowed range [1, 1024]")));
     }
     Ok(())
 }
 
-/// A config error with `prefix` before the field it names (`envs[3].` + `sim.robot.mass = ...`).
+fn check_mask(mask: Option<&[bool]>, n: usize) -> Result<()> {
+    match mask {
+        Some(m) if m.len() != n => Err(SimError::Config(format!("mask has {} entries; expected {n}", m.len()))),
+        _ => Ok(()),
+    }
+}
+
+/// An error with `prefix` before the field it names (`envs[3].` + `sim.robot.mass = ...`).
 fn prefixed(prefix: &str, e: SimError) -> SimError {
     match e {
         SimError::Config(m) => SimError::Config(format!("{prefix}{m}")),
-        other => other,
+        SimError::Action(m) => SimError::Action(format!("{prefix}{m}")),
+        SimError::Integration(m) => SimError::Integration(format!("{prefix}{m}")),
     }
 }
 
@@ -54,7 +63,7 @@ pub fn env_seed(seed: u64, i: usize) -> u64 {
 
 impl Batch {
     pub fn new(n: usize, base: Config, task: TaskSpec, seeds: &[u64], threads: usize) -> Result<Batch> {
-        check_sizes(n, threads)?;
+        check_sizes(n as i64, threads as i64)?;
         if seeds.len() != n {
             return Err(SimError::Config(format!("seed: {} seeds given for num_envs = {n}", seeds.len())));
         }
@@ -77,7 +86,7 @@ impl Batch {
             other => other,
         };
         let n = envs.len();
-        check_sizes(n, threads).map_err(named)?;
+        check_sizes(n as i64, threads as i64).map_err(named)?;
         for (i, env) in envs.iter().enumerate() {
             env.check_restored().map_err(|e| named(prefixed(&format!("envs[{i}]."), e)))?;
             if env.base != envs[0].base || env.task != envs[0].task {
@@ -102,14 +111,20 @@ impl Batch {
     }
 
     /// Checks a flat `(N, 6)` row-major array of physical actions; every env is checked before any
-    /// moves, and the error names the env, the field, the value and the range.
-    pub fn validate_actions(&self, flat: &[f64]) -> Result<Vec<Gait>> {
+    /// moves, and the error names the env, the field, the value and the range. The rows of envs that
+    /// `mask` leaves out are not used and not checked (they stand for the env's current gait).
+    pub fn validate_actions(&self, flat: &[f64], mask: Option<&[bool]>) -> Result<Vec<Gait>> {
         let n = self.envs.len();
         if flat.len() != n * 6 {
             return Err(SimError::Action(format!("actions has {} values; expected shape ({n}, 6)", flat.len())));
         }
+        check_mask(mask, n)?;
         let mut out = Vec::with_capacity(n);
         for (i, row) in flat.chunks_exact(6).enumerate() {
+            if mask.is_some_and(|m| !m[i]) {
+                out.push(self.envs[i].sim.clock.commanded);
+                continue;
+            }
             for (f, v) in row.iter().enumerate() {
                 let (lo, hi, ol, oh) = GAIT_BOUNDS[f];
                 let ok =
@@ -152,23 +167,30 @@ impl Batch {
 
     /// Resets the envs selected by `mask` (all when `None`), reseeding those with a seed.
     pub fn reset(&mut self, seeds: Option<&[Option<u64>]>, mask: Option<&[bool]>) -> Result<Vec<StepResult>> {
+        self.reset_with(seeds, mask, &ResetOptions::default())
+    }
+
+    /// `reset` with one-shot options for the selected envs (`RobotEnv::reset_with`).
+    pub fn reset_with(
+        &mut self,
+        seeds: Option<&[Option<u64>]>,
+        mask: Option<&[bool]>,
+        once: &ResetOptions,
+    ) -> Result<Vec<StepResult>> {
         let n = self.envs.len();
         if let Some(s) = seeds {
             if s.len() != n {
                 return Err(SimError::Config(format!("seed: {} seeds given for num_envs = {n}", s.len())));
             }
         }
-        if let Some(m) = mask {
-            if m.len() != n {
-                return Err(SimError::Config(format!("mask has {} entries; expected {n}", m.len())));
-            }
-        }
+        check_mask(mask, n)?;
+        once.validate()?;
         let errors = std::sync::Mutex::new(Vec::new());
         let out = self.run(|i, env| {
             if mask.is_some_and(|m| !m[i]) {
                 return env.last;
             }
-            match env.reset(seeds.and_then(|s| s[i])) {
+            match env.reset_with(seeds.and_then(|s| s[i]), once) {
                 Ok(r) => r,
                 Err(e) => {
                     if let Ok(mut v) = errors.lock() {
@@ -181,7 +203,7 @@ impl Batch {
         let mut errs = errors.into_inner().unwrap_or_default();
         errs.sort_by_key(|(i, _)| *i);
         if let Some((i, e)) = errs.into_iter().next() {
-            return Err(SimError::Config(format!("env {i}: {e}")));
+            return Err(prefixed(&format!("env {i}: "), e));
         }
         Ok(out)
     }

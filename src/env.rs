@@ -8,73 +8,21 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{check_range, Result, SimError};
 use crate::params::{preset, Config, Gait, LiftoffRule, GAIT_BOUNDS};
+pub use crate::records::{Diagnostics, Observation, Rewards};
 use crate::sim::{Sim, Stop, StopAt, Termination, Touchdown, Tripod2};
-use crate::task::{Range, TaskSpec};
+use crate::task::{limit, Range, TaskSpec, DOMAIN_LIMITS, TASK_LIMITS};
 
-/// Observation layout (documented in the env's docstring and the README).
-pub const OBS_NAMES: [&str; 22] = [
-    "td_speed",
-    "td_heading",
-    "td_phase",
-    "td_height",
-    "td_other_foot",
-    "td_double_stance",
-    "vy",
-    "vz",
-    "z",
-    "stance_1",
-    "stance_2",
-    "foot_1",
-    "foot_2",
-    "stride_mean_speed",
-    "stride_duration",
-    "t_c",
-    "duty",
-    "phi_s",
-    "phi_o",
-    "k_p",
-    "k_d",
-    "target_speed",
-];
-pub const OBS_DIM: usize = OBS_NAMES.len();
+/// Names of the observation entries, the reward terms and the diagnostics (`info` keys), in array
+/// order: the records of `crate::records` own them.
+pub const OBS_NAMES: &[&str] = Observation::NAMES;
+pub const OBS_DIM: usize = Observation::LEN;
+pub const REWARD_NAMES: &[&str] = Rewards::NAMES;
+pub const DIAG_NAMES: &[&str] = Diagnostics::NAMES;
+pub const DIAG_DIM: usize = Diagnostics::LEN;
 /// Observation entries are clamped to +-this (far beyond any physical value, finite in float32).
 pub const OBS_LIMIT: f64 = 1e6;
-
-/// Names of the per-env diagnostics, in `Diagnostics::to_array` order.
-pub const DIAG_NAMES: [&str; 26] = [
-    "x_position",
-    "x_velocity",
-    "stride_duration",
-    "td_speed",
-    "td_heading",
-    "td_phase",
-    "td_height",
-    "touchdowns",
-    "events",
-    "rhs_evals",
-    "electrical_energy",
-    "cost_of_transport",
-    "perturbed",
-    "perturb_speed",
-    "perturb_heading",
-    "perturb_phase",
-    "c",
-    "k",
-    "mass",
-    "supply_voltage",
-    "lo_rule",
-    "clock_jitter",
-    "reason",
-    "strides",
-    "liftoff_below_ground",
-    "time",
-];
-pub const DIAG_DIM: usize = DIAG_NAMES.len();
-
-/// Reward terms in the order `speed, stability, energy, survive`.
-pub const REWARD_NAMES: [&str; 4] = ["reward_speed", "reward_stability", "reward_energy", "reward_survive"];
 
 /// An env stride (boundary to boundary) longer than this many clock periods is cut.
 pub const MAX_STRIDE_PERIODS: f64 = 10.0;
@@ -132,7 +80,65 @@ pub struct DomainOverride {
     pub clock_jitter: Option<f64>,
 }
 
+/// A value given for one domain parameter: a number, or (for `lo_rule`) a liftoff rule.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DomainValue {
+    Number(f64),
+    Rule(LiftoffRule),
+}
+
 impl DomainOverride {
+    /// The domain parameters, in `DomainParams` order.
+    pub const KEYS: [&'static str; 6] = ["c", "k", "mass", "supply_voltage", "lo_rule", "clock_jitter"];
+
+    /// Checks that `key` names a domain parameter.
+    pub fn check_key(key: &str) -> Result<()> {
+        if Self::KEYS.contains(&key) {
+            return Ok(());
+        }
+        Err(SimError::Config(format!("unknown domain parameter {key:?}; allowed: {}", Self::KEYS.join(", "))))
+    }
+
+    /// Sets the override of `key` to `value` (None clears it), checked against `DOMAIN_LIMITS`.
+    pub fn set(&mut self, key: &str, value: Option<DomainValue>) -> Result<()> {
+        Self::check_key(key)?;
+        if key == "lo_rule" {
+            self.lo_rule = match value {
+                None => None,
+                Some(DomainValue::Rule(r)) => Some(r),
+                Some(DomainValue::Number(_)) => return Err(SimError::Config("lo_rule must be a string".into())),
+            };
+            return Ok(());
+        }
+        let slot = match key {
+            "c" => &mut self.c,
+            "k" => &mut self.k,
+            "mass" => &mut self.mass,
+            "supply_voltage" => &mut self.supply_voltage,
+            _ => &mut self.clock_jitter,
+        };
+        *slot = match value {
+            None => None,
+            Some(DomainValue::Number(x)) => {
+                let (lo, hi) = limit(&DOMAIN_LIMITS, key);
+                if !(x.is_finite() && x >= lo && x <= hi) {
+                    return Err(SimError::Config(format!("{key} = {x} is outside the allowed range [{lo}, {hi}]")));
+                }
+                Some(x)
+            }
+            Some(DomainValue::Rule(_)) => return Err(SimError::Config(format!("{key} must be a number"))),
+        };
+        Ok(())
+    }
+
+    /// These overrides with `changes` applied in order.
+    pub fn with(mut self, changes: &[(String, Option<DomainValue>)]) -> Result<DomainOverride> {
+        for (key, value) in changes {
+            self.set(key, *value)?;
+        }
+        Ok(self)
+    }
+
     fn apply(&self, d: DomainParams) -> DomainParams {
         DomainParams {
             c: self.c.unwrap_or(d.c),
@@ -145,18 +151,38 @@ impl DomainOverride {
     }
 }
 
+/// One-shot options of a reset: domain overrides and a target speed for this episode only (the env's
+/// own overrides and task apply again from the next reset).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ResetOptions {
+    /// Changes to the env's domain overrides, in order (`None` clears that field's override).
+    pub domain: Vec<(String, Option<DomainValue>)>,
+    pub target_speed: Option<f64>,
+}
+
+impl ResetOptions {
+    pub fn validate(&self) -> Result<()> {
+        DomainOverride::default().with(&self.domain)?;
+        if let Some(x) = self.target_speed {
+            let (lo, hi) = limit(&TASK_LIMITS, "target_speed");
+            check_range("target_speed", x, lo, hi, false, false)?;
+        }
+        Ok(())
+    }
+}
+
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct StepResult {
-    pub obs: [f64; OBS_DIM],
-    pub rewards: [f64; 4],
+    pub obs: Observation,
+    pub rewards: Rewards,
     pub terminated: bool,
     pub truncated: bool,
-    pub diag: [f64; DIAG_DIM],
+    pub diag: Diagnostics,
 }
 
 impl StepResult {
     pub fn reward(&self) -> f64 {
-        self.rewards.iter().sum()
+        self.rewards.to_array().iter().sum()
     }
 }
 
@@ -190,7 +216,7 @@ pub(crate) fn check_inputs(base: &Config, task: &TaskSpec) -> Result<()> {
     base.validate()?;
     task.validate()?;
     if task.fall_height >= base.robot.leg_length {
-        return Err(crate::error::SimError::Config(format!(
+        return Err(SimError::Config(format!(
             "task.fall_height = {} must be below robot.leg_length = {}",
             task.fall_height, base.robot.leg_length
         )));
@@ -273,8 +299,8 @@ impl RobotEnv {
         self.prev_td = self.sim.last_touchdown;
         let mut r = self.run_stride(None);
         self.strides = 0;
-        r.rewards = [0.0; 4];
-        r.diag[23] = 0.0;
+        r.rewards = Rewards::default();
+        r.diag.strides = 0.0;
         self.last = r;
         Ok(r)
     }
@@ -290,6 +316,41 @@ impl RobotEnv {
         cfg.plant.min_height = cfg.plant.min_height.max(self.task.fall_height);
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// A reset with one-shot options: they apply to this episode's draw and are then undone.
+    pub fn reset_with(&mut self, seed: Option<u64>, once: &ResetOptions) -> Result<StepResult> {
+        let (overrides, target) = (self.overrides, self.task.target_speed);
+        self.overrides = overrides.with(&once.domain)?;
+        if let Some(x) = once.target_speed {
+            self.task.target_speed = Range::fixed(x);
+        }
+        let r = self.reset(seed);
+        self.overrides = overrides;
+        self.task.target_speed = target;
+        r
+    }
+
+    /// Sets components of the COM state (`y`, `z`, `vy`, `vz`), each checked before any is written.
+    pub fn set_com(&mut self, values: &[(String, f64)]) -> Result<()> {
+        let mut x = self.sim.x;
+        for (key, val) in values {
+            if !val.is_finite() {
+                return Err(SimError::Config(format!("state.{key} = {val} must be finite")));
+            }
+            match key.as_str() {
+                "y" => x[0] = *val,
+                "z" if *val > 0.0 => x[1] = *val,
+                "z" => return Err(SimError::Config(format!("state.z = {val} is outside the allowed range (0, inf)"))),
+                "vy" => x[2] = *val,
+                "vz" => x[3] = *val,
+                other => {
+                    return Err(SimError::Config(format!("unknown state key {other:?}; allowed: y, z, vy, vz")));
+                }
+            }
+        }
+        self.sim.x = x;
+        Ok(())
     }
 
     /// Applies a perturbation at tripod 1's touchdown: speed and heading of the COM, and a clock kick
@@ -393,89 +454,86 @@ impl RobotEnv {
         self.prev_td = sim.last_touchdown;
         let terminal = reason.is_terminal();
         let t = &self.task;
-        let rewards = [
-            -t.speed_weight * (speed - self.target_speed).abs(),
-            -t.stability_weight * deviation.min(10.0),
-            -t.energy_weight * cot.max(0.0),
-            if terminal { 0.0 } else { t.survive_bonus },
-        ];
+        let rewards = Rewards {
+            reward_speed: -t.speed_weight * (speed - self.target_speed).abs(),
+            reward_stability: -t.stability_weight * deviation.min(10.0),
+            reward_energy: -t.energy_weight * cot.max(0.0),
+            reward_survive: if terminal { 0.0 } else { t.survive_bonus },
+        };
         let obs = self.observation(&td, speed, dur);
         let c = sim.counters;
-        let touchdowns = (c.touchdowns - c0.touchdowns) as f64;
-        let diag = [
-            sim.x[0],
-            speed,
-            dur,
-            td.v,
-            td.delta,
-            td.tau,
-            td.z,
-            touchdowns,
-            (c.events - c0.events) as f64,
-            (c.rhs_evals - c0.rhs_evals) as f64,
-            energy,
-            cot,
-            pert[0],
-            pert[1],
-            pert[2],
-            pert[3],
-            self.domain.c,
-            self.domain.k,
-            self.domain.mass,
-            self.domain.supply_voltage,
-            self.domain.lo_rule.index() as f64,
-            self.domain.clock_jitter,
-            reason as u8 as f64,
-            self.strides as f64,
-            (c.liftoff_below_ground - c0.liftoff_below_ground) as f64,
-            sim.t,
-        ];
+        let diag = Diagnostics {
+            x_position: sim.x[0],
+            x_velocity: speed,
+            stride_duration: dur,
+            td_speed: td.v,
+            td_heading: td.delta,
+            td_phase: td.tau,
+            td_height: td.z,
+            touchdowns: (c.touchdowns - c0.touchdowns) as f64,
+            events: (c.events - c0.events) as f64,
+            rhs_evals: (c.rhs_evals - c0.rhs_evals) as f64,
+            electrical_energy: energy,
+            cost_of_transport: cot,
+            perturbed: pert[0],
+            perturb_speed: pert[1],
+            perturb_heading: pert[2],
+            perturb_phase: pert[3],
+            c: self.domain.c,
+            k: self.domain.k,
+            mass: self.domain.mass,
+            supply_voltage: self.domain.supply_voltage,
+            lo_rule: self.domain.lo_rule.index() as f64,
+            clock_jitter: self.domain.clock_jitter,
+            reason: reason as u8 as f64,
+            strides: self.strides as f64,
+            liftoff_below_ground: (c.liftoff_below_ground - c0.liftoff_below_ground) as f64,
+            time: sim.t,
+            stretched_steps: (c.stretched_steps - c0.stretched_steps) as f64,
+        };
         let r = StepResult { obs, rewards, terminated: terminal, truncated: reason != Reason::None && !terminal, diag };
         self.done = r.terminated || r.truncated;
         self.last = r;
         r
     }
 
-    fn observation(&self, td: &Touchdown, speed: f64, dur: f64) -> [f64; OBS_DIM] {
+    fn observation(&self, td: &Touchdown, speed: f64, dur: f64) -> Observation {
         let sim = &self.sim;
         let [y, z, vy, vz, ..] = sim.x;
         let foot = |j: usize| match sim.contact[j] {
             crate::sim::Contact::Stance { foot_y, .. } => (1.0, foot_y - y),
             crate::sim::Contact::Flight { .. } => (0.0, 0.0),
         };
-        let ((s1, f1), (s2, f2)) = (foot(0), foot(1));
+        let ((stance_1, foot_1), (stance_2, foot_2)) = (foot(0), foot(1));
         let g = sim.clock.commanded;
-        let mut o = [
-            td.v,
-            td.delta,
-            td.tau,
-            td.z,
-            td.p_rel.unwrap_or(0.0),
-            if td.p_rel.is_some() { 1.0 } else { 0.0 },
+        let o = Observation {
+            td_speed: td.v,
+            td_heading: td.delta,
+            td_phase: td.tau,
+            td_height: td.z,
+            td_other_foot: td.p_rel.unwrap_or(0.0),
+            td_double_stance: if td.p_rel.is_some() { 1.0 } else { 0.0 },
             vy,
             vz,
             z,
-            s1,
-            s2,
-            f1,
-            f2,
-            speed,
-            dur,
-            g.t_c,
-            g.duty,
-            g.phi_s,
-            g.phi_o,
-            g.k_p,
-            g.k_d,
-            self.target_speed,
-        ];
+            stance_1,
+            stance_2,
+            foot_1,
+            foot_2,
+            stride_mean_speed: speed,
+            stride_duration: dur,
+            t_c: g.t_c,
+            duty: g.duty,
+            phi_s: g.phi_s,
+            phi_o: g.phi_o,
+            k_p: g.k_p,
+            k_d: g.k_d,
+            target_speed: self.target_speed,
+        };
         // A diverged state never leaks a NaN or an inf into an observation (the episode is
         // terminated): non-finite values become 0, and values are bounded so that they stay finite
         // as float32.
-        for v in o.iter_mut() {
-            *v = if v.is_finite() { v.clamp(-OBS_LIMIT, OBS_LIMIT) } else { 0.0 };
-        }
-        o
+        o.map(|v| if v.is_finite() { v.clamp(-OBS_LIMIT, OBS_LIMIT) } else { 0.0 })
     }
 
     /// One env step. `gait` must have been validated.
@@ -492,8 +550,8 @@ impl RobotEnv {
         let mut r = self.last;
         r.terminated = true;
         r.truncated = false;
-        r.rewards = [0.0; 4];
-        r.diag[22] = Reason::Internal as u8 as f64;
+        r.rewards = Rewards::default();
+        r.diag.reason = Reason::Internal as u8 as f64;
         self.done = true;
         self.last = r;
         r

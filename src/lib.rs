@@ -19,6 +19,7 @@ pub use sim::Sim;
 pub mod batch;
 pub mod env;
 pub mod gaits;
+pub mod records;
 pub mod restore;
 pub mod task;
 

@@ -58,10 +58,11 @@ impl RobotEnv {
                 self.strides, self.task.max_strides
             )));
         }
-        for (i, v) in self.last.obs.iter().enumerate() {
+        for (i, v) in self.last.obs.to_array().iter().enumerate() {
             check_range(&format!("last.obs[{i}]"), *v, -OBS_LIMIT, OBS_LIMIT, false, false)?;
         }
-        if !self.last.rewards.iter().chain(self.last.diag.iter()).all(|v| v.is_finite()) {
+        let (rewards, diag) = (self.last.rewards.to_array(), self.last.diag.to_array());
+        if !rewards.iter().chain(diag.iter()).all(|v| v.is_finite()) {
             return Err(invalid("last: rewards and diagnostics must be finite".into()));
         }
         self.check_plant()?;

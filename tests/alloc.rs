@@ -28,8 +28,7 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn live_heap_stays_flat_over_strides_and_resets() {
-    let mut task = TaskSpec::default();
-    task.max_strides = 40;
+    let mut task = TaskSpec { max_strides: 40, ..Default::default() };
     task.perturbation.probability = 0.3;
     task.domain.c = Some(Range(10.0, 25.0));
     task.domain.clock_jitter = Some(Range(0.0, 0.02));

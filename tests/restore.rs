@@ -4,7 +4,7 @@
 use serde_json::{json, Value};
 
 use _rhex::batch::Batch;
-use _rhex::env::{RobotEnv, OBS_NAMES};
+use _rhex::env::RobotEnv;
 use _rhex::params::{preset, Config};
 use _rhex::task::{Range, TaskSpec};
 
@@ -51,8 +51,8 @@ fn a_valid_state_round_trips_bit_identically() {
     for _ in 0..5 {
         let (ra, rb) = (a.step(&[run; 3], None), b.step(&[run; 3], None));
         for (x, y) in ra.iter().zip(&rb) {
-            assert_eq!(x.obs.map(f64::to_bits), y.obs.map(f64::to_bits));
-            assert_eq!(x.diag.map(f64::to_bits), y.diag.map(f64::to_bits));
+            assert_eq!(x.obs.to_array().map(f64::to_bits), y.obs.to_array().map(f64::to_bits));
+            assert_eq!(x.diag.to_array().map(f64::to_bits), y.diag.to_array().map(f64::to_bits));
         }
     }
 }
@@ -137,7 +137,6 @@ fn the_clock_kick_records_the_phase_the_simulator_has() {
     let mut kicked = RobotEnv::new(Config::default(), t, 7).unwrap();
     let mut calm = RobotEnv::new(Config::default(), TaskSpec::default(), 7).unwrap();
     let jog = preset("jogging").unwrap().gait;
-    let td_phase = OBS_NAMES.iter().position(|n| *n == "td_phase").unwrap();
     for stride in 0..5 {
         let r = kicked.step(jog);
         let c = calm.step(jog);
@@ -146,12 +145,12 @@ fn the_clock_kick_records_the_phase_the_simulator_has() {
         // t_s before the boundary, on the kicked clock.
         let simulated = td.t - (kicked.sim.t - jog.t_s());
         assert!((td.tau - simulated).abs() < 1e-9, "stride {stride}: recorded {} vs simulated {simulated}", td.tau);
-        assert!((r.obs[td_phase] - simulated).abs() < 1e-9, "the observation carries the simulated phase");
+        assert!((r.obs.td_phase - simulated).abs() < 1e-9, "the observation carries the simulated phase");
         if stride == 0 {
             // The same touchdown as the unkicked robot's (the kick comes at it), dt earlier in the sweep.
             let calm_td = calm.sim.last_touchdown.unwrap();
             assert!((td.t - calm_td.t).abs() < 1e-12);
-            assert!((td.tau - (c.obs[td_phase] - kick)).abs() < 1e-9, "{} vs {}", td.tau, c.obs[td_phase]);
+            assert!((td.tau - (c.obs.td_phase - kick)).abs() < 1e-9, "{} vs {}", td.tau, c.obs.td_phase);
         }
     }
 }

@@ -114,3 +114,81 @@ fn a_zeno_bounce_ends_in_a_bounded_number_of_events() {
     }
     assert!(sim.counters.events < 100_000);
 }
+
+/// Every leaf of a JSON value, as a path of keys and indices.
+fn leaves(v: &serde_json::Value, path: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                path.push(k.clone());
+                leaves(x, path, out);
+                path.pop();
+            }
+        }
+        serde_json::Value::Array(a) if !a.is_empty() => {
+            for (i, x) in a.iter().enumerate() {
+                path.push(i.to_string());
+                leaves(x, path, out);
+                path.pop();
+            }
+        }
+        _ => out.push(path.clone()),
+    }
+}
+
+fn at<'a>(v: &'a mut serde_json::Value, path: &[String]) -> &'a mut serde_json::Value {
+    path.iter().fold(v, |v, k| match k.parse::<usize>() {
+        Ok(i) => &mut v[i],
+        Err(_) => &mut v[k.as_str()],
+    })
+}
+
+#[test]
+fn restored_states_run_or_are_refused_never_panic_or_hang() {
+    use _rhex::batch::Batch;
+    use _rhex::env::RobotEnv;
+    use _rhex::task::TaskSpec;
+    use serde_json::json;
+
+    let cases: usize = std::env::var("RHEX_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(2000) / 4;
+    let mut task = TaskSpec::default();
+    task.perturbation.probability = 0.5;
+    let mut batch = Batch::new(2, Config::default(), task, &[4, 5], 1).unwrap();
+    let jog = Config::default().gait();
+    for _ in 0..3 {
+        batch.step(&[jog; 2], None);
+    }
+    let valid = serde_json::to_value((&batch.envs, batch.threads())).unwrap();
+    let mut paths = Vec::new();
+    leaves(&valid, &mut Vec::new(), &mut paths);
+    let mut rng = ChaCha8Rng::seed_from_u64(20261215);
+    let (mut ran, mut refused) = (0, 0);
+    for case in 0..cases {
+        let mut v = valid.clone();
+        for _ in 0..rng.random_range(1..4) {
+            let p = &paths[rng.random_range(0..paths.len())];
+            let x = wild(&mut rng, -2.0, 2.0);
+            *at(&mut v, p) = match rng.random_range(0..8) {
+                0 => json!(null),
+                1 => json!("x"),
+                2 => json!(rng.random_range(0u64..u64::MAX)),
+                3 => json!([x]),
+                _ if x.is_finite() => json!(x),
+                _ => json!(1e300),
+            };
+        }
+        let parsed: Result<(Vec<RobotEnv>, usize), _> = serde_json::from_value(v);
+        let restored = parsed.ok().and_then(|(envs, threads)| Batch::from_envs(envs, threads).ok());
+        let Some(mut b) = restored else {
+            refused += 1;
+            continue;
+        };
+        ran += 1;
+        for r in b.step(&vec![jog; b.len()], None) {
+            let values = [&r.obs.to_array()[..], &r.diag.to_array(), &r.rewards.to_array()].concat();
+            assert!(values.iter().all(|x| x.is_finite()), "case {case}: non-finite");
+        }
+    }
+    eprintln!("restore fuzz: {cases} cases, {ran} restored and ran a stride, {refused} refused with an error");
+    assert!(ran > cases / 20 && refused > cases / 20, "the mutations must exercise both paths");
+}

@@ -298,7 +298,8 @@ class RHexSLIPEnv(gym.Env):
 
     `info` holds the four reward terms and the core's diagnostics, as floats: `x_position`, `x_velocity`
     (the stride's mean speed), the stride (`stride_duration`, `touchdowns`, `events`, `rhs_evals`,
-    `electrical_energy`, `cost_of_transport`, `liftoff_below_ground`, `strides`, `time`), the touchdown
+    `electrical_energy`, `cost_of_transport`, `liftoff_below_ground`, `stretched_steps`, `strides`,
+    `time`), the touchdown
     (`td_speed`, `td_heading`, `td_phase`, `td_height`), the perturbation applied (`perturbed`,
     `perturb_speed`, `perturb_heading`, `perturb_phase`), the domain in force (`c`, `k`, `mass`,
     `supply_voltage`, `lo_rule` as an index into the rule names of (c), `clock_jitter`) and `reason`.
@@ -382,7 +383,7 @@ class RHexSLIPEnv(gym.Env):
         self._core_seeded = True
         obs, info = self._sim.reset(seed=core_seed, options=dict(options) if options else None)
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
-        self._gait = obs[0, 15:21].astype(np.float64)
+        self._gait = obs[0, rspaces.GAIT_IN_OBS].astype(np.float64)
         if self._frames is not None:
             self._sim.capture([0])  # a reset starts a new simulation, which records nothing yet
             self._frames.start(pose_from_state(self._sim.get_state(), 0, self._gait, self._leg_length))
@@ -395,7 +396,7 @@ class RHexSLIPEnv(gym.Env):
         gait = rspaces.action_to_physical(a, (self._low, self._high))
         obs, reward, terminated, truncated, info = self._sim.step(gait[None, :])
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
-        self._gait = obs[0, 15:21].astype(np.float64)
+        self._gait = obs[0, rspaces.GAIT_IN_OBS].astype(np.float64)
         if self._frames is not None:
             self._frames.add_stride(self._sim.trajectory(0))
         return (

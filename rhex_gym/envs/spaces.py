@@ -57,6 +57,9 @@ SPEED_LIMIT = 20.0  # m/s, any COM velocity component or mean speed
 HEIGHT_LIMIT = 25.0  # m, above the ballistic apex at SPEED_LIMIT (20.4 m)
 FOOT_LIMIT = 3.0  # leg lengths, foot minus COM (a stance leg lifts off near its rest length)
 
+#: Positions of the gait in force (the six action fields) in the observation, by name.
+GAIT_IN_OBS: list[int] = [BatchSim.obs_names.index(name) for name in ACTION_NAMES]
+
 GaitLike = Union[str, Mapping[str, float], Sequence[float], np.ndarray]
 
 

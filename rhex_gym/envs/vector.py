@@ -101,8 +101,8 @@ class RHexSLIPVectorEnv(VectorEnv):
             self._frames = [Frames(renderer, self.metadata["render_fps"]) for _ in range(n)]
 
     def _build(self, settings: dict[str, Any]) -> BatchSim:
-        # The core cuts episodes at the time limit itself: an env that ended must not move in the step
-        # that autoresets it (the core has no step mask), and a finished core env does not move.
+        # The core cuts episodes at the time limit itself, so that an env that ended stays where it
+        # ended until it is reset (a finished core env does not move), as Gymnasium's TimeLimit has it.
         limit = CORE_MAX_STRIDES if self._max_episode_steps is None else self._max_episode_steps
         return build_sim(settings, self.num_envs, self._num_threads, limit)
 
@@ -291,7 +291,7 @@ class RHexSLIPVectorEnv(VectorEnv):
             self._sim.capture(idx)  # a reset starts a new simulation, which records nothing yet
             state = self._sim.get_state()
             for j in idx:
-                gait = obs[j, 15:21].astype(np.float64)
+                gait = obs[j, rspaces.GAIT_IN_OBS].astype(np.float64)
                 self._frames[j].start(pose_from_state(state, j, gait, self._leg_length))
         return obs, info
 

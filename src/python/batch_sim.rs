@@ -4,17 +4,16 @@ use std::sync::{Mutex, MutexGuard, TryLockError};
 
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
 use super::convert::{config_from, samples_dict, task_from};
 use super::errors::{to_py, ActionError, ConfigError};
-use crate::batch::{env_seed, Batch};
-use crate::env::{
-    DomainOverride, DomainParams, RobotEnv, StepResult, DIAG_DIM, DIAG_NAMES, OBS_DIM, OBS_NAMES, REWARD_NAMES,
-};
+use crate::batch::{check_sizes, env_seed, Batch};
+use crate::env::{DomainOverride, DomainParams, DomainValue, ResetOptions, RobotEnv, StepResult};
 use crate::params::LiftoffRule;
-use crate::task::{limit, DOMAIN_LIMITS};
+use crate::records::{Diagnostics, Observation, Rewards};
 
 /// `frozen`: pyo3 keeps no borrow flag, and the batch sits behind a mutex instead, so that calls from
 /// several Python threads are serialised rather than failing with "Already borrowed" (`step` releases
@@ -82,81 +81,79 @@ fn rows<'py>(py: Python<'py>, n: usize, d: usize, v: Vec<f64>) -> Bound<'py, PyA
     Array2::from_shape_vec((n, d), v).map(|a| a.into_pyarray(py)).unwrap_or_else(|_| PyArray2::zeros(py, [n, d], false))
 }
 
-/// Packs step results into numpy arrays (moved into numpy, not copied) and an info dict.
+/// Packs step results into four arrays and an info table: `info` maps each reward term and
+/// diagnostic to a row of one `(terms + diagnostics, N)` array (a view, no copy), so a step hands
+/// out five numpy arrays, not one per key.
 fn pack<'py>(py: Python<'py>, res: &[StepResult]) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
     let n = res.len();
-    let mut obs = Vec::with_capacity(n * OBS_DIM);
+    let rows = Rewards::LEN + Diagnostics::LEN;
+    let mut obs = Vec::with_capacity(n * Observation::LEN);
     let mut rew = Vec::with_capacity(n);
-    let mut terms: [Vec<f64>; 4] = std::array::from_fn(|_| Vec::with_capacity(n));
     let mut term = Vec::with_capacity(n);
     let mut trunc = Vec::with_capacity(n);
-    let mut diag = Vec::with_capacity(n * DIAG_DIM);
-    for r in res {
-        obs.extend(r.obs.iter().map(|v| *v as f32));
+    let mut table = vec![0.0; rows * n];
+    for (i, r) in res.iter().enumerate() {
+        obs.extend(r.obs.to_array().iter().map(|v| *v as f32));
         rew.push(r.reward());
-        for k in 0..4 {
-            terms[k].push(r.rewards[k]);
-        }
         term.push(r.terminated);
         trunc.push(r.truncated);
-        diag.extend_from_slice(&r.diag);
+        for (k, v) in r.rewards.to_array().into_iter().chain(r.diag.to_array()).enumerate() {
+            table[k * n + i] = v;
+        }
     }
+    let internal = |e: numpy::ndarray::ShapeError| PyRuntimeError::new_err(format!("BatchSim.step: {e}"));
+    let table = Array2::from_shape_vec((rows, n), table).map_err(internal)?.into_pyarray(py);
     let info = PyDict::new(py);
-    for (k, t) in terms.into_iter().enumerate() {
-        info.set_item(REWARD_NAMES[k], t.into_pyarray(py))?;
+    for (k, name) in Rewards::NAMES.iter().chain(Diagnostics::NAMES).enumerate() {
+        info.set_item(*name, table.as_any().get_item(k)?)?;
     }
-    let d = Array2::from_shape_vec((n, DIAG_DIM), diag).map_err(|e| ConfigError::new_err(e.to_string()))?;
-    for (k, name) in DIAG_NAMES.iter().enumerate() {
-        info.set_item(*name, d.column(k).to_owned().into_pyarray(py))?;
-    }
-    let obs = Array2::from_shape_vec((n, OBS_DIM), obs).map_err(|e| ConfigError::new_err(e.to_string()))?;
+    let obs = Array2::from_shape_vec((n, Observation::LEN), obs).map_err(internal)?;
     (obs.into_pyarray(py), rew.into_pyarray(py), term.into_pyarray(py), trunc.into_pyarray(py), info).into_pyobject(py)
 }
 
-/// Domain parameter overrides from a dict (`c`, `k`, `mass`, `supply_voltage`, `lo_rule`,
-/// `clock_jitter`) merged into `base`; a value of `None` clears that field's override.
-fn domain_from(base: DomainOverride, d: &Bound<'_, PyDict>) -> PyResult<DomainOverride> {
-    let mut p = base;
+/// Domain parameter changes from a dict (`c`, `k`, `mass`, `supply_voltage`, `lo_rule`,
+/// `clock_jitter`; a value of `None` clears that field's override), converted for the core, which
+/// checks them (`DomainOverride::set`).
+fn domain_changes(d: &Bound<'_, PyDict>) -> PyResult<Vec<(String, Option<DomainValue>)>> {
+    let mut out = Vec::with_capacity(d.len());
     for (k, v) in d.iter() {
         let key: String = k.extract()?;
-        if key == "lo_rule" {
-            p.lo_rule = if v.is_none() {
-                None
-            } else {
-                let name: String = v.extract().map_err(|_| ConfigError::new_err("lo_rule must be a string"))?;
-                Some(LiftoffRule::parse(&name).map_err(to_py)?)
-            };
-            continue;
-        }
-        let slot = match key.as_str() {
-            "c" => &mut p.c,
-            "k" => &mut p.k,
-            "mass" => &mut p.mass,
-            "supply_voltage" => &mut p.supply_voltage,
-            "clock_jitter" => &mut p.clock_jitter,
-            other => {
-                return Err(ConfigError::new_err(format!(
-                    "unknown domain parameter {other:?}; allowed: c, k, mass, supply_voltage, lo_rule, clock_jitter"
-                )))
-            }
+        DomainOverride::check_key(&key).map_err(to_py)?;
+        let value = if v.is_none() {
+            None
+        } else if key == "lo_rule" {
+            let name: String = v.extract().map_err(|_| ConfigError::new_err("lo_rule must be a string"))?;
+            Some(DomainValue::Rule(LiftoffRule::parse(&name).map_err(to_py)?))
+        } else {
+            Some(DomainValue::Number(v.extract().map_err(|_| {
+                ConfigError::new_err(format!(
+                    "{key} = {} must be a number",
+                    v.repr().map(|r| r.to_string()).unwrap_or_default()
+                ))
+            })?))
         };
-        if v.is_none() {
-            *slot = None;
-            continue;
-        }
-        let x: f64 = v.extract().map_err(|_| {
-            ConfigError::new_err(format!(
-                "{key} = {} must be a number",
-                v.repr().map(|r| r.to_string()).unwrap_or_default()
-            ))
-        })?;
-        let (lo, hi) = limit(&DOMAIN_LIMITS, &key);
-        if !(x.is_finite() && x >= lo && x <= hi) {
-            return Err(ConfigError::new_err(format!("{key} = {x} is outside the allowed range [{lo}, {hi}]")));
-        }
-        *slot = Some(x);
+        out.push((key, value));
     }
-    Ok(p)
+    Ok(out)
+}
+
+/// The one-shot options of `reset(options=...)`: `target_speed` and domain changes.
+fn reset_options(opts: Option<&Bound<'_, PyDict>>) -> PyResult<ResetOptions> {
+    let mut once = ResetOptions::default();
+    let Some(opts) = opts else {
+        return Ok(once);
+    };
+    let domain = PyDict::new(opts.py());
+    for (k, v) in opts.iter() {
+        if k.extract::<String>()? == "target_speed" {
+            once.target_speed = Some(v.extract()?);
+        } else {
+            domain.set_item(k, v)?;
+        }
+    }
+    once.domain = domain_changes(&domain)?;
+    once.validate().map_err(to_py)?;
+    Ok(once)
 }
 
 fn domain_dict<'py>(py: Python<'py>, p: &DomainParams) -> PyResult<Bound<'py, PyDict>> {
@@ -204,19 +201,12 @@ impl PyBatchSim {
         num_threads: Option<i64>,
         task: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        if !(1..=(1 << 20)).contains(&num_envs) {
-            return Err(ConfigError::new_err(format!(
-                "num_envs = {num_envs} is outside the allowed range [1, 1048576]"
-            )));
-        }
-        let n = num_envs as usize;
         let threads = match num_threads {
-            None => std::thread::available_parallelism().map(|v| v.get()).unwrap_or(1),
-            Some(t) if (1..=1024).contains(&t) => t as usize,
-            Some(t) => {
-                return Err(ConfigError::new_err(format!("num_threads = {t} is outside the allowed range [1, 1024]")))
-            }
+            None => std::thread::available_parallelism().map(|v| v.get()).unwrap_or(1) as i64,
+            Some(t) => t,
         };
+        check_sizes(num_envs, threads).map_err(to_py)?;
+        let (n, threads) = (num_envs as usize, threads as usize);
         let cfg = config_from(config)?;
         let task = task_from(task)?;
         let seeds: Vec<u64> = match seeds_arg(seed, n)? {
@@ -245,22 +235,22 @@ impl PyBatchSim {
 
     #[getter]
     fn obs_dim(&self) -> usize {
-        OBS_DIM
+        Observation::LEN
     }
 
     #[classattr]
     fn obs_names() -> Vec<&'static str> {
-        OBS_NAMES.to_vec()
+        Observation::NAMES.to_vec()
     }
 
     #[classattr]
     fn info_names() -> Vec<&'static str> {
-        DIAG_NAMES.to_vec()
+        Diagnostics::NAMES.to_vec()
     }
 
     #[classattr]
     fn reward_names() -> Vec<&'static str> {
-        REWARD_NAMES.to_vec()
+        Rewards::NAMES.to_vec()
     }
 
     /// Resets the selected envs; returns `(obs, info)`.
@@ -274,49 +264,9 @@ impl PyBatchSim {
     ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
         let mut guard = self.lock(py);
         let batch: &mut Batch = &mut guard;
-        let n = batch.len();
-        let seeds = seeds_arg(seed, n)?;
-        if let Some(m) = &mask {
-            if m.len() != n {
-                return Err(ConfigError::new_err(format!("mask has {} entries; expected {n}", m.len())));
-            }
-        }
-        // One-shot domain overrides for this reset.
-        let mut saved = Vec::new();
-        if let Some(opts) = options {
-            let domain = PyDict::new(py);
-            let mut target = None;
-            for (k, v) in opts.iter() {
-                let key: String = k.extract()?;
-                if key == "target_speed" {
-                    let x: f64 = v.extract()?;
-                    if !(x.is_finite() && (0.0..=10.0).contains(&x)) {
-                        return Err(ConfigError::new_err(format!(
-                            "target_speed = {x} is outside the allowed range [0, 10]"
-                        )));
-                    }
-                    target = Some(x);
-                } else {
-                    domain.set_item(k, v)?;
-                }
-            }
-            for (i, env) in batch.envs.iter_mut().enumerate() {
-                if mask.as_ref().is_some_and(|m| !m[i]) {
-                    continue;
-                }
-                let over = if domain.is_empty() { env.overrides } else { domain_from(env.overrides, &domain)? };
-                saved.push((i, env.overrides, env.task.target_speed));
-                env.overrides = over;
-                if let Some(x) = target {
-                    env.task.target_speed = crate::task::Range::fixed(x);
-                }
-            }
-        }
-        let out = py.detach(|| batch.reset(seeds.as_deref(), mask.as_deref()));
-        for (i, o, t) in saved {
-            batch.envs[i].overrides = o;
-            batch.envs[i].task.target_speed = t;
-        }
+        let seeds = seeds_arg(seed, batch.len())?;
+        let once = reset_options(options)?;
+        let out = py.detach(|| batch.reset_with(seeds.as_deref(), mask.as_deref(), &once));
         let res = out.map_err(to_py)?;
         let packed = pack(py, &res)?;
         let obs = packed.get_item(0)?;
@@ -336,22 +286,8 @@ impl PyBatchSim {
     ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
         let mut guard = self.lock(py);
         let batch: &mut Batch = &mut guard;
-        let n = batch.len();
-        if let Some(m) = &mask {
-            if m.len() != n {
-                return Err(ConfigError::new_err(format!("mask has {} entries; expected {n}", m.len())));
-            }
-        }
-        let mut flat = actions_arg(actions, n)?;
-        if let Some(m) = &mask {
-            // Rows of masked-out envs are not used: replace them by a valid gait before checking.
-            for (i, row) in flat.chunks_exact_mut(6).enumerate() {
-                if !m[i] {
-                    row.copy_from_slice(&batch.envs[i].sim.clock.commanded.to_array());
-                }
-            }
-        }
-        let gaits = batch.validate_actions(&flat).map_err(to_py)?;
+        let flat = actions_arg(actions, batch.len())?;
+        let gaits = batch.validate_actions(&flat, mask.as_deref()).map_err(to_py)?;
         let res = py.detach(|| batch.step(&gaits, mask.as_deref()));
         pack(py, &res)
     }
@@ -404,28 +340,11 @@ impl PyBatchSim {
     fn set_state(&self, py: Python<'_>, index: usize, state: &Bound<'_, PyDict>) -> PyResult<()> {
         let mut batch = self.lock(py);
         let i = index_of(&batch, index)?;
-        let mut x = batch.envs[i].sim.x;
+        let mut values = Vec::with_capacity(state.len());
         for (k, v) in state.iter() {
-            let key: String = k.extract()?;
-            let val: f64 = v.extract()?;
-            if !val.is_finite() {
-                return Err(ConfigError::new_err(format!("state.{key} = {val} must be finite")));
-            }
-            match key.as_str() {
-                "y" => x[0] = val,
-                "z" if val > 0.0 => x[1] = val,
-                "z" => {
-                    return Err(ConfigError::new_err(format!("state.z = {val} is outside the allowed range (0, inf)")))
-                }
-                "vy" => x[2] = val,
-                "vz" => x[3] = val,
-                other => {
-                    return Err(ConfigError::new_err(format!("unknown state key {other:?}; allowed: y, z, vy, vz")))
-                }
-            }
+            values.push((k.extract::<String>()?, v.extract::<f64>()?));
         }
-        batch.envs[i].sim.x = x;
-        Ok(())
+        batch.envs[i].set_com(&values).map_err(to_py)
     }
 
     /// The plant parameters in force in env `index`.
@@ -444,7 +363,7 @@ impl PyBatchSim {
         let env = &mut batch.envs[i];
         env.overrides = match params {
             None => DomainOverride::default(),
-            Some(p) => domain_from(env.overrides, p)?,
+            Some(p) => env.overrides.with(&domain_changes(p)?).map_err(to_py)?,
         };
         Ok(())
     }

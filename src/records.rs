@@ -1,0 +1,155 @@
+//! The env's per-stride outputs as named records: `Observation`, `Rewards` and `Diagnostics`. Each
+//! record is declared once, and that one declaration gives its fields, its name list (the order of
+//! the observation vector and of the `info` keys) and its array form, so that adding an entry is one
+//! edit and no index can silently point at the wrong entry. Serialised as a plain array.
+
+use serde::{Deserialize, Serialize};
+
+macro_rules! record {
+    ($(#[$meta:meta])* pub struct $name:ident { $($(#[$fmeta:meta])* $field:ident,)* }) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+        #[serde(try_from = "Vec<f64>", into = "Vec<f64>")]
+        pub struct $name {
+            $($(#[$fmeta])* pub $field: f64,)*
+        }
+
+        impl $name {
+            /// Entry names, in array order.
+            pub const NAMES: &'static [&'static str] = &[$(stringify!($field)),*];
+            pub const LEN: usize = $name::NAMES.len();
+
+            pub fn to_array(&self) -> [f64; $name::LEN] {
+                [$(self.$field),*]
+            }
+
+            pub fn from_array(a: [f64; $name::LEN]) -> Self {
+                let [$($field),*] = a;
+                $name { $($field),* }
+            }
+
+            /// Every entry mapped by `f`.
+            pub fn map(&self, f: impl Fn(f64) -> f64) -> Self {
+                $name::from_array(self.to_array().map(f))
+            }
+        }
+
+        impl From<$name> for Vec<f64> {
+            fn from(r: $name) -> Vec<f64> {
+                r.to_array().to_vec()
+            }
+        }
+
+        impl TryFrom<Vec<f64>> for $name {
+            type Error = String;
+            fn try_from(v: Vec<f64>) -> Result<Self, String> {
+                let n = v.len();
+                let a: [f64; $name::LEN] = v.try_into().map_err(|_| {
+                    format!("{} has {n} entries; expected {}", stringify!($name), $name::LEN)
+                })?;
+                Ok($name::from_array(a))
+            }
+        }
+    };
+}
+
+record! {
+    /// The observation (documented, with units and bounds, in the env's docstring and the README).
+    pub struct Observation {
+        /// COM speed at tripod 1's last touchdown (the stride map's section), m/s.
+        td_speed,
+        /// Heading of the COM velocity there, atan2(vz, vy), rad.
+        td_heading,
+        /// Touchdown time minus the start of tripod 1's slow sweep, s.
+        td_phase,
+        /// COM height at that touchdown, m.
+        td_height,
+        /// Tripod 2's foot minus the COM at that touchdown (0 if in flight), m.
+        td_other_foot,
+        /// Tripod 2 in stance at that touchdown (0/1).
+        td_double_stance,
+        /// COM velocity at the stride boundary, m/s.
+        vy,
+        vz,
+        /// COM height at the stride boundary, m.
+        z,
+        /// Tripods in stance at the stride boundary (0/1).
+        stance_1,
+        stance_2,
+        /// Each tripod's foot minus the COM, forward (0 in flight), m.
+        foot_1,
+        foot_2,
+        /// Mean forward speed over the stride, m/s.
+        stride_mean_speed,
+        /// Stride duration, s.
+        stride_duration,
+        /// The gait in force (after clock jitter), in action order.
+        t_c,
+        duty,
+        phi_s,
+        phi_o,
+        k_p,
+        k_d,
+        /// Target speed of the episode, m/s.
+        target_speed,
+    }
+}
+
+record! {
+    /// The reward terms of a stride; the reward is their sum, in this order.
+    pub struct Rewards {
+        /// `-speed_weight |mean speed - target|`.
+        reward_speed,
+        /// `-stability_weight min(10, |x_k - x_{k-1}|)` of the unperturbed touchdown state.
+        reward_stability,
+        /// `-energy_weight max(0, CoT)`.
+        reward_energy,
+        /// `survive_bonus` for a stride that does not terminate.
+        reward_survive,
+    }
+}
+
+record! {
+    /// Per-stride diagnostics, returned in `info` beside the reward terms.
+    pub struct Diagnostics {
+        /// COM position and the stride's mean forward speed, m and m/s.
+        x_position,
+        x_velocity,
+        stride_duration,
+        /// The touchdown state after any perturbation (the observation's td_* entries).
+        td_speed,
+        td_heading,
+        td_phase,
+        td_height,
+        /// Counts within the stride.
+        touchdowns,
+        events,
+        rhs_evals,
+        /// Electrical energy of the stride, J, and its cost of transport.
+        electrical_energy,
+        cost_of_transport,
+        /// Whether a touchdown perturbation was applied (0/1), and its speed, heading and clock kick.
+        perturbed,
+        perturb_speed,
+        perturb_heading,
+        perturb_phase,
+        /// The domain parameters in force this episode.
+        c,
+        k,
+        mass,
+        supply_voltage,
+        /// Index of the liftoff rule in `LiftoffRule::ALL`.
+        lo_rule,
+        clock_jitter,
+        /// Why the episode ended, `Reason as u8` (0: it did not).
+        reason,
+        /// Strides of the episode so far.
+        strides,
+        /// Liftoffs after which the clock put the foot below the ground.
+        liftoff_below_ground,
+        /// Simulated time, s.
+        time,
+        /// Accepted integrator steps that ended with a stance leg longer than its rest length.
+        stretched_steps,
+    }
+}
