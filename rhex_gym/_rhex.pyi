@@ -102,11 +102,15 @@ class BatchSim:
         """``t``, ``y``, ``z``, ``vy``, ``vz`` (N,); ``stance``, ``foot``, ``phi``, ``zeta`` (N, 2)."""
     def set_state(self, index: int, state: dict[str, float]) -> None:
         """Sets ``y``, ``z``, ``vy``, ``vz`` of env ``index``."""
-    def get_params(self, index: int) -> dict[str, Any]:
-        """The plant parameters in force in env ``index``."""
-    def set_params(self, index: int, params: dict[str, Any] | None = None) -> None:
-        """Fixes plant parameters of env ``index`` for its next episodes, field by field (a value of
+    def get_domain(self, index: int) -> dict[str, Any]:
+        """The domain parameters in force in env ``index``."""
+    def set_domain(self, index: int, params: dict[str, Any] | None = None) -> None:
+        """Fixes domain parameters of env ``index`` for its next episodes, field by field (a value of
         None clears that field's override); ``params=None`` clears all."""
+    def get_params(self, index: int) -> dict[str, Any]:
+        """The first name of :meth:`get_domain`."""
+    def set_params(self, index: int, params: dict[str, Any] | None = None) -> None:
+        """The first name of :meth:`set_domain`."""
     def capture(self, indices: list[int], enabled: bool = True) -> None:
         """Starts or stops control-rate trajectory capture for ``indices``."""
     def trajectory(self, index: int, clear: bool = True) -> dict[str, npt.NDArray[np.float64]]:
@@ -127,6 +131,9 @@ def load_config(config: Any = None) -> str:
 
 def config_json(config: Any = None) -> str:
     """Validates a config and returns it as JSON with every default filled in."""
+
+def task_defaults_json() -> str:
+    """The task spec's defaults (``BatchSim(task=...)``) as JSON."""
 
 def gait_table_json(config: Any = None, strides: int = 100, lo_rule: str | None = None) -> str:
     """Every preset gait simulated for ``strides`` strides, as JSON rows."""

@@ -20,6 +20,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
+from rhex_gym._rhex import ConfigError
+from rhex_gym.envs.spaces import MAX_EPISODE_STEPS
 from rhex_gym.envs.vector import RHexSLIPVectorEnv
 
 # env_method / get_attr / set_attr names with per-env meaning; everything else is shared by the batch.
@@ -45,7 +47,7 @@ class RHexSLIPVecEnv(VecEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        max_episode_steps: int | None = 200,
+        max_episode_steps: int | None = MAX_EPISODE_STEPS,
         num_threads: int | None = None,
         **kwargs: Any,
     ):
@@ -123,8 +125,6 @@ class RHexSLIPVecEnv(VecEnv):
         }
 
     def set_state(self, state: dict[str, Any]) -> None:
-        from rhex_gym._rhex import ConfigError
-
         for key in ("seeds", "options", "reset_infos"):
             if len(state[key]) != self.num_envs:
                 raise ConfigError(f"env state: {key} must have {self.num_envs} entries")
@@ -148,7 +148,7 @@ class RHexSLIPVecEnv(VecEnv):
     def _all(self, indices: VecEnvIndices, what: str) -> list[int]:
         idx = list(self._get_indices(indices))
         if sorted(idx) != list(range(self.num_envs)):
-            raise ValueError(f"{what} applies to every env of the batch (one BatchSim); call it with indices=None")
+            raise ConfigError(f"{what} applies to every env of the batch (one BatchSim); call it with indices=None")
         return idx
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:

@@ -491,6 +491,10 @@ impl RobotEnv {
             time: sim.t,
             stretched_steps: (c.stretched_steps - c0.stretched_steps) as f64,
         };
+        // As in the observation: a diverged state (terminated as non_finite) leaves no NaN or inf in
+        // the reward or the diagnostics; finite values are untouched.
+        let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
+        let (rewards, diag) = (rewards.map(finite), diag.map(finite));
         let r = StepResult { obs, rewards, terminated: terminal, truncated: reason != Reason::None && !terminal, diag };
         self.done = r.terminated || r.truncated;
         self.last = r;

@@ -165,10 +165,11 @@ fn restored_states_run_or_are_refused_never_panic_or_hang() {
     let (mut ran, mut refused) = (0, 0);
     for case in 0..cases {
         let mut v = valid.clone();
+        let mut edits = Vec::new();
         for _ in 0..rng.random_range(1..4) {
             let p = &paths[rng.random_range(0..paths.len())];
             let x = wild(&mut rng, -2.0, 2.0);
-            *at(&mut v, p) = match rng.random_range(0..8) {
+            let new = match rng.random_range(0..8) {
                 0 => json!(null),
                 1 => json!("x"),
                 2 => json!(rng.random_range(0u64..u64::MAX)),
@@ -176,6 +177,8 @@ fn restored_states_run_or_are_refused_never_panic_or_hang() {
                 _ if x.is_finite() => json!(x),
                 _ => json!(1e300),
             };
+            edits.push((p.join("."), new.clone()));
+            *at(&mut v, p) = new;
         }
         let parsed: Result<(Vec<RobotEnv>, usize), _> = serde_json::from_value(v);
         let restored = parsed.ok().and_then(|(envs, threads)| Batch::from_envs(envs, threads).ok());
@@ -186,7 +189,8 @@ fn restored_states_run_or_are_refused_never_panic_or_hang() {
         ran += 1;
         for r in b.step(&vec![jog; b.len()], None) {
             let values = [&r.obs.to_array()[..], &r.diag.to_array(), &r.rewards.to_array()].concat();
-            assert!(values.iter().all(|x| x.is_finite()), "case {case}: non-finite");
+            let bad: Vec<usize> = (0..values.len()).filter(|&i| !values[i].is_finite()).collect();
+            assert!(bad.is_empty(), "case {case}: non-finite entries {bad:?} after {edits:?}");
         }
     }
     eprintln!("restore fuzz: {cases} cases, {ran} restored and ran a stride, {refused} refused with an error");

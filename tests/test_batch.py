@@ -365,3 +365,13 @@ def test_threads_sharing_one_batch_are_serialised():
     for _ in range(20):
         alone.step(acts)
     assert shared.__getstate__() == alone.__getstate__()
+
+
+def test_a_diverging_state_leaves_no_nan_in_the_reward_or_info():
+    # Found by the restore fuzz: a finite but absurd speed overflows the stride's energy and distance.
+    sim = BatchSim(2, seed=0)
+    sim.set_state(1, {"vy": 1e300})
+    obs, rew, term, trunc, info = sim.step(np.tile(JOG, (2, 1)))
+    assert np.isfinite(obs).all() and np.isfinite(rew).all()
+    assert all(np.isfinite(v).all() for v in info.values())
+    assert term[1] or trunc[1]

@@ -177,9 +177,9 @@ def test_action_bounds_kwarg():
     env = gym.make(ENV, action_bounds={"t_c": (0.4, 0.6), "k_p": (10, 40)}).unwrapped
     assert env.action_bounds["t_c"] == (0.4, 0.6) and env.action_bounds["duty"] == (0.2, 0.8)
     assert env.action_to_physical(np.zeros(6))[0] == pytest.approx(0.5)
-    with pytest.raises(ValueError, match="duty"):
+    with pytest.raises(ConfigError, match="duty"):
         gym.make(ENV, action_bounds={"duty": (0.5, 1.0)})  # the core needs duty < 1
-    with pytest.raises(ValueError, match="unknown"):
+    with pytest.raises(ConfigError, match="unknown"):
         gym.make(ENV, action_bounds={"period": (0.4, 0.6)})
 
 
@@ -253,7 +253,7 @@ def test_domain_randomisation_and_set_domain():
     assert env.get_domain()["mass"] == 8.5
     env.set_domain()
     assert len({env.reset()[1]["c"] for _ in range(5)}) > 1
-    with pytest.raises(TypeError):
+    with pytest.raises(ConfigError, match="stiffness"):
         env.set_domain(stiffness=1.0)
 
 
@@ -267,7 +267,7 @@ def test_set_task_applies_from_the_next_reset():
     assert env.task["target_speed"] == (1.0, 1.2)
     assert 1.0 <= obs[21] <= 1.2 and info["mass"] == 8.0
     assert env.step(jog(env))[4]["perturbed"] == 1.0
-    with pytest.raises(TypeError):
+    with pytest.raises(ConfigError, match="render_mode"):
         env.set_task(render_mode="rgb_array")
     with pytest.raises(ConfigError):
         env.set_task(fall_height=1.0)
@@ -326,9 +326,26 @@ def test_pickle_and_deepcopy_continue_identically():
 def test_bad_kwargs_raise():
     with pytest.raises(ConfigError):
         gym.make(ENV, target_speed=(1.0, 0.5))
-    with pytest.raises(ValueError):
+    with pytest.raises(ConfigError, match="target_speed"):
         gym.make(ENV, target_speed="fast")
-    with pytest.raises(ValueError, match="render_mode"):
+    with pytest.raises(ConfigError, match="render_mode"):
         RHexSLIPEnv(render_mode="depth_array")
     with pytest.raises(TypeError):
         gym.make(ENV, no_such_kwarg=1)
+
+
+def test_the_env_kwarg_defaults_are_the_cores_task_defaults():
+    # One owner for every default: the core's TaskSpec::default. The env's signature must agree with it.
+    from rhex_gym.envs.rhex_slip import env_settings, task_dict
+
+    core = dict(rspaces.TASK_DEFAULTS)
+    core["domain"] = {k: v for k, v in core["domain"].items() if v is not None}
+    assert task_dict(env_settings(), max_strides=core["max_strides"]) == core
+    assert gym.spec(ENV).max_episode_steps == rspaces.MAX_EPISODE_STEPS == core["max_strides"]
+
+
+def test_get_domain_and_its_first_name_get_params_agree():
+    sim = BatchSim(2, seed=0)
+    sim.set_domain(1, {"mass": 8.0})
+    sim.reset()
+    assert sim.get_domain(1) == sim.get_params(1) and sim.get_domain(1)["mass"] == 8.0

@@ -86,7 +86,7 @@ def test_seed_options_attrs_and_methods():
     assert env.reset_infos[1]["mass"] == 9.0 and env.reset_infos[0]["mass"] != 9.0
     env.env_method("set_task", target_speed=1.4)
     assert env.reset()[:, 21] == pytest.approx(1.4)
-    with pytest.raises(ValueError):
+    with pytest.raises(rhex_gym.ConfigError, match="every env"):
         env.env_method("set_task", indices=[0], target_speed=1.0)
     gait = env.env_method("physical_to_action", "running", indices=[2])[0]
     np.testing.assert_allclose(env.vector_env.action_to_physical(gait)[0], 0.44, rtol=1e-5)

@@ -156,9 +156,9 @@ def test_reset_mask_and_disabled_mode():
     np.testing.assert_array_equal(obs2[[0, 2]], obs1[[0, 2]])  # the others untouched
     np.testing.assert_array_equal(info["_x_position"], mask)
     assert info["x_position"][0] == 0.0  # outside the mask: zeros, as SyncVectorEnv leaves them
-    with pytest.raises(TypeError):
+    with pytest.raises(rhex_gym.ConfigError, match="reset_mask"):
         env.reset(options={"reset_mask": [True, False, True]})
-    with pytest.raises(ValueError):
+    with pytest.raises(rhex_gym.ConfigError, match="reset_mask"):
         env.reset(options={"reset_mask": np.zeros(3, dtype=bool)})
 
 
@@ -231,7 +231,7 @@ def test_domain_and_task_methods():
     env.reset()
     env.step(np.zeros((3, 6), dtype=np.float32))
     assert env.step(np.zeros((3, 6), dtype=np.float32))[3].all()
-    with pytest.raises(TypeError):
+    with pytest.raises(rhex_gym.ConfigError, match="width"):
         env.set_task(width=100)
     with pytest.raises(rhex_gym.ConfigError):
         env.set_task(target_speed=-1.0)

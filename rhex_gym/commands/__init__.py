@@ -1,1 +1,11 @@
-"""One module per ``rhex-gym`` subcommand; each has ``add_parser(sub)`` and ``main(args)``."""
+"""The ``rhex-gym`` subcommands, one module each with ``add_parser(sub)`` and ``main(args)``: they parse
+arguments and print; the work lives in library modules (``rhex_gym.analysis``, ``rhex_gym.rl``)."""
+
+LO_RULES = "vertical_force, leg_force, literal_eq14, rest_length"
+
+
+def add_plant_options(p, lo_rule_default: str = "the config's") -> None:
+    """``--config`` and ``--lo-rule``, shared by the analysis commands. Left unset, neither overrides
+    the config (see README, "The command line")."""
+    p.add_argument("--config", help="plant config TOML (robot, motor, plant, gait, initial; e.g. configs/slip.toml)")
+    p.add_argument("--lo-rule", help=f"liftoff rule: {LO_RULES} (default: {lo_rule_default})")

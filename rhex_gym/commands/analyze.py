@@ -6,6 +6,7 @@ import json
 import pathlib
 
 from rhex_gym import analysis, presets
+from rhex_gym.commands import add_plant_options
 
 HELP = "periodic gait, stride-map eigenvalues and perturbation recovery of a gait"
 
@@ -13,8 +14,7 @@ HELP = "periodic gait, stride-map eigenvalues and perturbation recovery of a gai
 def add_parser(sub) -> None:
     p = sub.add_parser("analyze", help=HELP, description=HELP)
     p.add_argument("--gait", help="preset name, or 'all' for the paper's four gaits (default: the config's gait)")
-    p.add_argument("--lo-rule", help="liftoff rule: vertical_force, leg_force, literal_eq14, rest_length")
-    p.add_argument("--config", help="plant config TOML (same schema as the plant; e.g. configs/slip.toml)")
+    add_plant_options(p)
     p.add_argument("--json", action="store_true", help="print the result as JSON (a list for --gait all)")
     p.add_argument("--plot", metavar="DIR", help="write Figs. 9-11 as PNG into DIR")
     p.set_defaults(run=main)

@@ -14,6 +14,7 @@ import time
 from tqdm import tqdm
 
 from rhex_gym.analysis import Axis, atlas_row
+from rhex_gym.commands import add_plant_options
 from rhex_gym.io import write_json
 
 HELP = "sweep two gait parameters and map stable periodic gaits (period, speed, |eigenvalue|)"
@@ -25,8 +26,7 @@ def add_parser(sub) -> None:
     p.add_argument("--y", default="phi_s:0.3:1.2:40", help="y axis name:lo:hi:n (default phi_s:0.3:1.2:40)")
     p.add_argument("--gait", help="base preset for the other parameters (default: the config's gait, or jogging "
                    "without --config)")
-    p.add_argument("--lo-rule", help="liftoff rule (default: the config's)")
-    p.add_argument("--config", help="plant config TOML")
+    add_plant_options(p)
     p.add_argument("--threads", type=int, help="worker threads (default: all cores)")
     p.add_argument("--out", help="JSON result file (default atlas_<gait>.json); resumed if it matches")
     p.add_argument("--plot", metavar="DIR", help="write the heat map PNG into DIR")

@@ -5,14 +5,14 @@ from __future__ import annotations
 import json
 
 from rhex_gym import _rhex
+from rhex_gym.commands import add_plant_options
 
 HELP = "simulate every preset gait (Table 3) from a nearby start and report what it is"
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("gaits", help=HELP, description=HELP)
-    p.add_argument("--lo-rule", help="liftoff rule: vertical_force, leg_force, literal_eq14, rest_length")
-    p.add_argument("--config", help="plant config TOML (robot, motor, plant, initial)")
+    add_plant_options(p)
     p.add_argument("--strides", type=int, default=100, help="strides per gait (default 100)")
     p.add_argument("--json", action="store_true", help="print a JSON list instead of a table")
     p.set_defaults(run=main)

@@ -6,6 +6,7 @@ from rhex_gym.envs.rhex_slip import RHexSLIPEnv
 from rhex_gym.envs.spaces import (
     ACTION_NAMES,
     DEFAULT_ACTION_BOUNDS,
+    MAX_EPISODE_STEPS,
     action_to_physical,
     physical_to_action,
 )
@@ -19,7 +20,7 @@ if ENV_ID not in gym.registry:
         id=ENV_ID,
         entry_point="rhex_gym.envs.rhex_slip:RHexSLIPEnv",
         vector_entry_point="rhex_gym.envs.vector:RHexSLIPVectorEnv",
-        max_episode_steps=200,
+        max_episode_steps=MAX_EPISODE_STEPS,
     )
 
 __all__ = [

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from rhex_gym._rhex import ConfigError
+
 BACKGROUND = (236, 241, 246)
 GROUND = (126, 104, 84)
 GROUND_LINE = (70, 58, 48)
@@ -48,7 +50,7 @@ class RobotRenderer:
 
     def __init__(self, width: int = 480, height: int = 320, leg_length: float = 0.17):
         if not (16 <= int(width) <= 4096 and 16 <= int(height) <= 4096):
-            raise ValueError(f"render size {width} x {height} must be within [16, 4096] pixels")
+            raise ConfigError(f"render size {width} x {height} must be within [16, 4096] pixels")
         self.width = int(width)
         self.height = int(height)
         self.leg_length = float(leg_length)

@@ -3,100 +3,26 @@
 from __future__ import annotations
 
 import inspect
-import json
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from rhex_gym._rhex import ActionError, BatchSim
+from rhex_gym._rhex import ActionError, BatchSim, ConfigError
 from rhex_gym.envs import spaces as rspaces
+from rhex_gym.envs.front import EnvFront
 from rhex_gym.envs.render import Frames, RobotRenderer, pose_from_state
-
-# The single env leaves truncation to Gymnasium's TimeLimit (max_episode_steps); the core's own stride
-# limit is set to its maximum so that it never cuts an episode first.
-CORE_MAX_STRIDES = 10**9
-
-# Keyword arguments that make up the core's task (the others are the plant, the action map and rendering).
-TASK_KWARGS = (
-    "target_speed",
-    "speed_weight",
-    "stability_weight",
-    "energy_weight",
-    "survive_bonus",
-    "fall_height",
-    "perturbation_probability",
-    "perturbation_speed",
-    "perturbation_heading",
-    "perturbation_phase",
-    "c",
-    "k",
-    "mass",
-    "supply_voltage",
-    "lo_rule",
-    "clock_jitter",
-    "initial_gait",
-    "initial_speed",
-    "initial_heading",
-    "initial_phase",
+from rhex_gym.envs.settings import (  # noqa: F401 - re-exported, their first home
+    CORE_MAX_STRIDES,
+    DOMAIN_KEYS,
+    TASK_KWARGS,
+    build_sim,
+    check_task_changes,
+    domain_override,
+    leg_length,
+    task_dict,
 )
-DOMAIN_KEYS = ("c", "k", "mass", "supply_voltage", "lo_rule", "clock_jitter")
-
-
-def _range(name: str, value: Any, symmetric: bool = False) -> list[float]:
-    """A kwarg given as a number or a ``(lo, hi)`` pair, as the core's ``[lo, hi]``; with ``symmetric`` a
-    number ``m`` is the magnitude ``[-m, m]``, otherwise a fixed value ``[v, v]``."""
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        v = float(value)
-        return [-abs(v), abs(v)] if symmetric else [v, v]
-    try:
-        lo, hi = (float(x) for x in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} = {value!r} must be a number or a (lo, hi) pair") from None
-    return [lo, hi]
-
-
-def _lo_rule_weights(value: Any) -> dict[str, float] | None:
-    if value is None:
-        return None
-    if isinstance(value, str):
-        return {value: 1.0}
-    if isinstance(value, Mapping):
-        return {str(k): float(v) for k, v in value.items()}
-    raise ValueError(f"lo_rule = {value!r} must be None, a rule name or a dict of weights by rule name")
-
-
-def task_dict(settings: Mapping[str, Any], max_strides: int = CORE_MAX_STRIDES) -> dict[str, Any]:
-    """The core's task dict (``BatchSim(task=...)``) for the task kwargs of :class:`RHexSLIPEnv`."""
-    s = settings
-    domain: dict[str, Any] = {}
-    for key in ("c", "k", "mass", "supply_voltage", "clock_jitter"):
-        if s[key] is not None:
-            domain[key] = _range(key, s[key])
-    rule = _lo_rule_weights(s["lo_rule"])
-    if rule is not None:
-        domain["lo_rule"] = rule
-    return {
-        "target_speed": _range("target_speed", s["target_speed"]),
-        "speed_weight": float(s["speed_weight"]),
-        "stability_weight": float(s["stability_weight"]),
-        "energy_weight": float(s["energy_weight"]),
-        "survive_bonus": float(s["survive_bonus"]),
-        "fall_height": float(s["fall_height"]),
-        "max_strides": int(max_strides),
-        "perturbation": {
-            "probability": float(s["perturbation_probability"]),
-            "speed": _range("perturbation_speed", s["perturbation_speed"], symmetric=True),
-            "heading": _range("perturbation_heading", s["perturbation_heading"], symmetric=True),
-            "phase": _range("perturbation_phase", s["perturbation_phase"], symmetric=True),
-        },
-        "domain": domain,
-        "initial_gait": str(s["initial_gait"]),
-        "initial_speed": _range("initial_speed", s["initial_speed"]),
-        "initial_heading": _range("initial_heading", s["initial_heading"]),
-        "initial_phase": _range("initial_phase", s["initial_phase"]),
-    }
 
 
 def env_settings(**kwargs: Any) -> dict[str, Any]:
@@ -110,43 +36,7 @@ def env_settings(**kwargs: Any) -> dict[str, Any]:
     return out
 
 
-def leg_length(sim: BatchSim) -> float:
-    """``robot.leg_length`` of the core's config."""
-    return float(json.loads(sim.config_json)["robot"]["leg_length"])
-
-
-def build_sim(
-    settings: Mapping[str, Any],
-    num_envs: int,
-    num_threads: int | None,
-    max_strides: int = CORE_MAX_STRIDES,
-) -> BatchSim:
-    """A BatchSim for these settings. Seeded 0: the real seeds come with reset; a fixed seed keeps the
-    construction (whose domain draw is the base of the first reset's one-shot options) deterministic."""
-    return BatchSim(
-        num_envs,
-        config=settings["config"],
-        seed=0,
-        num_threads=num_threads,
-        task=task_dict(settings, max_strides),
-    )
-
-
-def check_task_changes(changes: Mapping[str, Any]) -> None:
-    unknown = [k for k in changes if k not in TASK_KWARGS]
-    if unknown:
-        raise TypeError(f"set_task: not task kwargs: {unknown}; allowed: {', '.join(TASK_KWARGS)}")
-
-
-def domain_override(current: Mapping[str, Any], params: Mapping[str, Any]) -> dict[str, Any]:
-    """All six domain parameters for a persistent override: ``params`` over the ``current`` ones."""
-    unknown = [k for k in params if k not in DOMAIN_KEYS]
-    if unknown:
-        raise TypeError(f"set_domain: unknown parameters {unknown}; allowed: {', '.join(DOMAIN_KEYS)}")
-    return {**{k: current[k] for k in DOMAIN_KEYS}, **params}
-
-
-class RHexSLIPEnv(gym.Env):
+class RHexSLIPEnv(EnvFront, gym.Env):
     r"""
     ## Description
     The sagittal-plane RHex-SLIP model of Seipel, Lin & Holmes ("RHex-SLIP: A Model of the Robotic
@@ -343,11 +233,11 @@ class RHexSLIPEnv(gym.Env):
     ):
         settings = {k_: v for k_, v in locals().items() if k_ not in ("self", "__class__")}
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode = {render_mode!r}; allowed: {self.metadata['render_modes']}")
+            raise ConfigError(f"render_mode = {render_mode!r}; allowed: {self.metadata['render_modes']}")
         self._settings = settings
         self.render_mode = render_mode
         self._low, self._high = rspaces.action_bounds(action_bounds)
-        self._sim = build_sim(settings, 1, 1)
+        self._sim = self._build(settings)
         self._leg_length = leg_length(self._sim)
         self.action_space = rspaces.action_space()
         obs_space = rspaces.observation_space(self._low, self._high, self._leg_length)
@@ -368,11 +258,11 @@ class RHexSLIPEnv(gym.Env):
         super().reset(seed=seed)
         if self._pending_task is not None:
             self._settings = {**self._settings, **self._pending_task}
-            self._sim = build_sim(self._settings, 1, 1)
+            self._sim = self._build(self._settings)
             self._pending_task = None
             self._core_seeded = False
             if self._domain_override is not None:
-                self._sim.set_params(0, self._domain_override)
+                self._sim.set_domain(0, self._domain_override)
         if seed is not None:
             core_seed: int | None = seed % 2**64
         elif not self._core_seeded:
@@ -409,60 +299,30 @@ class RHexSLIPEnv(gym.Env):
 
     def render(self):
         if self.render_mode is None:
-            gym.logger.warn(
-                "You are calling render method without specifying any render mode. "
-                'You can specify the render_mode at initialization, e.g. gym.make("RHexSLIP-v0", '
-                'render_mode="rgb_array")'
-            )
+            self._warn_no_render_mode("gym.make")
             return None
         assert self._frames is not None
         if self.render_mode == "rgb_array_list":
             return self._frames.stride_frames()
         return self._frames.frame()
 
-    # -- Actions in physical units ---------------------------------------------------------------------
+    # -- Domain ----------------------------------------------------------------------------------------
 
-    @property
-    def action_bounds(self) -> dict[str, tuple[float, float]]:
-        """Physical range of each action field."""
-        return {n: (float(lo), float(hi)) for n, lo, hi in zip(rspaces.ACTION_NAMES, self._low, self._high)}
-
-    def action_to_physical(self, action: Any) -> np.ndarray:
-        """The physical gait ``(t_c, duty, phi_s, phi_o, k_p, k_d)`` of a normalised action (clipped)."""
-        return rspaces.action_to_physical(action, (self._low, self._high))
-
-    def physical_to_action(self, gait: rspaces.GaitLike) -> np.ndarray:
-        """The normalised action of a physical gait: a preset name, a dict with the six fields, or an array."""
-        return rspaces.physical_to_action(gait, (self._low, self._high))
-
-    # -- Task and domain -------------------------------------------------------------------------------
-
-    @property
-    def task(self) -> dict[str, Any]:
-        """The task kwargs in force (those of a pending :meth:`set_task` apply from the next reset)."""
-        return {k_: self._settings[k_] for k_ in TASK_KWARGS}
-
-    def set_task(self, **changes: Any) -> None:
-        """Changes task kwargs (those of the constructor from ``target_speed`` to ``initial_phase``) from
-        the next reset on. The core is rebuilt then, so a reset without a seed draws the core's new seed
-        from ``np_random``; domain parameters fixed by :meth:`set_domain` stay fixed."""
-        check_task_changes(changes)
-        pending = {**(self._pending_task or {}), **changes}
-        build_sim({**self._settings, **pending}, 1, 1)  # raises now on a bad task, not at the next reset
-        self._pending_task = pending
+    def _build(self, settings: dict[str, Any]) -> BatchSim:
+        return build_sim(settings, 1, 1)
 
     def get_domain(self) -> dict[str, Any]:
         """The domain parameters in force this episode: ``c``, ``k``, ``mass``, ``supply_voltage``,
         ``lo_rule`` (name), ``clock_jitter``."""
-        return dict(self._sim.get_params(0))
+        return dict(self._sim.get_domain(0))
 
     def set_domain(self, **params: Any) -> None:
         """Fixes domain parameters for the following episodes: those given to their values, the others to
         the values of the current episode. ``set_domain()`` restores the per-episode randomisation."""
         if not params:
             self._domain_override = None
-            self._sim.set_params(0, None)
+            self._sim.set_domain(0, None)
             return
-        full = domain_override(self._domain_override or self._sim.get_params(0), params)
-        self._sim.set_params(0, full)
+        full = domain_override(self._domain_override or self._sim.get_domain(0), params)
+        self._sim.set_domain(0, full)
         self._domain_override = full

@@ -6,6 +6,7 @@ parameters ``(t_c, duty, phi_s, phi_o, k_p, k_d)`` within per-field bounds (``ac
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any, Union
@@ -13,7 +14,7 @@ from typing import Any, Union
 import numpy as np
 from gymnasium import spaces
 
-from rhex_gym._rhex import ActionError, BatchSim, limits, presets
+from rhex_gym._rhex import ActionError, BatchSim, ConfigError, limits, presets, task_defaults_json
 
 #: The six action fields, in action order (the core's gait order).
 ACTION_NAMES: tuple[str, ...] = ("t_c", "duty", "phi_s", "phi_o", "k_p", "k_d")
@@ -41,6 +42,10 @@ DEFAULT_ACTION_BOUNDS: dict[str, tuple[float, float]] = {
 # What the core accepts, read from it (src/params.rs GAIT_BOUNDS, src/task.rs): the observation
 # bounds must hold for whatever task or reset options the env is later given.
 _LIMITS = limits()
+#: The core's task spec with every default (src/task.rs `TaskSpec::default`).
+TASK_DEFAULTS: dict[str, Any] = json.loads(task_defaults_json())
+#: Strides before an episode is truncated, by default: the core's `task.max_strides`.
+MAX_EPISODE_STEPS: int = TASK_DEFAULTS["max_strides"]
 _CORE_GAIT_LIMITS: dict[str, tuple[float, float]] = {k: (lo, hi) for k, (lo, hi) in _LIMITS["gait"].items()}
 _CORE_CLOCK_JITTER_MAX = _LIMITS["domain"]["clock_jitter"][1]  # the core clamps the N(0, 1) draw to +-3
 _CORE_PERTURB_HEADING_MAX = _LIMITS["task"]["perturbation.heading"][1]  # rad
@@ -72,7 +77,7 @@ def action_bounds(bounds: Mapping[str, Sequence[float]] | None = None) -> tuple[
     merged = dict(DEFAULT_ACTION_BOUNDS)
     for name, rng in (bounds or {}).items():
         if name not in merged:
-            raise ValueError(f"action_bounds: unknown field {name!r}; allowed: {', '.join(ACTION_NAMES)}")
+            raise ConfigError(f"action_bounds: unknown field {name!r}; allowed: {', '.join(ACTION_NAMES)}")
         lo, hi = (float(v) for v in rng)
         merged[name] = (lo, hi)
     low = np.empty(6)
@@ -81,7 +86,7 @@ def action_bounds(bounds: Mapping[str, Sequence[float]] | None = None) -> tuple[
         lo, hi = merged[name]
         c_lo, c_hi = _CORE_GAIT_LIMITS[name]
         if not (math.isfinite(lo) and math.isfinite(hi) and c_lo <= lo < hi <= c_hi):
-            raise ValueError(f"action_bounds.{name} = ({lo}, {hi}) must have lo < hi inside [{c_lo}, {c_hi}]")
+            raise ConfigError(f"action_bounds.{name} = ({lo}, {hi}) must have lo < hi inside [{c_lo}, {c_hi}]")
         low[i], high[i] = lo, hi
     return low, high
 

@@ -4,20 +4,18 @@ from __future__ import annotations
 
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from rhex_gym._rhex import ActionError, BatchSim
+from rhex_gym._rhex import ActionError, BatchSim, ConfigError
 from rhex_gym.envs import spaces as rspaces
+from rhex_gym.envs.front import EnvFront
 from rhex_gym.envs.render import Frames, RobotRenderer, pose_from_state
 from rhex_gym.envs.rhex_slip import (
     CORE_MAX_STRIDES,
-    TASK_KWARGS,
     RHexSLIPEnv,
     build_sim,
-    check_task_changes,
     domain_override,
     env_settings,
     leg_length,
@@ -30,11 +28,11 @@ def _episode_limit(value: int | None) -> int | None:
     if value is None:
         return None
     if not (1 <= int(value) <= CORE_MAX_STRIDES):
-        raise ValueError(f"max_episode_steps = {value} must be None or in [1, {CORE_MAX_STRIDES}]")
+        raise ConfigError(f"max_episode_steps = {value} must be None or in [1, {CORE_MAX_STRIDES}]")
     return int(value)
 
 
-class RHexSLIPVectorEnv(VectorEnv):
+class RHexSLIPVectorEnv(EnvFront, VectorEnv):
     """``num_envs`` independent RHexSLIP-v0 robots over one :class:`rhex_gym.BatchSim`.
 
     ``gymnasium.make_vec("RHexSLIP-v0", num_envs=N, **kwargs)`` builds it. Every kwarg of
@@ -64,7 +62,7 @@ class RHexSLIPVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        max_episode_steps: int | None = 200,
+        max_episode_steps: int | None = rspaces.MAX_EPISODE_STEPS,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         num_threads: int | None = None,
         **kwargs: Any,
@@ -78,7 +76,7 @@ class RHexSLIPVectorEnv(VectorEnv):
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         self.render_mode = self._settings["render_mode"]
         if self.render_mode is not None and self.render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode = {self.render_mode!r}; allowed: {self.metadata['render_modes']}")
+            raise ConfigError(f"render_mode = {self.render_mode!r}; allowed: {self.metadata['render_modes']}")
         self._num_threads = num_threads
         self._low, self._high = rspaces.action_bounds(self._settings["action_bounds"])
         self._sim = self._build(self._settings)
@@ -124,16 +122,16 @@ class RHexSLIPVectorEnv(VectorEnv):
         mask = options.pop("reset_mask", None)
         if mask is not None:
             if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
-                raise TypeError(f"options['reset_mask'] must be a bool numpy array of shape ({self.num_envs},)")
+                raise ConfigError(f"options['reset_mask'] must be a bool numpy array of shape ({self.num_envs},)")
             if not mask.any():
-                raise ValueError("options['reset_mask'] must select at least one env")
+                raise ConfigError("options['reset_mask'] must select at least one env")
         if seed is None or isinstance(seed, int):
             super().reset(seed=seed)
             seeds: list[int | None] = [None if seed is None else seed + i for i in range(self.num_envs)]
         else:
             seeds = list(seed)
             if len(seeds) != self.num_envs:
-                raise ValueError(f"seed: a list of {len(seeds)} seeds for num_envs = {self.num_envs}")
+                raise ConfigError(f"seed: a list of {len(seeds)} seeds for num_envs = {self.num_envs}")
         if mask is None:
             self._apply_pending_task()
         obs, info = self._reset_envs(seeds, mask, options)
@@ -194,11 +192,7 @@ class RHexSLIPVectorEnv(VectorEnv):
 
     def render(self) -> tuple[Any, ...] | None:
         if self.render_mode is None:
-            gym.logger.warn(
-                "You are calling render method without specifying any render mode. "
-                'You can specify the render_mode at initialization, e.g. gym.make_vec("RHexSLIP-v0", '
-                'render_mode="rgb_array")'
-            )
+            self._warn_no_render_mode("gym.make_vec")
             return None
         assert self._frames is not None
         if self.render_mode == "rgb_array_list":
@@ -226,8 +220,6 @@ class RHexSLIPVectorEnv(VectorEnv):
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Restores :meth:`get_state`; the core checks its part as construction checks its arguments."""
-        from rhex_gym._rhex import ConfigError
-
         n = self.num_envs
         for key in ("autoreset", "core_seeded"):
             v = state[key]
@@ -266,7 +258,7 @@ class RHexSLIPVectorEnv(VectorEnv):
         self._core_seeded[:] = False
         for i, params in enumerate(self._domain_override):
             if params is not None:
-                self._sim.set_params(i, params)
+                self._sim.set_domain(i, params)
 
     def _reset_envs(self, seeds: list[int | None], mask: np.ndarray | None, options: dict[str, Any]):
         """Resets the envs of ``mask`` (all if None) with per-env seeds; returns the core's (obs, info)."""
@@ -313,33 +305,7 @@ class RHexSLIPVectorEnv(VectorEnv):
             out[f"_{key}"] = m.copy()
         return out
 
-    # -- Actions in physical units, task and domain ----------------------------------------------------
-
-    @property
-    def action_bounds(self) -> dict[str, tuple[float, float]]:
-        """Physical range of each action field."""
-        return {n: (float(lo), float(hi)) for n, lo, hi in zip(rspaces.ACTION_NAMES, self._low, self._high)}
-
-    def action_to_physical(self, actions: Any) -> np.ndarray:
-        """Physical gaits of normalised actions, ``(6,)`` or ``(N, 6)`` (clipped to [-1, 1])."""
-        return rspaces.action_to_physical(actions, (self._low, self._high))
-
-    def physical_to_action(self, gait: rspaces.GaitLike) -> np.ndarray:
-        """Normalised action(s) of a physical gait: a preset name, a dict, or an array ``(6,)``/``(N, 6)``."""
-        return rspaces.physical_to_action(gait, (self._low, self._high))
-
-    @property
-    def task(self) -> dict[str, Any]:
-        """The task kwargs in force (see :meth:`set_task`)."""
-        return {k: self._settings[k] for k in TASK_KWARGS}
-
-    def set_task(self, **changes: Any) -> None:
-        """Changes task kwargs of every env from the next ``reset()`` of the whole batch on (one BatchSim
-        shares one task; autoresets keep the old task until then)."""
-        check_task_changes(changes)
-        pending = {**(self._pending_task or {}), **changes}
-        self._build({**self._settings, **pending})  # raises now on a bad task
-        self._pending_task = pending
+    # -- Domain (actions in physical units and the task: EnvFront) --------------------------------------
 
     def _indices(self, indices: Any) -> list[int]:
         if indices is None:
@@ -350,7 +316,7 @@ class RHexSLIPVectorEnv(VectorEnv):
 
     def get_domain(self, indices: Any = None) -> list[dict[str, Any]]:
         """The domain parameters in force in each env of ``indices`` (all if None)."""
-        return [dict(self._sim.get_params(i)) for i in self._indices(indices)]
+        return [dict(self._sim.get_domain(i)) for i in self._indices(indices)]
 
     def set_domain(self, indices: Any = None, **params: Any) -> None:
         """Fixes domain parameters of the envs of ``indices`` (all if None) for their following episodes:
@@ -359,8 +325,8 @@ class RHexSLIPVectorEnv(VectorEnv):
         for i in self._indices(indices):
             if not params:
                 self._domain_override[i] = None
-                self._sim.set_params(i, None)
+                self._sim.set_domain(i, None)
                 continue
-            full = domain_override(self._domain_override[i] or self._sim.get_params(i), params)
-            self._sim.set_params(i, full)
+            full = domain_override(self._domain_override[i] or self._sim.get_domain(i), params)
+            self._sim.set_domain(i, full)
             self._domain_override[i] = full

@@ -36,6 +36,7 @@ import yaml
 
 from rhex_gym import ConfigError
 from rhex_gym.envs.rhex_slip import DOMAIN_KEYS, TASK_KWARGS, env_settings
+from rhex_gym.envs.spaces import MAX_EPISODE_STEPS
 
 ENV_ID = "RHexSLIP-v0"
 ALGOS = ("ppo", "sac")
@@ -152,7 +153,7 @@ def load_domain(path: str | pathlib.Path | None = None) -> dict[str, dict[str, A
 
         for cond in CONDITIONS:
             build_sim(env_settings(**condition_kwargs(out, cond)), 1, 1)
-    except (ValueError, TypeError) as e:
+    except (ValueError, TypeError, ConfigError) as e:
         raise ConfigError(f"{path}: {e}") from None
     return out
 
@@ -185,7 +186,7 @@ class TrainConfig:
     policy_kwargs: dict[str, Any] = field(default_factory=dict)  # activation_fn still a name
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
     env_kwargs: dict[str, Any] = field(default_factory=dict)  # condition + overrides, ready for the env
-    max_episode_steps: int = 200
+    max_episode_steps: int = MAX_EPISODE_STEPS
     checkpoint_every: int = 100_000
     num_threads: int | None = 1
     condition: str = "perturbed_dr"
@@ -261,7 +262,8 @@ def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: 
                 cfg.algo_kwargs[k] = float(v)  # "3e-4"
             except ValueError:
                 pass
-    cfg.max_episode_steps = _number("rhex_gym.max_episode_steps", rx.get("max_episode_steps", 200), True, 1)  # type: ignore[assignment]
+    steps = rx.get("max_episode_steps", MAX_EPISODE_STEPS)
+    cfg.max_episode_steps = _number("rhex_gym.max_episode_steps", steps, True, 1)  # type: ignore[assignment]
     cfg.checkpoint_every = _number("rhex_gym.checkpoint_every", rx.get("checkpoint_every", 100_000), True, 1)  # type: ignore[assignment]
     nt = rx.get("num_threads", 1)
     cfg.num_threads = None if nt is None else _number("rhex_gym.num_threads", nt, True, 1)  # type: ignore[assignment]
@@ -294,7 +296,7 @@ def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: 
         from rhex_gym.envs.rhex_slip import build_sim
 
         build_sim(env_settings(**env_kwargs), 1, 1)
-    except (ValueError, TypeError) as e:
+    except (ValueError, TypeError, ConfigError) as e:
         raise ConfigError(f"rhex_gym.env_kwargs: {e}") from None
     cfg.env_kwargs = env_kwargs
     return cfg

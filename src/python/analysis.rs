@@ -9,7 +9,7 @@ use super::functions::with_rule;
 use crate::analysis::{atlas, attractor, MapSetup};
 use crate::params::{Config, GaitSpec};
 use crate::sim::Tripod2;
-use crate::stride::next_stride;
+use crate::stride::run_strides;
 
 /// The config with the named preset as its gait (replacing its `[gait]` table) and the rule set.
 fn resolve(config: Option<&Bound<'_, PyAny>>, gait: Option<&str>, lo_rule: Option<&str>) -> PyResult<(Config, String)> {
@@ -105,11 +105,8 @@ pub fn section_trajectory<'py>(
     let t2 = x.get(3).map_or(Tripod2::Flight, |p| Tripod2::Stance(*p));
     let mut sim = crate::Sim::at_touchdown(&setup.cfg, setup.gait, x[0], x[1], x[2], t2).map_err(to_py)?;
     sim.record = Some(vec![sim.sample()]);
-    for _ in 0..strides.min(100_000) {
-        if next_stride(&mut sim).is_err() {
-            break;
-        }
-    }
+    // A run that ends early (a fall) is drawn up to where it ended.
+    py.detach(|| run_strides(&mut sim, strides.min(100_000)));
     let samples = sim.record.take().unwrap_or_default();
     samples_dict(py, &samples)
 }

@@ -347,8 +347,8 @@ impl PyBatchSim {
         batch.envs[i].set_com(&values).map_err(to_py)
     }
 
-    /// The plant parameters in force in env `index`.
-    fn get_params<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
+    /// The domain parameters in force in env `index` (`get_params` is the same).
+    fn get_domain<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
         let batch = self.lock(py);
         let i = index_of(&batch, index)?;
         domain_dict(py, &batch.envs[i].domain)
@@ -357,7 +357,7 @@ impl PyBatchSim {
     /// Fixes plant parameters of env `index` for its following episodes (overrides randomisation).
     /// `None` clears the override.
     #[pyo3(signature = (index, params=None))]
-    fn set_params(&self, py: Python<'_>, index: usize, params: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+    fn set_domain(&self, py: Python<'_>, index: usize, params: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
         let mut batch = self.lock(py);
         let i = index_of(&batch, index)?;
         let env = &mut batch.envs[i];
@@ -366,6 +366,17 @@ impl PyBatchSim {
             Some(p) => env.overrides.with(&domain_changes(p)?).map_err(to_py)?,
         };
         Ok(())
+    }
+
+    /// The first name of `get_domain`.
+    fn get_params<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
+        self.get_domain(py, index)
+    }
+
+    /// The first name of `set_domain`.
+    #[pyo3(signature = (index, params=None))]
+    fn set_params(&self, py: Python<'_>, index: usize, params: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+        self.set_domain(py, index, params)
     }
 
     /// Starts (or with `enabled=False` stops) trajectory capture at the control rate for `indices`.

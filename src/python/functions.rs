@@ -42,6 +42,13 @@ pub fn config_json(config: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
     serde_json::to_string(&config_from(config)?).map_err(|e| ConfigError::new_err(e.to_string()))
 }
 
+/// The task spec's defaults as JSON (`BatchSim(task=...)`'s schema with every default): the Python
+/// fronts build their defaults from it, and a test compares the env's kwargs with it.
+#[pyfunction]
+pub fn task_defaults_json() -> PyResult<String> {
+    serde_json::to_string(&crate::task::TaskSpec::default()).map_err(|e| ConfigError::new_err(e.to_string()))
+}
+
 pub fn with_rule(mut cfg: Config, lo_rule: Option<&str>) -> PyResult<Config> {
     if let Some(r) = lo_rule {
         cfg.plant.lo_rule = LiftoffRule::parse(r).map_err(to_py)?;

@@ -1,0 +1,130 @@
+"""The settings of RHexSLIP-v0 shared by its single and vector envs: the task kwargs, their translation
+into the core's task dict, and the BatchSim built from them."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from typing import Any
+
+from rhex_gym._rhex import BatchSim, ConfigError
+
+# The single env leaves truncation to Gymnasium's TimeLimit (max_episode_steps); the core's own stride
+# limit is set to its maximum so that it never cuts an episode first.
+CORE_MAX_STRIDES = 10**9
+
+# Keyword arguments that make up the core's task (the others are the plant, the action map and rendering).
+TASK_KWARGS = (
+    "target_speed",
+    "speed_weight",
+    "stability_weight",
+    "energy_weight",
+    "survive_bonus",
+    "fall_height",
+    "perturbation_probability",
+    "perturbation_speed",
+    "perturbation_heading",
+    "perturbation_phase",
+    "c",
+    "k",
+    "mass",
+    "supply_voltage",
+    "lo_rule",
+    "clock_jitter",
+    "initial_gait",
+    "initial_speed",
+    "initial_heading",
+    "initial_phase",
+)
+DOMAIN_KEYS = ("c", "k", "mass", "supply_voltage", "lo_rule", "clock_jitter")
+
+
+def _range(name: str, value: Any, symmetric: bool = False) -> list[float]:
+    """A kwarg given as a number or a ``(lo, hi)`` pair, as the core's ``[lo, hi]``; with ``symmetric`` a
+    number ``m`` is the magnitude ``[-m, m]``, otherwise a fixed value ``[v, v]``."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        v = float(value)
+        return [-abs(v), abs(v)] if symmetric else [v, v]
+    try:
+        lo, hi = (float(x) for x in value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} = {value!r} must be a number or a (lo, hi) pair") from None
+    return [lo, hi]
+
+
+def _lo_rule_weights(value: Any) -> dict[str, float] | None:
+    if value is None:
+        return None
+    if isinstance(value, str):
+        return {value: 1.0}
+    if isinstance(value, Mapping):
+        return {str(k): float(v) for k, v in value.items()}
+    raise ConfigError(f"lo_rule = {value!r} must be None, a rule name or a dict of weights by rule name")
+
+
+def task_dict(settings: Mapping[str, Any], max_strides: int = CORE_MAX_STRIDES) -> dict[str, Any]:
+    """The core's task dict (``BatchSim(task=...)``) for the task kwargs of :class:`RHexSLIPEnv`."""
+    s = settings
+    domain: dict[str, Any] = {}
+    for key in ("c", "k", "mass", "supply_voltage", "clock_jitter"):
+        if s[key] is not None:
+            domain[key] = _range(key, s[key])
+    rule = _lo_rule_weights(s["lo_rule"])
+    if rule is not None:
+        domain["lo_rule"] = rule
+    return {
+        "target_speed": _range("target_speed", s["target_speed"]),
+        "speed_weight": float(s["speed_weight"]),
+        "stability_weight": float(s["stability_weight"]),
+        "energy_weight": float(s["energy_weight"]),
+        "survive_bonus": float(s["survive_bonus"]),
+        "fall_height": float(s["fall_height"]),
+        "max_strides": int(max_strides),
+        "perturbation": {
+            "probability": float(s["perturbation_probability"]),
+            "speed": _range("perturbation_speed", s["perturbation_speed"], symmetric=True),
+            "heading": _range("perturbation_heading", s["perturbation_heading"], symmetric=True),
+            "phase": _range("perturbation_phase", s["perturbation_phase"], symmetric=True),
+        },
+        "domain": domain,
+        "initial_gait": str(s["initial_gait"]),
+        "initial_speed": _range("initial_speed", s["initial_speed"]),
+        "initial_heading": _range("initial_heading", s["initial_heading"]),
+        "initial_phase": _range("initial_phase", s["initial_phase"]),
+    }
+
+
+def leg_length(sim: BatchSim) -> float:
+    """``robot.leg_length`` of the core's config."""
+    return float(json.loads(sim.config_json)["robot"]["leg_length"])
+
+
+def build_sim(
+    settings: Mapping[str, Any],
+    num_envs: int,
+    num_threads: int | None,
+    max_strides: int = CORE_MAX_STRIDES,
+) -> BatchSim:
+    """A BatchSim for these settings. Seeded 0: the real seeds come with reset; a fixed seed keeps the
+    construction (whose domain draw is the base of the first reset's one-shot options) deterministic."""
+    return BatchSim(
+        num_envs,
+        config=settings["config"],
+        seed=0,
+        num_threads=num_threads,
+        task=task_dict(settings, max_strides),
+    )
+
+
+def check_task_changes(changes: Mapping[str, Any]) -> None:
+    unknown = [k for k in changes if k not in TASK_KWARGS]
+    if unknown:
+        raise ConfigError(f"set_task: not task kwargs: {unknown}; allowed: {', '.join(TASK_KWARGS)}")
+
+
+def domain_override(current: Mapping[str, Any], params: Mapping[str, Any]) -> dict[str, Any]:
+    """All six domain parameters for a persistent override: ``params`` over the ``current`` ones."""
+    unknown = [k for k in params if k not in DOMAIN_KEYS]
+    if unknown:
+        raise ConfigError(f"set_domain: unknown parameters {unknown}; allowed: {', '.join(DOMAIN_KEYS)}")
+    return {**{k: current[k] for k in DOMAIN_KEYS}, **params}
