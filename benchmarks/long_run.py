@@ -6,11 +6,15 @@ Random actions, random touchdown perturbations and domain randomisation, autores
 records three memory figures: the resident set size (RSS: everything, allocator caches included), the
 Python heap (``tracemalloc``'s traced bytes) and, when the core is built with the ``alloc-count``
 feature, the Rust heap's live bytes and allocation count (``_rhex.alloc_stats()``). Growth is reported
-per 10^6 strides from a least-squares line through the samples after the first fifth (warm-up), so a
-leak (live bytes that grow with the strides) and allocator warm-up (RSS that settles while the heaps
-stay flat) can be told apart. Determinism is checked twice: the run is snapshotted (pickled) late in
-the run and the last stretch replayed from the snapshot must give the same bytes; and the first stretch
-of a fresh env with the same seed must match the first stretch of the run.
+per 10^6 strides from a least-squares line through the samples after the first fifth (warm-up) and
+before the snapshot (which the script then holds in memory), so a leak (live bytes that grow with the
+strides) and allocator warm-up (RSS that settles while the heaps stay flat) can be told apart.
+
+    maturin build --release --features python,alloc-count    # for the Rust heap figures
+
+Determinism is checked twice: the run is snapshotted (pickled) late in the run and the last stretch
+replayed from the snapshot must give the same bytes; and the first stretch of a fresh env with the same
+seed must match the first stretch of the run.
 """
 
 from __future__ import annotations
@@ -60,9 +64,9 @@ def sample(k: int) -> dict:
             "rust_heap_mib": None if heap is None else heap[0], "rust_allocations": None if heap is None else heap[1]}
 
 
-def growth_per_million(samples: list[dict], key: str, envs: int) -> float | None:
-    """Slope of ``key`` against strides after the first fifth of the samples, per 10^6 strides."""
-    pts = [(s["step"] * envs, s[key]) for s in samples[len(samples) // 5:] if s[key] is not None]
+def growth_per_million(samples: list[dict], key: str, envs: int, start: int, stop: int) -> float | None:
+    """Slope of ``key`` against strides over steps ``[start, stop)``, per 10^6 strides."""
+    pts = [(s["step"] * envs, s[key]) for s in samples if start <= s["step"] < stop and s[key] is not None]
     if len(pts) < 3:
         return None
     x, y = np.array(pts).T
@@ -121,11 +125,13 @@ def main() -> None:
         "rss_mib_first_fifth": early,
         "rss_mib_last_fifth": late,
         "rss_growth_mib": late - early,
+        # After the warm-up (first fifth) and before the snapshot, whose bytes the script holds from then.
+        "growth_window_steps": [fifth, snap_at],
         "growth_per_million_strides": {
-            "rss_mib": growth_per_million(rss, "rss_mib", a.envs),
-            "python_heap_mib": growth_per_million(rss, "python_heap_mib", a.envs),
-            "rust_heap_mib": growth_per_million(rss, "rust_heap_mib", a.envs),
+            k: growth_per_million(rss, k, a.envs, fifth, snap_at)
+            for k in ("rss_mib", "python_heap_mib", "rust_heap_mib")
         },
+        "snapshot_mib": len(snapshot) / 2**20,
         "rust_allocations_per_stride": None if rss[-1]["rust_allocations"] is None else
         (rss[-1]["rust_allocations"] - rss[0]["rust_allocations"]) / ((rss[-1]["step"] - rss[0]["step"]) * a.envs),
         "rss_samples": rss,

@@ -10,6 +10,8 @@ __all__ = [
     "BatchSim",
     "presets",
     "load_config",
+    "config_json",
+    "task_defaults_json",
     "limits",
     "gait_table_json",
     "analyze_json",

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import json
 import math
+import pathlib
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,6 +89,37 @@ def atlas_row(x: Axis, y: Axis, j: int, gait=None, lo_rule=None, config=None, nu
     yv = float(y.values()[j])
     points = [(float(xv), yv) for xv in x.values()]
     return json.loads(_rhex.atlas_json(points, x.name, y.name, config, gait, lo_rule, num_threads))
+
+
+def atlas(x: Axis, y: Axis, gait=None, lo_rule=None, config=None, threads=None, out=None, progress=True) -> dict:
+    """The atlas over axes ``x`` and ``y`` (the other gait fields from ``gait`` or the config's), computed
+    row by row, or resumed from ``out`` when it holds the same axes, gait, rule and config; every finished
+    row is written to ``out`` atomically. Returns the result dict written there."""
+    from tqdm import tqdm
+
+    from rhex_gym.io import write_json
+
+    result = {"gait": gait or "as configured", "lo_rule": lo_rule or "as configured", "config": config,
+              "x": {"name": x.name, "values": x.values().tolist()},
+              "y": {"name": y.name, "values": y.values().tolist()}, "axes": [x.spec(), y.spec()],
+              "cells": [], "rows_done": 0, "seconds": 0.0}
+    path = pathlib.Path(out) if out else None
+    if path and path.exists():
+        old = json.loads(path.read_text())
+        same = all(old.get(k) == result[k] for k in ("axes", "gait", "lo_rule", "config"))
+        if same:
+            result = old
+    t0 = time.perf_counter() - result["seconds"]
+    rows = range(result["rows_done"], y.n)
+    for j in tqdm(rows, total=y.n, initial=result["rows_done"], desc="atlas rows", disable=not progress):
+        cells = atlas_row(x, y, j, gait, lo_rule, config, threads)
+        for i, c in enumerate(cells):
+            result["cells"].append({**c, "i": i, "j": j})
+        result["rows_done"] = j + 1
+        result["seconds"] = time.perf_counter() - t0
+        if path:
+            write_json(path, result)
+    return result
 
 
 def naive_speed_clock(t_c, c: float = 0.3):

@@ -24,8 +24,9 @@ pub const DIAG_DIM: usize = Diagnostics::LEN;
 /// Observation entries are clamped to +-this (far beyond any physical value, finite in float32).
 pub const OBS_LIMIT: f64 = 1e6;
 
-/// An env stride (boundary to boundary) longer than this many clock periods is cut.
-pub const MAX_STRIDE_PERIODS: f64 = 10.0;
+/// An env stride (boundary to boundary) longer than this many clock periods is cut (the stride map's
+/// touchdown-to-touchdown timeout is `stride::MAX_STRIDE_PERIODS`).
+pub const ENV_STRIDE_TIMEOUT_PERIODS: f64 = 10.0;
 
 /// Why an episode ended (0 = it did not).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -393,7 +394,7 @@ impl RobotEnv {
         let (t0, y0, e0) = (self.sim.t, self.sim.x[0], self.sim.x[6]);
         let c0 = self.sim.counters;
         let mut td_pre: Option<Touchdown> = None;
-        let t_end = self.sim.t + MAX_STRIDE_PERIODS * self.sim.clock.commanded.t_c.max(self.sim.clock.active[0].t_c);
+        let t_end = self.sim.t + ENV_STRIDE_TIMEOUT_PERIODS * self.sim.clock.commanded.t_c.max(self.sim.clock.active[0].t_c);
         let stop = loop {
             match self.sim.advance(t_end, StopAt { touchdown_1: true, stride_boundary: true }) {
                 Stop::Touchdown1 => {

@@ -186,8 +186,8 @@ def main(args) -> int:
     from tqdm import tqdm
 
     from rhex_gym import analysis
-    from rhex_gym.commands.baselines import best_schedule, domain_path, measure_gait_speeds, parse_range
     from rhex_gym.rl import eval as E
+    from rhex_gym.rl.baselines import best_schedule, domain_path, measure_gait_speeds, parse_range
     from rhex_gym.rl.config import condition_kwargs, load_domain
     from rhex_gym.rl.eigen import closed_loop_eigenvalues
     from rhex_gym.rl.policies import TABLE3_GAITS, ConstantGait

@@ -91,7 +91,7 @@ pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         }
         d.set_item(key, t)?;
     }
-    d.set_item("max_stride_periods", crate::env::MAX_STRIDE_PERIODS)?;
+    d.set_item("max_stride_periods", crate::env::ENV_STRIDE_TIMEOUT_PERIODS)?;
     Ok(d)
 }
 
