@@ -52,7 +52,7 @@ test-wheel: setup
 # table, JSON, CSV and plot in results/benchmark).
 demo: setup
 	$(BIN)/rhex-gym gaits
-	$(BIN)/rhex-gym benchmark
+	$(BIN)/rhex-gym baselines
 
 lint:
 	cargo fmt --check

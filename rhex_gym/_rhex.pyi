@@ -10,6 +10,8 @@ __all__ = [
     "BatchSim",
     "presets",
     "load_config",
+    "config_json",
+    "task_defaults_json",
     "limits",
     "gait_table_json",
     "analyze_json",
@@ -56,6 +58,10 @@ class BatchSim:
     ``num_threads``: worker threads (default: the CPUs this process may use, capped by
     ``OMP_NUM_THREADS``, which Ray sets to a worker's allotment). Results are bit-identical whatever the
     batch size and thread count.
+
+    One object may be shared by several Python threads: their calls are serialised (each call runs
+    whole, the others wait with the GIL released). A pickled state is untrusted input: unpickling
+    checks it as construction checks its arguments and raises ``ConfigError`` naming the field.
     """
 
     obs_names: ClassVar[list[str]]
@@ -99,11 +105,15 @@ class BatchSim:
         """``t``, ``y``, ``z``, ``vy``, ``vz`` (N,); ``stance``, ``foot``, ``phi``, ``zeta`` (N, 2)."""
     def set_state(self, index: int, state: dict[str, float]) -> None:
         """Sets ``y``, ``z``, ``vy``, ``vz`` of env ``index``."""
-    def get_params(self, index: int) -> dict[str, Any]:
-        """The plant parameters in force in env ``index``."""
-    def set_params(self, index: int, params: dict[str, Any] | None = None) -> None:
-        """Fixes plant parameters of env ``index`` for its next episodes, field by field (a value of
+    def get_domain(self, index: int) -> dict[str, Any]:
+        """The domain parameters in force in env ``index``."""
+    def set_domain(self, index: int, params: dict[str, Any] | None = None) -> None:
+        """Fixes domain parameters of env ``index`` for its next episodes, field by field (a value of
         None clears that field's override); ``params=None`` clears all."""
+    def get_params(self, index: int) -> dict[str, Any]:
+        """The first name of :meth:`get_domain`."""
+    def set_params(self, index: int, params: dict[str, Any] | None = None) -> None:
+        """The first name of :meth:`set_domain`."""
     def capture(self, indices: list[int], enabled: bool = True) -> None:
         """Starts or stops control-rate trajectory capture for ``indices``."""
     def trajectory(self, index: int, clear: bool = True) -> dict[str, npt.NDArray[np.float64]]:
@@ -121,6 +131,12 @@ def limits() -> dict[str, Any]:
 
 def load_config(config: Any = None) -> str:
     """Validates a config and returns it as TOML with every default filled in."""
+
+def config_json(config: Any = None) -> str:
+    """Validates a config and returns it as JSON with every default filled in."""
+
+def task_defaults_json() -> str:
+    """The task spec's defaults (``BatchSim(task=...)``) as JSON."""
 
 def gait_table_json(config: Any = None, strides: int = 100, lo_rule: str | None = None) -> str:
     """Every preset gait simulated for ``strides`` strides, as JSON rows."""

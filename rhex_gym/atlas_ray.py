@@ -41,10 +41,10 @@ def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, out=None, a
     """Computes (or resumes) the atlas on Ray; returns the result dict written to ``out``."""
     import ray
 
+    from rhex_gym.analysis import atlas_start
     from rhex_gym.cluster import connect
-    from rhex_gym.commands.atlas import start
 
-    result, path = start(x, y, gait, lo_rule, out)
+    result, path = atlas_start(x, y, gait, lo_rule, config, out)
     config_text = pathlib.Path(config).read_text() if config else None
     t0 = time.perf_counter() - result["seconds"]
     connect(address)

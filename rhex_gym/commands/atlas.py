@@ -1,20 +1,17 @@
 """``rhex-gym atlas``: a grid over two gait parameters mapping existence and stability of gaits.
 
-Rows are computed in parallel in the Rust core; with ``--out`` every finished row is written to the
-file at once (atomically), and a run started again with the same ``--out`` and axes resumes after
-the last finished row instead of starting over.
+The work is :func:`rhex_gym.analysis.atlas`: rows are computed in parallel in the Rust core; with
+``--out`` every finished row is written to the file at once (atomically), and a run started again with
+the same ``--out`` and axes resumes after the last finished row instead of starting over.
 """
 
 from __future__ import annotations
 
-import json
 import pathlib
-import time
 
-from tqdm import tqdm
-
-from rhex_gym.analysis import Axis, atlas_row
-from rhex_gym.io import write_json
+from rhex_gym import analysis
+from rhex_gym.analysis import Axis
+from rhex_gym.commands import add_plant_options
 
 HELP = "sweep two gait parameters and map stable periodic gaits (period, speed, |eigenvalue|)"
 
@@ -23,9 +20,9 @@ def add_parser(sub) -> None:
     p = sub.add_parser("atlas", help=HELP, description=HELP)
     p.add_argument("--x", default="t_c:0.3:1.0:40", help="x axis name:lo:hi:n (default t_c:0.3:1.0:40)")
     p.add_argument("--y", default="phi_s:0.3:1.2:40", help="y axis name:lo:hi:n (default phi_s:0.3:1.2:40)")
-    p.add_argument("--gait", default="jogging", help="base preset for the other parameters (default jogging)")
-    p.add_argument("--lo-rule", help="liftoff rule")
-    p.add_argument("--config", help="plant config TOML")
+    p.add_argument("--gait", help="base preset for the other parameters (default: the config's gait, or jogging "
+                   "without --config)")
+    add_plant_options(p)
     p.add_argument("--threads", type=int, help="worker threads (default: the CPUs this process may use)")
     p.add_argument("--out", help="JSON result file (default atlas_<gait>.json); resumed if it matches")
     p.add_argument("--plot", metavar="DIR", help="write the heat map PNG into DIR")
@@ -36,44 +33,18 @@ def add_parser(sub) -> None:
     p.set_defaults(run=main)
 
 
-def start(x: Axis, y: Axis, gait, lo_rule, out) -> tuple[dict, pathlib.Path | None]:
-    """The result so far: ``out``'s if it holds the same atlas (to resume), else an empty one."""
-    result = {"gait": gait, "lo_rule": lo_rule or "as configured", "x": {"name": x.name, "values": x.values().tolist()},
-              "y": {"name": y.name, "values": y.values().tolist()}, "axes": [x.spec(), y.spec()],
-              "cells": [], "rows_done": 0, "seconds": 0.0}
-    path = pathlib.Path(out) if out else None
-    if path and path.exists():
-        old = json.loads(path.read_text())
-        if old.get("axes") == result["axes"] and old.get("gait") == gait and old.get("lo_rule") == result["lo_rule"]:
-            result = old
-    return result, path
-
-
-def run(x: Axis, y: Axis, gait="jogging", lo_rule=None, config=None, threads=None, out=None, progress=True) -> dict:
-    """Computes (or resumes) the atlas; returns the result dict written to ``out``."""
-    result, path = start(x, y, gait, lo_rule, out)
-    t0 = time.perf_counter() - result["seconds"]
-    rows = range(result["rows_done"], y.n)
-    for j in tqdm(rows, total=y.n, initial=result["rows_done"], desc="atlas rows", disable=not progress):
-        cells = atlas_row(x, y, j, gait, lo_rule, config, threads)
-        for i, c in enumerate(cells):
-            result["cells"].append({**c, "i": i, "j": j})
-        result["rows_done"] = j + 1
-        result["seconds"] = time.perf_counter() - t0
-        if path:
-            write_json(path, result)
-    return result
-
-
 def main(args) -> int:
     x, y = Axis.parse(args.x), Axis.parse(args.y)
-    out = args.out or f"atlas_{args.gait}.json"
+    if args.config is None:
+        args.gait = args.gait or "jogging"
+    name = args.gait or pathlib.Path(args.config).stem
+    out = args.out or f"atlas_{name}.json"
     if args.ray is not None:
         from rhex_gym import atlas_ray
 
         r = atlas_ray.run(x, y, args.gait, args.lo_rule, args.config, out, address=args.ray or None)
     else:
-        r = run(x, y, args.gait, args.lo_rule, args.config, args.threads, out)
+        r = analysis.atlas(x, y, args.gait, args.lo_rule, args.config, args.threads, out)
     cells = r["cells"]
     found = sum(c["periodic"] for c in cells)
     stable = sum(c["stable"] for c in cells)
@@ -81,5 +52,5 @@ def main(args) -> int:
     if args.plot:
         from rhex_gym import plots
 
-        print(f"wrote {plots.atlas_heatmap(r, pathlib.Path(args.plot) / f'atlas_{args.gait}.png')}")
+        print(f"wrote {plots.atlas_heatmap(r, pathlib.Path(args.plot) / f'atlas_{name}.png')}")
     return 0

@@ -4,20 +4,18 @@ from __future__ import annotations
 
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from rhex_gym._rhex import ActionError, BatchSim
+from rhex_gym._rhex import ActionError, BatchSim, ConfigError
 from rhex_gym.envs import spaces as rspaces
+from rhex_gym.envs.front import EnvFront
 from rhex_gym.envs.render import Frames, RobotRenderer, pose_from_state
 from rhex_gym.envs.rhex_slip import (
     CORE_MAX_STRIDES,
-    TASK_KWARGS,
     RHexSLIPEnv,
     build_sim,
-    check_task_changes,
     domain_override,
     env_settings,
     leg_length,
@@ -30,11 +28,11 @@ def _episode_limit(value: int | None) -> int | None:
     if value is None:
         return None
     if not (1 <= int(value) <= CORE_MAX_STRIDES):
-        raise ValueError(f"max_episode_steps = {value} must be None or in [1, {CORE_MAX_STRIDES}]")
+        raise ConfigError(f"max_episode_steps = {value} must be None or in [1, {CORE_MAX_STRIDES}]")
     return int(value)
 
 
-class RHexSLIPVectorEnv(VectorEnv):
+class RHexSLIPVectorEnv(EnvFront, VectorEnv):
     """``num_envs`` independent RHexSLIP-v0 robots over one :class:`rhex_gym.BatchSim`.
 
     ``gymnasium.make_vec("RHexSLIP-v0", num_envs=N, **kwargs)`` builds it. Every kwarg of
@@ -65,7 +63,7 @@ class RHexSLIPVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        max_episode_steps: int | None = 200,
+        max_episode_steps: int | None = rspaces.MAX_EPISODE_STEPS,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         num_threads: int | None = None,
         **kwargs: Any,
@@ -83,7 +81,7 @@ class RHexSLIPVectorEnv(VectorEnv):
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         self.render_mode = self._settings["render_mode"]
         if self.render_mode is not None and self.render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode = {self.render_mode!r}; allowed: {self.metadata['render_modes']}")
+            raise ConfigError(f"render_mode = {self.render_mode!r}; allowed: {self.metadata['render_modes']}")
         self._num_threads = num_threads
         self._low, self._high = rspaces.action_bounds(self._settings["action_bounds"])
         self._sim = self._build(self._settings)
@@ -106,8 +104,8 @@ class RHexSLIPVectorEnv(VectorEnv):
             self._frames = [Frames(renderer, self.metadata["render_fps"]) for _ in range(n)]
 
     def _build(self, settings: dict[str, Any]) -> BatchSim:
-        # The core cuts episodes at the time limit itself: an env that ended must not move in the step
-        # that autoresets it (the core has no step mask), and a finished core env does not move.
+        # The core cuts episodes at the time limit itself, so that an env that ended stays where it
+        # ended until it is reset (a finished core env does not move), as Gymnasium's TimeLimit has it.
         limit = CORE_MAX_STRIDES if self._max_episode_steps is None else self._max_episode_steps
         return build_sim(settings, self.num_envs, self._num_threads, limit)
 
@@ -129,16 +127,16 @@ class RHexSLIPVectorEnv(VectorEnv):
         mask = options.pop("reset_mask", None)
         if mask is not None:
             if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
-                raise TypeError(f"options['reset_mask'] must be a bool numpy array of shape ({self.num_envs},)")
+                raise ConfigError(f"options['reset_mask'] must be a bool numpy array of shape ({self.num_envs},)")
             if not mask.any():
-                raise ValueError("options['reset_mask'] must select at least one env")
+                raise ConfigError("options['reset_mask'] must select at least one env")
         if seed is None or isinstance(seed, int):
             super().reset(seed=seed)
             seeds: list[int | None] = [None if seed is None else seed + i for i in range(self.num_envs)]
         else:
             seeds = list(seed)
             if len(seeds) != self.num_envs:
-                raise ValueError(f"seed: a list of {len(seeds)} seeds for num_envs = {self.num_envs}")
+                raise ConfigError(f"seed: a list of {len(seeds)} seeds for num_envs = {self.num_envs}")
         if mask is None:
             self._apply_pending_task()
         obs, info = self._reset_envs(seeds, mask, options)
@@ -199,16 +197,59 @@ class RHexSLIPVectorEnv(VectorEnv):
 
     def render(self) -> tuple[Any, ...] | None:
         if self.render_mode is None:
-            gym.logger.warn(
-                "You are calling render method without specifying any render mode. "
-                'You can specify the render_mode at initialization, e.g. gym.make_vec("RHexSLIP-v0", '
-                'render_mode="rgb_array")'
-            )
+            self._warn_no_render_mode("gym.make_vec")
             return None
         assert self._frames is not None
         if self.render_mode == "rgb_array_list":
             return tuple(f.stride_frames() for f in self._frames)
         return tuple(f.frame() for f in self._frames)
+
+    # -- state as plain data (checkpoints) --------------------------------------------------------------
+
+    def get_state(self) -> dict[str, Any]:
+        """The env's dynamic state as plain data (numbers, strings, arrays, bytes; no pickle): the core's
+        state (JSON bytes) and the Python front's episode bookkeeping and random stream."""
+        rng = self._np_random
+        return {
+            "sim": self._sim.__getstate__(),
+            "settings": dict(self._settings),
+            "pending_task": self._pending_task,
+            "domain_override": list(self._domain_override),
+            "max_episode_steps": self._max_episode_steps,
+            "limit": self._limit,
+            "autoreset": self._autoreset.copy(),
+            "core_seeded": self._core_seeded.copy(),
+            "np_random": None if rng is None else rng.bit_generator.state,
+            "np_random_seed": self._np_random_seed,
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restores :meth:`get_state`; the core checks its part as construction checks its arguments."""
+        n = self.num_envs
+        for key in ("autoreset", "core_seeded"):
+            v = state[key]
+            if not (isinstance(v, np.ndarray) and v.dtype == np.bool_ and v.shape == (n,)):
+                raise ConfigError(f"env state: {key} must be a bool array of shape ({n},)")
+        sim = BatchSim(1, seed=0)
+        sim.__setstate__(state["sim"])
+        if sim.num_envs != n:
+            raise ConfigError(f"env state: the BatchSim has {sim.num_envs} envs; this env has {n}")
+        rng = None
+        if state["np_random"] is not None:
+            if state["np_random"].get("bit_generator") != "PCG64":
+                raise ConfigError("env state: np_random must be a PCG64 state")
+            rng = np.random.Generator(np.random.PCG64())
+            rng.bit_generator.state = state["np_random"]
+        self._sim = sim
+        self._settings = dict(state["settings"])
+        self._pending_task = state["pending_task"]
+        self._domain_override = list(state["domain_override"])
+        self._max_episode_steps = _episode_limit(state["max_episode_steps"])
+        self._limit = _episode_limit(state["limit"])
+        self._autoreset = state["autoreset"].copy()
+        self._core_seeded = state["core_seeded"].copy()
+        self._np_random = rng
+        self._np_random_seed = state["np_random_seed"]
 
     # -- internals -------------------------------------------------------------------------------------
 
@@ -222,7 +263,7 @@ class RHexSLIPVectorEnv(VectorEnv):
         self._core_seeded[:] = False
         for i, params in enumerate(self._domain_override):
             if params is not None:
-                self._sim.set_params(i, params)
+                self._sim.set_domain(i, params)
 
     def _reset_envs(self, seeds: list[int | None], mask: np.ndarray | None, options: dict[str, Any]):
         """Resets the envs of ``mask`` (all if None) with per-env seeds; returns the core's (obs, info)."""
@@ -247,7 +288,7 @@ class RHexSLIPVectorEnv(VectorEnv):
             self._sim.capture(idx)  # a reset starts a new simulation, which records nothing yet
             state = self._sim.get_state()
             for j in idx:
-                gait = obs[j, 15:21].astype(np.float64)
+                gait = obs[j, rspaces.GAIT_IN_OBS].astype(np.float64)
                 self._frames[j].start(pose_from_state(state, j, gait, self._leg_length))
         return obs, info
 
@@ -269,33 +310,7 @@ class RHexSLIPVectorEnv(VectorEnv):
             out[f"_{key}"] = m.copy()
         return out
 
-    # -- Actions in physical units, task and domain ----------------------------------------------------
-
-    @property
-    def action_bounds(self) -> dict[str, tuple[float, float]]:
-        """Physical range of each action field."""
-        return {n: (float(lo), float(hi)) for n, lo, hi in zip(rspaces.ACTION_NAMES, self._low, self._high)}
-
-    def action_to_physical(self, actions: Any) -> np.ndarray:
-        """Physical gaits of normalised actions, ``(6,)`` or ``(N, 6)`` (clipped to [-1, 1])."""
-        return rspaces.action_to_physical(actions, (self._low, self._high))
-
-    def physical_to_action(self, gait: rspaces.GaitLike) -> np.ndarray:
-        """Normalised action(s) of a physical gait: a preset name, a dict, or an array ``(6,)``/``(N, 6)``."""
-        return rspaces.physical_to_action(gait, (self._low, self._high))
-
-    @property
-    def task(self) -> dict[str, Any]:
-        """The task kwargs in force (see :meth:`set_task`)."""
-        return {k: self._settings[k] for k in TASK_KWARGS}
-
-    def set_task(self, **changes: Any) -> None:
-        """Changes task kwargs of every env from the next ``reset()`` of the whole batch on (one BatchSim
-        shares one task; autoresets keep the old task until then)."""
-        check_task_changes(changes)
-        pending = {**(self._pending_task or {}), **changes}
-        self._build({**self._settings, **pending})  # raises now on a bad task
-        self._pending_task = pending
+    # -- Domain (actions in physical units and the task: EnvFront) --------------------------------------
 
     def _indices(self, indices: Any) -> list[int]:
         if indices is None:
@@ -306,7 +321,7 @@ class RHexSLIPVectorEnv(VectorEnv):
 
     def get_domain(self, indices: Any = None) -> list[dict[str, Any]]:
         """The domain parameters in force in each env of ``indices`` (all if None)."""
-        return [dict(self._sim.get_params(i)) for i in self._indices(indices)]
+        return [dict(self._sim.get_domain(i)) for i in self._indices(indices)]
 
     def set_domain(self, indices: Any = None, **params: Any) -> None:
         """Fixes domain parameters of the envs of ``indices`` (all if None) for their following episodes:
@@ -315,8 +330,8 @@ class RHexSLIPVectorEnv(VectorEnv):
         for i in self._indices(indices):
             if not params:
                 self._domain_override[i] = None
-                self._sim.set_params(i, None)
+                self._sim.set_domain(i, None)
                 continue
-            full = domain_override(self._domain_override[i] or self._sim.get_params(i), params)
-            self._sim.set_params(i, full)
+            full = domain_override(self._domain_override[i] or self._sim.get_domain(i), params)
+            self._sim.set_domain(i, full)
             self._domain_override[i] = full
