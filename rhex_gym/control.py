@@ -28,6 +28,12 @@ LIBRARY_T_RANGE = (0.25, 1.0)
 Q_SCALES = (0.1, 0.1, 0.01, 0.01)
 Q_GAIT_WEIGHT = 1.0
 R_WEIGHT = 1.0
+# The linear law holds near the orbit only. Each entry of the deviation z fed back is clipped to this
+# many of its scale units (Q_SCALES for the state, GAIT_SCALE for the gait in force), so that far from
+# the orbit (a start from another gait, a large kick) the policy falls back towards the library gait
+# instead of extrapolating the linearisation.
+Z_LIMIT = 2.0
+GAIT_SCALE = (0.1, 0.1, 0.1, 0.1, 10.0, 0.5)  # src/analysis/control.rs GAIT_SCALE
 
 _OBS = list(rspaces.BatchSim.obs_names)
 _X_COLS = [_OBS.index(n) for n in ("td_speed", "td_heading", "td_phase", "td_other_foot")]
@@ -65,8 +71,9 @@ def linear_design(x: Sequence[float], gait: Sequence[float], q_scales: Sequence[
 
 
 class LinearStridePolicy:
-    """u_k = u*(v) - K(v) [x_k - x*(v); u_{k-1} - u*(v)], with (x*, u*, K) scheduled over the library by
-    the episode's target speed (the nearest library speed), clipped to the action bounds.
+    """u_k = u*(v) - K(v) sat(z_k), z_k = [x_k - x*(v); u_{k-1} - u*(v)], with (x*, u*, K) scheduled over the
+    library by the episode's target speed (the nearest library speed), each entry of z clipped to
+    ``Z_LIMIT`` of its scale (linear within it) and u clipped to the action bounds.
 
     ``x_k`` is the touchdown state of the observation (``td_speed``, ``td_heading``, ``td_phase`` and, for
     a gait with tripod 2 in stance at touchdown, ``td_other_foot``); ``u_{k-1}`` is the gait in force.
@@ -76,8 +83,10 @@ class LinearStridePolicy:
     open_loop = False
 
     def __init__(self, doc: dict, q_scales=Q_SCALES, r_weight: float = R_WEIGHT, q_gait: float = Q_GAIT_WEIGHT,
-                 bounds=None, config=None, name: str = "lqr"):
+                 bounds=None, config=None, name: str = "lqr", z_limit: float = Z_LIMIT):
         self.name = name
+        self.z_limit = float(z_limit)
+        self.q_scales = tuple(q_scales)
         self.bounds = rspaces.action_bounds(bounds)
         self.designs = []
         for e in doc["entries"]:
@@ -106,10 +115,14 @@ class LinearStridePolicy:
         for i, o in enumerate(obs):
             d = self.design_for(o[_TARGET])
             n = len(d["x"])
-            x = o[_X_COLS[:n]].copy()
-            if n == 4 and o[_DOUBLE] < 0.5:
-                x[3] = d["x"][3]  # tripod 2 not in stance at this touchdown: no foot deviation to feed back
-            z = np.concatenate([x - d["x"], o[_U_COLS] - d["u"]])
+            if (n == 4) != (o[_DOUBLE] > 0.5):
+                # Tripod 2's contact at this touchdown differs from the design's: the linearisation does
+                # not describe this state, so this stride gets the library gait alone.
+                out[i] = d["u"]
+                continue
+            z = np.concatenate([o[_X_COLS[:n]] - d["x"], o[_U_COLS] - d["u"]])
+            scale = np.concatenate([self.q_scales[:n], GAIT_SCALE])
+            z = np.clip(z, -self.z_limit * scale, self.z_limit * scale)
             out[i] = d["u"] - d["K"] @ z
         return np.clip(out, self.bounds[0], self.bounds[1])
 

@@ -34,6 +34,8 @@ def add_parser(sub) -> None:
     p.add_argument("--no-plot", action="store_true")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--threads", type=int, default=1, help="core threads (default 1)")
+    p.add_argument("--policy", action="append", default=[], metavar="SPEC",
+                   help="also evaluate this baseline (repeatable): control:lqr, control:library, gait:NAME")
     p.set_defaults(run=main)
 
 
@@ -115,8 +117,11 @@ def main(args) -> int:
     domain = load_domain(dpath)
     target = parse_range(args.target_speed)
     t0 = time.monotonic()
+    from rhex_gym.rl.policies import from_spec
+
+    extra = [from_spec(spec) for spec in args.policy]
     res = run(conditions, domain, args.episodes, args.strides, args.seed, target, args.threads,
-              progress=not args.no_progress)
+              progress=not args.no_progress, extra_policies=extra)
     elapsed = time.monotonic() - t0
     print(format_table(res["rows"], conditions))
     by_target = res["schedule"]["by_target"].items()

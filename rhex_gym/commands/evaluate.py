@@ -23,7 +23,8 @@ METRICS = ("mean_speed", "speed_error", "return", "fall_rate", "recovery_strides
 
 def add_parser(sub) -> None:
     p = sub.add_parser("evaluate", help=HELP, description=HELP)
-    p.add_argument("models", nargs="+", metavar="MODEL", help="run directory of rhex-gym train, or gait:NAME")
+    p.add_argument("models", nargs="+", metavar="MODEL",
+                   help="run directory of rhex-gym train, gait:NAME, control:lqr or control:library")
     p.add_argument("--conditions", default=",".join(CONDITIONS),
                    help=f"comma-separated (default {','.join(CONDITIONS)})")
     p.add_argument("--domain", help="domain spec (default: the run's own, else configs/domain_default.yaml)")
@@ -77,6 +78,12 @@ def load_model(spec: str):
     if spec.startswith("gait:"):
         pol = ConstantGait(spec[5:])
         return pol, {"kind": "open_loop", "gait": spec[5:], "env_kwargs": {}, "domain": None}
+    if spec.startswith("control:") or spec == "lqr":
+        from rhex_gym.rl.policies import from_spec
+
+        pol = from_spec(spec)
+        return pol, {"kind": "linear" if not pol.open_loop else "open_loop", "spec": spec, "env_kwargs": {},
+                     "domain": None}
     run = pathlib.Path(spec)
     if (run / "rllib_run.json").exists():  # an RLlib checkpoint (examples/rllib_ppo.py)
         from rhex_gym.rllib import load_run
@@ -184,6 +191,9 @@ def format_eigen(eig) -> str:
         lines.append(f"  {'open loop: ' + e['gait']:<22} {show(e['open_loop'])}")
         if e.get("analyze_abs") is not None:
             lines.append(f"  {'rhex-gym analyze':<22} |eig| " + ", ".join(f"{v:.4f}" for v in e["analyze_abs"]))
+        if e.get("predicted_abs") is not None:
+            pred = ", ".join(f"{v:.4f}" for v in e["predicted_abs"] if v > 1e-4)
+            lines.append(f"  {'predicted (A - B K)':<22} |eig| {pred} (design at {e['design_speed']:.3f} m/s)")
     return "\n".join(lines)
 
 
@@ -256,8 +266,13 @@ def main(args) -> int:
         for pol, _inf in models:
             cl = closed_loop_eigenvalues(pol, {**_task(_inf["env_kwargs"], t), **getattr(pol, "start_kwargs", {})},
                                          num_threads=args.threads)
-            eig.append({"target": t, "policy": pol.name, "gait": gait, "closed_loop": cl, "open_loop": ol,
-                        "analyze_abs": an})
+            e = {"target": t, "policy": pol.name, "gait": gait, "closed_loop": cl, "open_loop": ol, "analyze_abs": an}
+            if hasattr(pol, "design_for") and not pol.open_loop:
+                # The linear design's prediction, eig(A - B K) of the augmented map at the scheduled gait.
+                d = pol.design_for(t)
+                e["predicted_abs"] = sorted((math.hypot(*c) for c in d["closed_loop"]), reverse=True)
+                e["design_speed"] = d["speed"]
+            eig.append(e)
     if eig:
         print("closed-loop stride-map eigenvalues (finite differences at the periodic gait; nominal plant, no "
               "perturbations):")

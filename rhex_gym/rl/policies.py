@@ -88,3 +88,25 @@ class SB3Policy:
             o = self.vecnorm.normalize_obs(o)
         a, _ = self.model.predict(o, deterministic=True)
         return np.clip(a, -1.0, 1.0)
+
+
+CONTROL_SPEEDS = tuple(round(0.3 + 0.025 * i, 3) for i in range(37))  # 0.3-1.2 m/s, the library's grid
+
+
+def from_spec(spec: str, config=None):
+    """A baseline policy by name: ``gait:NAME`` (a Table 3 gait held), ``control:lqr`` (the linear
+    stride-to-stride controller over the gait library, ``rhex_gym.control``) or ``control:library``
+    (the library gait for the target speed held, the controller's feed-forward alone)."""
+    from rhex_gym import ConfigError
+
+    if spec.startswith("gait:"):
+        return ConstantGait(spec[5:])
+    if spec in ("control:lqr", "lqr"):
+        from rhex_gym.control import LinearStridePolicy
+
+        return LinearStridePolicy.build(CONTROL_SPEEDS, config, name="lqr")
+    if spec == "control:library":
+        from rhex_gym.control import OpenLoopLibraryPolicy
+
+        return OpenLoopLibraryPolicy.build(CONTROL_SPEEDS, config, name="library_gait")
+    raise ConfigError(f"policy {spec!r} is unknown; allowed: gait:NAME, control:lqr (alias lqr), control:library")
