@@ -9,7 +9,8 @@ import sys
 from rhex_gym import RhexError
 
 # Subcommand -> module in rhex_gym.commands (imported when used, so `gaits` never loads matplotlib).
-COMMANDS = ("gaits", "analyze", "attractor", "atlas", "bench", "benchmark", "train", "evaluate")
+# `perf` (speed; alias `bench`) and `benchmark` (RL baselines) are different commands.
+COMMANDS = ("gaits", "analyze", "attractor", "atlas", "perf", "benchmark", "train", "evaluate")
 
 
 def build_parser() -> argparse.ArgumentParser:

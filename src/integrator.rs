@@ -55,7 +55,8 @@ fn tableau(m: Integrator) -> &'static Tableau {
     match m {
         Integrator::Rk2 => &HEUN,
         Integrator::Rk4 => &RK4,
-        Integrator::Rk5 => &DP5,
+        // The error-controlled methods never take a fixed step; asked for one, they give DP5's.
+        Integrator::Rk5 | Integrator::Dopri5 | Integrator::Dop853 => &DP5,
     }
 }
 
@@ -63,7 +64,7 @@ pub fn order(m: Integrator) -> usize {
     match m {
         Integrator::Rk2 => 2,
         Integrator::Rk4 => 4,
-        Integrator::Rk5 => 5,
+        Integrator::Rk5 | Integrator::Dopri5 | Integrator::Dop853 => 5,
     }
 }
 

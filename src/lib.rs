@@ -6,6 +6,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod clock;
+pub mod ode;
 pub mod error;
 pub mod integrator;
 pub mod leg;

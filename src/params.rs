@@ -242,16 +242,28 @@ pub enum PdMode {
     ZeroOrderHold,
 }
 
-/// Fixed-order explicit Runge-Kutta method.
+/// Integration method: error-controlled Dormand-Prince, or a fixed-order Runge-Kutta step per tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
-    /// Heun's second-order method.
+    /// Dormand-Prince 8(5,3) under `rtol`/`atol` with dense output in stance, flight in closed form
+    /// (default).
+    Dop853,
+    /// Dormand-Prince 5(4), otherwise as `dop853`.
+    Dopri5,
+    /// Heun's second-order method, one step per tick (or `substeps`).
     Rk2,
-    /// The classical fourth-order method (default).
+    /// The classical fourth-order method, one step per tick (or `substeps`).
     Rk4,
-    /// The fifth-order solution of Dormand-Prince, used at a fixed step.
+    /// The fifth-order solution of Dormand-Prince at a fixed step.
     Rk5,
+}
+
+impl Integrator {
+    /// Error-controlled (steps chosen by the tolerances, not the tick)?
+    pub fn is_adaptive(self) -> bool {
+        matches!(self, Integrator::Dop853 | Integrator::Dopri5)
+    }
 }
 
 /// Modelling switches and numerics.
@@ -273,10 +285,15 @@ pub struct Plant {
     pub pd_mode: PdMode,
     /// Control rate, Hz: the simulator advances in ticks of 1/control_rate (default `1000`).
     pub control_rate: f64,
-    /// Integrator steps per control tick (default `1`).
+    /// Integrator steps per control tick for the fixed-step integrators (default `1`).
     pub substeps: u32,
-    /// Integrator (default `"rk4"`).
+    /// Integrator (default `"dop853"`; `"dopri5"` is also error-controlled; `"rk2"`, `"rk4"`, `"rk5"`
+    /// take one fixed step per tick or substep).
     pub integrator: Integrator,
+    /// Relative error tolerance per step of `dop853`/`dopri5` (default `1e-10`).
+    pub rtol: f64,
+    /// Absolute error tolerance per step of `dop853`/`dopri5`, m and m/s (default `1e-12`).
+    pub atol: f64,
     /// Events allowed in one stride before it is cut as an event storm (default `64`).
     pub max_events_per_stride: u32,
     /// A COM height below this is a fall, m (default `0.02`).
@@ -296,7 +313,9 @@ impl Default for Plant {
             pd_mode: PdMode::Continuous,
             control_rate: 1000.0,
             substeps: 1,
-            integrator: Integrator::Rk4,
+            integrator: Integrator::Dop853,
+            rtol: 1e-10,
+            atol: 1e-12,
             max_events_per_stride: 64,
             min_height: 0.02,
             min_leg_fraction: 0.3,
@@ -413,6 +432,8 @@ impl Config {
                 "plant.control_rate * plant.substeps = {rate} is outside the allowed range [1, 1000000]"
             )));
         }
+        check_range("plant.rtol", p.rtol, 1e-14, 1e-3, false, false)?;
+        check_range("plant.atol", p.atol, 1e-16, 1e-3, false, false)?;
         check_range("plant.max_events_per_stride", p.max_events_per_stride as f64, 4.0, 1e6, false, false)?;
         check_range("plant.min_height", p.min_height, 0.0, 10.0, false, false)?;
         if p.min_height >= r.leg_length {

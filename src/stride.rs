@@ -28,6 +28,7 @@ fn diff(a: &Counters, b: &Counters) -> Counters {
     Counters {
         ticks: b.ticks - a.ticks,
         steps: b.steps - a.steps,
+        rejected_steps: b.rejected_steps - a.rejected_steps,
         rhs_evals: b.rhs_evals - a.rhs_evals,
         guard_evals: b.guard_evals - a.guard_evals,
         events: b.events - a.events,

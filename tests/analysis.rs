@@ -125,3 +125,60 @@ fn attractors_are_classified() {
     assert!(l.abs() < 5e-3, "a quasi-periodic attractor has a zero exponent: {l}");
     assert_eq!(q.kind, "quasi_periodic");
 }
+
+#[test]
+fn adaptive_and_fixed_8khz_agree_on_every_preset_fixed_point_and_eigenvalues() {
+    use _rhex::params::{Integrator, PRESETS};
+    for p in PRESETS.iter() {
+        let cfg = Config::for_preset(p.name).unwrap();
+        let mut fixed = cfg.clone();
+        fixed.plant.integrator = Integrator::Rk4;
+        fixed.plant.substeps = 8;
+        let (a, b) = (MapSetup::new(&cfg), MapSetup::new(&fixed));
+        let (oa, ob) = (find_orbit(&a, 100).unwrap(), find_orbit(&b, 100).unwrap());
+        assert!(oa.residual <= 1e-10 && oa.note.is_empty(), "{}: residual {:e} {}", p.name, oa.residual, oa.note);
+        let d = distance(&oa.points[0], &ob.points[0]);
+        assert!(d < 1e-9, "{}: fixed points differ by {d:e}", p.name);
+        let (ea, eb) = (eigen(&a, &oa.points[0], 1, EIGEN_FD_STEP).unwrap(), eigen(&b, &ob.points[0], 1, EIGEN_FD_STEP).unwrap());
+        for (x, y) in ea.eigenvalues_abs.iter().zip(&eb.eigenvalues_abs) {
+            assert!((x - y).abs() < 1e-6, "{}: |lambda| {x} vs {y}", p.name);
+        }
+    }
+}
+
+fn stiff_slip(k: f64) -> Config {
+    let mut c = Config::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/slip_stiff.toml")).unwrap();
+    c.robot.k = k;
+    c
+}
+
+#[test]
+fn stiff_slip_analysis_converges_at_the_defaults_with_the_energy_eigenvalue_one() {
+    for k in [3000.0, 6000.0, 10000.0] {
+        let a = _rhex::analysis::analyze(&stiff_slip(k), "stiff_slip");
+        assert!(a.periodic && a.period_strides == Some(1), "k = {k}: {}", a.note);
+        assert!(a.note.is_empty(), "k = {k}: needed tighter numerics: {}", a.note);
+        assert!(a.residual.unwrap() <= 1e-10, "k = {k}: residual {:?}", a.residual);
+        let one = a.eigenvalues.iter().map(|e| ((e[0] - 1.0).hypot(e[1]))).fold(f64::INFINITY, f64::min);
+        assert!(one < 1e-6, "k = {k}: nearest eigenvalue to 1 is {one:e} away: {:?}", a.eigenvalues);
+    }
+}
+
+#[test]
+fn a_stall_from_integration_error_is_retried_tighter_or_explained_never_a_spurious_period() {
+    // The old default, one RK4 step per 1 ms tick, on the stiffest SLIP.
+    let mut c = stiff_slip(10000.0);
+    c.plant.integrator = _rhex::params::Integrator::Rk4;
+    let a = _rhex::analysis::analyze(&c, "stiff_slip_rk4");
+    if a.periodic {
+        assert_eq!(a.period_strides, Some(1), "{}", a.note);
+        let one = a.eigenvalues.iter().map(|e| ((e[0] - 1.0).hypot(e[1]))).fold(f64::INFINITY, f64::min);
+        assert!(one < 1e-6, "{:?}", a.eigenvalues);
+        if !a.note.is_empty() {
+            assert!(a.note.contains("substeps"), "{}", a.note);
+        }
+    } else {
+        assert!(a.note.contains("integration error"), "{}", a.note);
+        assert!(!a.note.contains("period 12"), "{}", a.note);
+    }
+}

@@ -132,8 +132,10 @@ fn touchdown_states(c: &Config, n: usize) -> Vec<[f64; 4]> {
 
 #[test]
 fn event_times_converge_as_the_tick_shrinks() {
+    // The fixed-tick stepper: one RK4 step per tick.
     let mut errs = Vec::new();
     let mut c = Config::for_preset("jogging").unwrap();
+    c.plant.integrator = Integrator::Rk4;
     c.plant.control_rate = 32000.0;
     let reference = touchdown_states(&c, 3);
     for rate in [1000.0, 2000.0, 4000.0] {
@@ -148,15 +150,112 @@ fn event_times_converge_as_the_tick_shrinks() {
 
 #[test]
 fn stride_results_change_by_at_most_1e6_when_the_tick_is_halved() {
-    for name in PAPER_GAITS {
-        let mut c = Config::for_preset(name).unwrap();
-        let a = touchdown_states(&c, 10);
-        c.plant.control_rate *= 2.0;
-        let b = touchdown_states(&c, 10);
-        for k in 0..4 {
-            let d = (a[9][k] - b[9][k]).abs();
-            assert!(d <= 1e-6, "{name}: component {k} changed by {d:e}");
+    // Fixed ticks converge; the error-controlled default does not depend on the tick at all (its
+    // steps are its own and the tick only sets where it samples).
+    for (integ, bound) in [(Integrator::Rk4, 1e-6), (Integrator::Dop853, 1e-12)] {
+        for name in PAPER_GAITS {
+            let mut c = Config::for_preset(name).unwrap();
+            c.plant.integrator = integ;
+            let a = touchdown_states(&c, 10);
+            c.plant.control_rate *= 2.0;
+            let b = touchdown_states(&c, 10);
+            for k in 0..4 {
+                let d = (a[9][k] - b[9][k]).abs();
+                assert!(d <= bound, "{integ:?} {name}: component {k} changed by {d:e}");
+            }
         }
+    }
+}
+
+/// A flight from a given state (both tripods in flight, armed) to the first touchdown of either:
+/// the flight time and the landed foot's position, both fixed at the touchdown instant.
+fn flight_to_touchdown(c: &Config, z0: f64, vz0: f64) -> (f64, f64) {
+    let mut sim = Sim::new(c).unwrap();
+    sim.contact = [Contact::Flight { armed: true }, Contact::Flight { armed: true }];
+    sim.x[1] = z0;
+    sim.x[3] = vz0;
+    for _ in 0..1000 {
+        if sim.counters.touchdowns > 0 {
+            break;
+        }
+        sim.advance(sim.t + 1e-3, StopAt::default());
+    }
+    assert_eq!(sim.counters.touchdowns, 1);
+    let foot = sim.contact.iter().find_map(|c| match c {
+        Contact::Stance { foot_y, .. } => Some(*foot_y),
+        Contact::Flight { .. } => None,
+    });
+    (sim.counters.mode_time[0], foot.unwrap())
+}
+
+#[test]
+fn closed_form_flight_equals_rk_flight_to_1e12() {
+    // RK4 integrates a parabola exactly (to rounding) and locates the touchdown by re-stepping; the
+    // closed form finds it as the first root of the guard. Both rules: the clock guard turns (the leg
+    // sweeps), the fixed-angle guard is a parabola.
+    for (td, preset, z0, vz0) in [
+        (TouchdownRule::Clock, "jogging", 0.2, 0.3),
+        (TouchdownRule::Clock, "running", 0.25, -0.1),
+        (TouchdownRule::FixedAngle, "jogging", 0.22, 0.5),
+    ] {
+        let mut c = slip_config(td);
+        c.gait.preset = Some(preset.into());
+        c.plant.torque = TorqueModel::Motor;
+        let closed = flight_to_touchdown(&c, z0, vz0);
+        c.plant.integrator = Integrator::Rk4;
+        let rk = flight_to_touchdown(&c, z0, vz0);
+        assert!(closed.0 > 0.01, "{td:?} {preset}: a real flight");
+        assert!((closed.0 - rk.0).abs() < 1e-12, "{td:?} {preset}: flight time {} vs {}", closed.0, rk.0);
+        assert!((closed.1 - rk.1).abs() < 1e-12, "{td:?} {preset}: foot at {} vs {}", closed.1, rk.1);
+    }
+}
+
+#[test]
+fn adaptive_results_converge_as_rtol_shrinks() {
+    for name in ["jogging", "medium_walking"] {
+        let mut c = Config::for_preset(name).unwrap();
+        c.plant.rtol = 1e-13;
+        c.plant.atol = 1e-15;
+        let reference = touchdown_states(&c, 4);
+        let mut errs = Vec::new();
+        for rtol in [1e-6, 1e-8, 1e-10] {
+            c.plant.rtol = rtol;
+            c.plant.atol = rtol * 1e-2;
+            let s = touchdown_states(&c, 4);
+            errs.push((0..4).map(|k| (s[3][k] - reference[3][k]).abs()).fold(0.0, f64::max));
+        }
+        assert!(errs[0] > errs[1] && errs[1] > errs[2], "{name}: {errs:?}");
+        assert!(errs[2] < 1e-9, "{name}: error at rtol 1e-10: {errs:?}");
+    }
+}
+
+#[test]
+fn dense_output_samples_match_fixed_tick_samples_to_1e8() {
+    // The control-rate trajectory of the default stepper, from its dense output, against RK4 at 8 kHz
+    // stepped onto every tick; single stance with flight (jogging) and double stance (walking).
+    for name in ["jogging", "medium_walking", "running"] {
+        let record = |integ: Integrator, substeps: u32| {
+            let mut c = Config::for_preset(name).unwrap();
+            c.plant.integrator = integ;
+            c.plant.substeps = substeps;
+            let mut sim = Sim::new(&c).unwrap();
+            sim.record = Some(Vec::new());
+            let (_, end) = run_strides(&mut sim, 3);
+            assert_eq!(end, RunEnd::Completed);
+            sim.record.unwrap()
+        };
+        let dense = record(Integrator::Dop853, 1);
+        let fixed = record(Integrator::Rk4, 8);
+        let n = dense.len().min(fixed.len());
+        assert!(n > 1000 && dense.len().abs_diff(fixed.len()) <= 1, "{name}: {} vs {}", dense.len(), fixed.len());
+        let mut worst: f64 = 0.0;
+        for (a, b) in dense.iter().zip(&fixed).take(n) {
+            assert!((a.t - b.t).abs() < 1e-12 && a.stance == b.stance, "{name}: sample at {} vs {}", a.t, b.t);
+            for (p, q) in [(a.y, b.y), (a.z, b.z), (a.vy, b.vy), (a.vz, b.vz), (a.phi[0], b.phi[0]), (a.phi[1], b.phi[1])] {
+                worst = worst.max((p - q).abs());
+            }
+        }
+        assert!(worst < 1e-8, "{name}: dense output vs fixed ticks differ by {worst:e}");
     }
 }
 

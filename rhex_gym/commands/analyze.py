@@ -40,6 +40,8 @@ def format_result(r: dict) -> str:
         + f"   (±{r['eigen_precision']:.1e}; {'stable' if r['stable'] else 'NOT stable'})",
         "  recovery to within 1%: " + "; ".join(_recovery_text(x) for x in r["recovery"]),
     ]
+    if r.get("note"):
+        lines.append(f"  note: {r['note']}")
     return "\n".join(lines)
 
 

@@ -43,7 +43,8 @@ pub struct Analysis {
     pub eigen_precision: Option<f64>,
     pub stable: bool,
     pub recovery: Vec<Recovery>,
-    /// Why no periodic gait was found, when none was.
+    /// Why no periodic gait was found, when none was; or how it was found, when Newton needed tighter
+    /// numerics than configured.
     pub note: String,
 }
 
@@ -76,6 +77,12 @@ pub fn analyze(cfg: &Config, name: &str) -> Analysis {
             return a;
         }
     };
+    // Eigenvalues and recovery on the numerics Newton converged with.
+    let setup = match orbit.tightened {
+        Some(p) => MapSetup::new(&Config { plant: p, ..cfg.clone() }),
+        None => setup,
+    };
+    a.note = orbit.note.clone();
     let x = orbit.points[0].clone();
     a.periodic = true;
     a.period_strides = Some(orbit.period);

@@ -5,11 +5,12 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 use super::map::{distance, MapSetup};
+use crate::params::Plant;
 use crate::sim::Sim;
 use crate::stride::{next_stride, RunEnd, MAX_PERIOD};
 
 /// Newton stops when the residual max-norm of P^k(x) - x is at most this.
-pub const NEWTON_TOL: f64 = 1e-9;
+pub const NEWTON_TOL: f64 = 1e-10;
 const NEWTON_MAX_ITER: usize = 40;
 /// Forward-difference step of Newton's Jacobian (the Jacobian only steers the iteration).
 const NEWTON_FD_STEP: f64 = 1e-7;
@@ -26,6 +27,60 @@ pub struct Orbit {
     pub stride_period: f64,
     /// Clock cycles per period of the orbit.
     pub cycles: i64,
+    /// The plant numerics Newton converged with, when tighter than the configured ones.
+    #[serde(skip)]
+    pub tightened: Option<Plant>,
+    /// How the orbit was found, when Newton needed tighter integration.
+    pub note: String,
+}
+
+/// Why Newton did not converge.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NewtonFailure {
+    /// No step reduced the residual below this value.
+    Stalled(f64),
+    Other(String),
+}
+
+impl NewtonFailure {
+    fn describe(&self) -> String {
+        match self {
+            NewtonFailure::Stalled(r) => format!("Newton stalled at residual {r:.3e}"),
+            NewtonFailure::Other(e) => e.clone(),
+        }
+    }
+}
+
+/// Tighter numerics, twice at most: a tenth of the tolerances (`dop853`, `dopri5`) or twice the
+/// substeps (fixed steps).
+const TIGHTEN_TRIES: usize = 2;
+
+fn tighter(p: &Plant) -> Plant {
+    let mut t = *p;
+    if p.integrator.is_adaptive() {
+        t.rtol = (p.rtol * 0.1).max(1e-14);
+        t.atol = (p.atol * 0.1).max(1e-16);
+    } else {
+        t.substeps = (p.substeps * 2).min(1000);
+    }
+    t
+}
+
+fn numerics(p: &Plant) -> String {
+    if p.integrator.is_adaptive() {
+        format!("rtol = {:.0e}, atol = {:.0e}", p.rtol, p.atol)
+    } else {
+        format!("substeps = {}", p.substeps)
+    }
+}
+
+/// The integration error of `P^k` at `x`: its change when the numerics are tightened.
+fn map_noise(setup: &MapSetup, x: &[f64], k: usize) -> Option<f64> {
+    let mut fine = setup.clone();
+    fine.cfg.plant = tighter(&setup.cfg.plant);
+    let a = setup.step_k(x, k).ok()?.x;
+    let b = fine.step_k(x, k).ok()?.x;
+    Some(distance(&a, &b))
 }
 
 /// Section states at the first `strides` touchdowns of a run from the config's `[initial]` state.
@@ -82,22 +137,28 @@ fn residual(setup: &MapSetup, x: &[f64], k: usize) -> Result<(Vec<f64>, f64), Ru
 
 /// Damped Newton on P^k(x) - x from `x0`. Returns the point, the residual and the iterations.
 pub fn newton(setup: &MapSetup, x0: &[f64], k: usize) -> Result<(Vec<f64>, f64, usize), String> {
+    newton_detail(setup, x0, k).map_err(|e| e.describe())
+}
+
+fn newton_detail(setup: &MapSetup, x0: &[f64], k: usize) -> Result<(Vec<f64>, f64, usize), NewtonFailure> {
+    use NewtonFailure::Other;
     let mut x = x0.to_vec();
-    let (mut px, mut res) = residual(setup, &x, k).map_err(|e| format!("map failed: {}", e.name()))?;
+    let (mut px, mut res) = residual(setup, &x, k).map_err(|e| Other(format!("map failed: {}", e.name())))?;
     for it in 0..NEWTON_MAX_ITER {
         if res <= NEWTON_TOL {
             return Ok((x, res, it));
         }
         if px.len() != x.len() {
-            return Err("the section changes dimension along the orbit (tripod 2's contact differs)".into());
+            return Err(Other("the section changes dimension along the orbit (tripod 2's contact differs)".into()));
         }
-        let j = fd_jacobian(setup, &x, &px, k, NEWTON_FD_STEP).map_err(|e| format!("Jacobian failed: {}", e.name()))?;
+        let j = fd_jacobian(setup, &x, &px, k, NEWTON_FD_STEP)
+            .map_err(|e| Other(format!("Jacobian failed: {}", e.name())))?;
         let d = x.len();
         let a = j - DMatrix::identity(d, d);
         let r = DVector::from_iterator(d, px.iter().zip(&x).map(|(p, xi)| p - xi));
         // Minimum-norm step: where P has an eigenvalue 1 (the conservative SLIP's energy direction)
         // the orbit is one of a family and the step does not move along it.
-        let dx = a.svd(true, true).solve(&(-r), 1e-9).map_err(|e| format!("Newton step: {e}"))?;
+        let dx = a.svd(true, true).solve(&(-r), 1e-9).map_err(|e| Other(format!("Newton step: {e}")))?;
         // Damping: halve the step until the residual falls.
         let mut lambda = 1.0;
         loop {
@@ -112,15 +173,62 @@ pub fn newton(setup: &MapSetup, x0: &[f64], k: usize) -> Result<(Vec<f64>, f64, 
             }
             lambda *= 0.5;
             if lambda < 1e-4 {
-                return Err(format!("Newton stalled at residual {res:.3e}"));
+                return Err(NewtonFailure::Stalled(res));
             }
         }
     }
     if res <= NEWTON_TOL {
         Ok((x, res, NEWTON_MAX_ITER))
     } else {
-        Err(format!("Newton did not converge: residual {res:.3e}"))
+        Err(NewtonFailure::Stalled(res))
     }
+}
+
+/// Newton on `P^k`; when it stalls at a residual the integration error explains (the map changes by
+/// at least a thousandth of the residual when the numerics are tightened), retries with tighter
+/// numerics. Returns the point, residual, iterations and the numerics used when tightened.
+fn newton_honest(
+    setup: &MapSetup,
+    x0: &[f64],
+    k: usize,
+) -> Result<(Vec<f64>, f64, usize, Option<Plant>, String), String> {
+    let mut cur = setup.clone();
+    let mut history = String::new();
+    for attempt in 0..=TIGHTEN_TRIES {
+        match newton_detail(&cur, x0, k) {
+            Ok((x, r, it)) => {
+                let tightened = (attempt > 0).then_some(cur.cfg.plant);
+                let note = if attempt > 0 {
+                    format!(
+                        "Newton converged with {} ({history}; the configured numerics are too coarse for this map)",
+                        numerics(&cur.cfg.plant)
+                    )
+                } else {
+                    String::new()
+                };
+                return Ok((x, r, it, tightened, note));
+            }
+            Err(NewtonFailure::Stalled(r)) => {
+                let noise = map_noise(&cur, x0, k).unwrap_or(0.0);
+                let sep = if history.is_empty() { "" } else { "; " };
+                history.push_str(&format!(
+                    "{sep}with {} it stalled at residual {r:.1e}, where the integration error of the map is {noise:.1e}",
+                    numerics(&cur.cfg.plant)
+                ));
+                if noise < 1e-3 * r || attempt == TIGHTEN_TRIES {
+                    let why = if noise >= 1e-3 * r {
+                        "the integration error explains the stall"
+                    } else {
+                        "the integration error does not explain the stall"
+                    };
+                    return Err(format!("{history}: {why}"));
+                }
+                cur.cfg.plant = tighter(&cur.cfg.plant);
+            }
+            Err(NewtonFailure::Other(e)) => return Err(e),
+        }
+    }
+    Err(history)
 }
 
 /// The orbit through `x` of period `k`, with its mean speed.
@@ -146,7 +254,27 @@ pub fn orbit(setup: &MapSetup, x: &[f64], k: usize, residual: f64, iters: usize)
         mean_speed: dist / dur,
         stride_period: dur / k as f64,
         cycles,
+        tightened: None,
+        note: String::new(),
     })
+}
+
+fn found(setup: &MapSetup, res: (Vec<f64>, f64, usize, Option<Plant>, String), k: usize) -> Result<Orbit, String> {
+    let (x, r, it, tightened, note) = res;
+    let mut used = setup.clone();
+    if let Some(p) = tightened {
+        used.cfg.plant = p;
+    }
+    // A period-k point that is really a period-j point for j | k reports as period j.
+    let k_min = (1..=k)
+        .find(|&j| {
+            k % j == 0 && used.step_k(&x, j).map(|s| distance(&s.x, &x) <= 1e3 * NEWTON_TOL).unwrap_or(false)
+        })
+        .unwrap_or(k);
+    let mut o = orbit(&used, &x, k_min, r, it)?;
+    o.tightened = tightened;
+    o.note = note;
+    Ok(o)
 }
 
 /// Settles `settle_strides` strides, then finds the periodic orbit: the settled period first, else
@@ -160,17 +288,18 @@ pub fn find_orbit(setup: &MapSetup, settle_strides: usize) -> Result<Orbit, Stri
             Some(p) => p.clone(),
             None => setup.section(&start_touchdown(setup).map_err(|e| format!("start: {e}"))?),
         };
-        return match newton(setup, &start, 1) {
-            Ok((x, r, it)) => orbit(setup, &x, 1, r, it),
+        return match newton_honest(setup, &start, 1) {
+            Ok(res) => found(setup, res, 1),
             Err(e) => Err(format!(
-                "the settling run ended after {} strides ({}) and Newton from there failed: {e}",
+                "the settling run ended after {} strides ({}) and Newton for a period-1 orbit from there failed: {e}",
                 points.len(),
                 end.name()
             )),
         };
     }
+    let settled = detect_period(&points, 1e-6);
     let mut candidates: Vec<(f64, usize)> = Vec::new();
-    if let Some(k) = detect_period(&points, 1e-6) {
+    if let Some(k) = settled {
         candidates.push((0.0, k));
     }
     let n = points.len();
@@ -181,21 +310,26 @@ pub fn find_orbit(setup: &MapSetup, settle_strides: usize) -> Result<Orbit, Stri
         .collect();
     rest.sort_by(|a, b| a.0.total_cmp(&b.0));
     candidates.extend(rest);
-    let mut last_err = "no candidate period: the settled run does not repeat within 12 strides".to_string();
-    for (_, k) in candidates {
-        match newton(setup, &points[n - 1], k) {
-            Ok((x, r, it)) => {
-                // A period-k point that is really a period-j point for j | k reports as period j.
-                let k_min = (1..=k)
-                    .find(|&j| {
-                        k % j == 0
-                            && setup.step_k(&x, j).map(|s| distance(&s.x, &x) <= 1e3 * NEWTON_TOL).unwrap_or(false)
-                    })
-                    .unwrap_or(k);
-                return orbit(setup, &x, k_min, r, it);
+    if candidates.is_empty() {
+        return Err("no candidate period: the settled run does not repeat within 12 strides".to_string());
+    }
+    // Report the failure of the most plausible candidate (the settled period, else the nearest
+    // repeat), named as a candidate: a failed candidate is not a period the orbit has.
+    let mut first_err: Option<String> = None;
+    for (d, k) in candidates {
+        match newton_honest(setup, &points[n - 1], k) {
+            Ok(res) => return found(setup, res, k),
+            Err(e) => {
+                if first_err.is_none() {
+                    let how = if settled == Some(k) {
+                        format!("the settled run repeats every {k} strides to 1e-6")
+                    } else {
+                        format!("the settled run repeats to within {d:.1e} at best (every {k} strides)")
+                    };
+                    first_err = Some(format!("{how}, but Newton on P^{k} failed: {e}"));
+                }
             }
-            Err(e) => last_err = format!("period {k}: {e}"),
         }
     }
-    Err(last_err)
+    Err(first_err.unwrap_or_default())
 }

@@ -1,10 +1,12 @@
-"""``rhex-gym bench``: strides per second of the core and of every wrapper, and of the same model in SciPy
-at matched accuracy, measured side by side in one run and reported as ratios (docs/BENCHMARKS.md).
+"""The speed benchmark behind ``rhex-gym perf`` (alias ``rhex-gym bench``): strides per second of the
+core and of every wrapper, and of the same model in SciPy at matched accuracy, measured side by side in
+one run and reported as ratios (docs/BENCHMARKS.md). ``run`` measures, ``format_report`` prints.
 
-Every case runs the jogging gait at the plant's defaults (continuous PD, 1 kHz ticks, RK4) from starts
-near the jogging limit cycle, so that every env walks and every step is one simulated stride. Cases are
-timed in interleaved rounds (each round times every case once) and the best round of each is kept: the
-machine's other load hits the cases alike, and the ratios are what the targets are about.
+Every case runs the jogging gait at the plant's defaults (continuous PD, `dop853` in stance at rtol
+1e-10, closed-form flight) from starts near the jogging limit cycle, so that every env walks and every
+step is one simulated stride. Cases are timed in interleaved rounds (each round times every case once)
+and the best round of each is kept: the machine's other load hits the cases alike, and the ratios are
+what the targets are about.
 """
 
 from __future__ import annotations
@@ -15,7 +17,6 @@ import math
 import os
 import pathlib
 import platform
-import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -25,19 +26,22 @@ import numpy as np
 import rhex_gym
 from rhex_gym import BatchSim
 
-HELP = "time the core, the Gymnasium and SB3 envs and the SciPy reference side by side (docs/BENCHMARKS.md)"
-
 JOGGING = np.array([0.53, 0.32, 0.70, 0.22, 34.2, 1.19])
 # Starts near the jogging fixed point (v, delta) = (1.073, -0.747): every env settles on the limit cycle.
 START = {"initial_speed": [1.0, 1.15], "initial_heading": [-0.8, -0.7]}
 NO_LIMIT = 10**9
 TARGETS = {
-    "batch_vs_scipy_per_core": 1000.0,
-    "time_over_rhs_limit": 2.0,
-    "vector_env_over_batch_n1024": 0.9,
+    "batch_vs_scipy_per_core": 300.0,
+    "time_over_rhs_limit": 1.5,
+    "vector_env_over_batch_n1024": 0.95,
     "threads_2_over_1_n1024": 1.8,
-    "gym_make_overhead_us": 20.0,
+    "gym_make_overhead_us": 8.0,
+    "us_per_jogging_stride": 10.0,
+    "rhs_evals_per_jogging_stride": 300.0,
 }
+# The default numerics and the previous default (one RK4 step per 1 ms tick), compared side by side.
+DEFAULT_SETTING = ("dop853", 1000.0, 1e-10)
+BEFORE_SETTING = ("rk4", 1000.0, None)
 AGREEMENT_TOL = 1e-6
 
 
@@ -303,15 +307,41 @@ def rust_map(x, plant: dict | None = None) -> tuple[np.ndarray, float]:
 RUST_REF = {"integrator": "rk5", "control_rate": 40000.0}
 
 
+def plant_of(integ: str, rate: float, rtol: float | None) -> dict[str, Any]:
+    """The `[plant]` keys of a setting: an error-controlled method at `rtol` (atol = rtol / 100), or a
+    fixed-step method at `rate`."""
+    plant: dict[str, Any] = {"integrator": integ, "control_rate": float(rate)}
+    if rtol is not None:
+        plant.update(rtol=float(rtol), atol=float(rtol) * 1e-2)
+    return plant
+
+
+def setting_label(row: dict[str, Any]) -> str:
+    if row.get("rtol") is not None:
+        return f"{row['integrator']} rtol {row['rtol']:.0e}"
+    return f"{row['integrator']} {row['control_rate']:.0f} Hz"
+
+
+def is_setting(row: dict[str, Any], setting: tuple) -> bool:
+    return (row["integrator"], row["control_rate"], row.get("rtol")) == setting
+
+
 def rust_sweep(x, configs, rounds: int, block_time: float, n: int) -> tuple[list[dict], np.ndarray]:
     ref, _ = rust_map(x, RUST_REF)
     cases, rows = [], []
-    for integ, rate in configs:
-        plant = {"integrator": integ, "control_rate": float(rate)}
+    for integ, rate, rtol in configs:
+        plant = plant_of(integ, rate, rtol)
         p, _ = rust_map(x, plant)
         c = batch_case(n, 1, {"plant": plant})
         cases.append(c)
-        rows.append({"integrator": integ, "control_rate": float(rate), "map_error": float(np.max(np.abs(p - ref)))})
+        rows.append(
+            {
+                "integrator": integ,
+                "control_rate": float(rate),
+                "rtol": rtol,
+                "map_error": float(np.max(np.abs(p - ref))),
+            }
+        )
     run_rounds(cases, rounds, block_time)
     for row, c in zip(rows, cases):
         r = c.result()
@@ -385,7 +415,7 @@ def head_to_head(sb, x, method: str, rtol: float, fastest: dict, rounds: int, bl
         _, counts = sb.map(x, method, rtol)
         return 1, counts["stride_seconds"], float(counts["nfev"])
 
-    plant = {"integrator": fastest["integrator"], "control_rate": fastest["control_rate"]}
+    plant = plant_of(fastest["integrator"], fastest["control_rate"], fastest.get("rtol"))
     cases = [
         batch_case(64, 1),
         batch_case(64, 1, {"plant": plant}),
@@ -443,7 +473,7 @@ def run(quick: bool = False, benchmarks: str | None = None, criterion: str | Non
         "settings": {
             "gait": "jogging",
             "action": JOGGING.tolist(),
-            "plant": "defaults (continuous PD, control_rate 1000 Hz, substeps 1, rk4)",
+            "plant": "defaults (continuous PD, dop853 rtol 1e-10 atol 1e-12 in stance, closed-form flight, 1 kHz ticks)",
             "start": START,
             "rounds": rounds,
             "block_seconds": block,
@@ -490,18 +520,24 @@ def run(quick: bool = False, benchmarks: str | None = None, criterion: str | Non
     # 2. Accuracy against speed: the core's integrators and ticks.
     say("accuracy: the core's integrators and ticks")
     x = rust_fixed_point()
+    adaptive = [("dop853", 1000.0, t) for t in (1e-8, 1e-9, 1e-10, 1e-11)] + [("dopri5", 1000.0, 1e-10)]
     if quick:
-        configs = [("rk2", 1000), ("rk4", 500), ("rk4", 1000), ("rk4", 2000), ("rk5", 250), ("rk5", 500)]
+        fixed = [("rk2", 1000), ("rk4", 500), ("rk4", 1000), ("rk4", 2000), ("rk5", 250), ("rk5", 500)]
     else:
-        configs = [(i, r) for i in ("rk2", "rk4", "rk5") for r in (250, 500, 1000, 2000, 4000)]
+        fixed = [(i, r) for i in ("rk2", "rk4", "rk5") for r in (250, 500, 1000, 2000, 4000)]
+    configs = [(i, float(r), None) for i, r in fixed] + adaptive
     rust_rows, rust_ref = rust_sweep(x, configs, rounds, block, 64 if quick else 128)
-    default = next(r for r in rust_rows if r["integrator"] == "rk4" and r["control_rate"] == 1000.0)
+    default = next(r for r in rust_rows if is_setting(r, DEFAULT_SETTING))
+    before = next(r for r in rust_rows if is_setting(r, BEFORE_SETTING))
     out["accuracy"] = {
         "x": x.tolist(),
         "x_meaning": "the core's jogging fixed point (v, delta, tau) at its defaults; P is evaluated there",
         "map_error": "max over (v, delta, tau) of |P(x) - P_ref(x)|, P_ref the same code run tight",
         "rust_reference": RUST_REF,
         "rust": rust_rows,
+        "default": default,
+        "before": before,
+        "default_over_before_speed": before["us_per_stride"] / default["us_per_stride"],
     }
 
     # 3. SciPy: agreement on the fixed point, then accuracy and speed per tolerance.
@@ -530,7 +566,8 @@ def run(quick: bool = False, benchmarks: str | None = None, criterion: str | Non
         sp_ref = sb.reference(x)
         scipy["reference_difference_to_rust"] = float(np.max(np.abs(sp_ref - rust_ref)))
         say("scipy: accuracy and time per tolerance")
-        rtols = sbm.RTOLS_QUICK if quick else sbm.RTOLS_FULL
+        # Down to 1e-12/1e-13: the default's map error (about 1e-12) needs SciPy that tight to match.
+        rtols = (1e-8, 1e-10, 1e-12) if quick else tuple(sbm.RTOLS_FULL) + (1e-12, 1e-13)
         scipy["rows"] = sb.sweep(x, sp_ref, rtols, repeats=rounds, min_time=block / 2)
         scipy["matched"] = sbm.matched(scipy["rows"], default["map_error"])
     except ImportError as e:
@@ -557,7 +594,7 @@ def run(quick: bool = False, benchmarks: str | None = None, criterion: str | Non
         "criterion": crit,
         "rhs_evals_per_stride": raw1["rhs_evals_per_stride"],
         "rhs_evals_needed_per_stride": needed["rhs_evals_per_stride"],
-        "needed_by": {"integrator": needed["integrator"], "control_rate": needed["control_rate"]},
+        "needed_by": {k: needed[k] for k in ("integrator", "control_rate", "rtol")},
         "us_per_stride": raw1["us_per_stride"],
         "floor_us_at_own_evals": raw1["rhs_evals_per_stride"] * ns * 1e-3,
         "floor_us": needed["rhs_evals_per_stride"] * ns * 1e-3,
@@ -625,14 +662,15 @@ def run(quick: bool = False, benchmarks: str | None = None, criterion: str | Non
             ratios["batch_vs_scipy_per_core"] = h2h["scipy_us"] / h2h["core_us"]
             ratios["batch_vs_scipy_per_core_interpolated"] = interp * h2h["scipy_us"] / h2h["core_us"]
             ratios["fastest_rust_config_vs_scipy_per_core"] = {
-                "integrator": fastest["integrator"],
-                "control_rate": fastest["control_rate"],
+                "setting": setting_label(fastest),
                 "ratio": h2h["scipy_us"] / h2h["fastest_us"],
             }
             if not scipy["agrees"]:
                 ratios["batch_vs_scipy_note"] = (
                     "the fixed points disagree beyond 1e-6: the speed ratio compares different models"
                 )
+    ratios["us_per_jogging_stride"] = t1["us_per_stride"]
+    ratios["rhs_evals_per_jogging_stride"] = t1["rhs_evals_per_stride"]
     out["ratios"] = ratios
     out["targets"] = targets(ratios)
     out["load_average_end"] = load_average()
@@ -649,6 +687,8 @@ def targets(r: dict[str, Any]) -> list[dict[str, Any]]:
         ("vector_env_over_batch_n1024", ">=", "Gymnasium vector env vs raw BatchSim, N=1024, 1 thread each"),
         ("threads_2_over_1_n1024", ">=", "raw BatchSim N=1024: 2 threads vs 1"),
         ("gym_make_overhead_us", "<=", "gymnasium.make env: us per step beyond the stride's simulation"),
+        ("us_per_jogging_stride", "<=", "raw BatchSim N=1024, 1 thread: us per jogging stride"),
+        ("rhs_evals_per_jogging_stride", "<=", "RHS evaluations per jogging stride at the defaults"),
     ]
     for key, op, what in spec:
         target = TARGETS[key]
@@ -678,7 +718,7 @@ def format_report(r: dict) -> str:
         "during the throughput cases)",
         f"timing: {r['settings']['timing']} ({r['settings']['rounds']} rounds)",
         "",
-        "== Throughput: jogging, 1 kHz RK4 (one step = one stride of every env)",
+        "== Throughput: jogging, defaults (one step = one stride of every env)",
         f"{'case':<34}{'N':>6}{'thr':>4}{'strides/s':>12}{'sim s/s':>10}{'us/stride':>11}"
         f"{'RHS/stride':>11}{'ns/RHS':>8}",
     ]
@@ -710,7 +750,7 @@ def format_report(r: dict) -> str:
         f"{'implementation':<16}{'setting':<22}{'map error':>11}{'RHS/stride':>12}{'us/stride':>11}",
     ]
     for x in acc["rust"]:
-        setting = f"{x['integrator']} {x['control_rate']:.0f} Hz"
+        setting = setting_label(x) + (" (default)" if x is acc["default"] or x == acc["default"] else "")
         lines.append(
             f"{'core (1 thread)':<16}{setting:<22}{x['map_error']:>11.2e}{x['rhs_evals_per_stride']:>12.0f}"
             f"{x['us_per_stride']:>11.1f}"
@@ -735,9 +775,9 @@ def format_report(r: dict) -> str:
         "== RHS-evaluation limit (raw batch, 1 thread, N=1024)",
         f"ns per RHS evaluation: {_f(lim['ns_per_rhs_eval'], '.1f')} ({lim['ns_per_rhs_eval_source']})"
         + (f"; rk2/rk4 regression {lim['regression']['ns_per_rhs_eval']:.1f}" if lim["regression"] else ""),
-        f"RHS evaluations per stride: {lim['rhs_evals_per_stride']:.0f} used (rk4 1000 Hz), "
+        f"RHS evaluations per stride: {lim['rhs_evals_per_stride']:.0f} used (defaults), "
         f"{lim['rhs_evals_needed_per_stride']:.0f} needed for the same error "
-        f"({lim['needed_by']['integrator']} {lim['needed_by']['control_rate']:.0f} Hz)",
+        f"({setting_label(lim['needed_by'])})",
         f"time per stride {lim['us_per_stride']:.1f} us = {lim['time_over_floor']:.2f} x the floor "
         f"{lim['floor_us']:.1f} us ({lim['time_over_floor_at_own_evals']:.2f} x {lim['floor_us_at_own_evals']:.1f} us "
         f"at the evaluations used)",
@@ -771,26 +811,3 @@ def format_report(r: dict) -> str:
         )
     lines.append(f"\nwall time {r['wall_seconds']:.0f} s")
     return "\n".join(lines)
-
-
-def add_parser(sub) -> None:
-    p = sub.add_parser("bench", help=HELP, description=HELP)
-    p.add_argument("--json", action="store_true", help="print the results as JSON (keys in docs/BENCHMARKS.md)")
-    p.add_argument("--quick", action="store_true", help="a short run (well under a minute): fewer rounds and settings")
-    p.add_argument(
-        "--benchmarks",
-        metavar="DIR",
-        help="folder with scipy_model.py and scipy_bench.py (default: $RHEX_GYM_BENCHMARKS or ./benchmarks)",
-    )
-    p.add_argument(
-        "--criterion",
-        metavar="DIR",
-        help="criterion results of `cargo bench --bench core`, for the RHS-alone time (default: ./target/criterion)",
-    )
-    p.set_defaults(run=main)
-
-
-def main(args) -> int:
-    r = run(quick=args.quick, benchmarks=args.benchmarks, criterion=args.criterion, log=sys.stderr)
-    print(json.dumps(r, indent=2) if args.json else format_report(r))
-    return 0

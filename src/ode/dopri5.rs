@@ -1,0 +1,236 @@
+//! Dormand-Prince 5(4) with its fourth-order continuous extension (Hairer's `DOPRI5`/`CONTD5`): six
+//! new evaluations a step (first same as last), dense output at no extra cost.
+
+use super::{Control, Controller, DenseStep, Method, Stats, System, Tolerances, MAX_REJECTS, NORM_DIM};
+use crate::integrator::{State, DIM};
+
+const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
+const A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
+    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
+    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+];
+/// Fifth-order minus embedded fourth-order weights.
+const E: [f64; 7] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+/// Dense output weights (Hairer's `CONTD5`, fourth-order continuous extension).
+const D: [f64; 7] = [
+    -12715105075.0 / 11282082432.0,
+    0.0,
+    87487479700.0 / 32700410799.0,
+    -10690763975.0 / 1880347072.0,
+    701980252875.0 / 199316789632.0,
+    -1453857185.0 / 822651844.0,
+    69997945.0 / 29380423.0,
+];
+
+const CONTROL: Control = Control { order: 5.0, safety: 0.9, beta: 0.04, fac_min: 0.2, fac_max: 10.0 };
+
+/// An accepted step with its dense output.
+#[derive(Debug, Clone, Copy)]
+pub struct Step {
+    pub t0: f64,
+    pub h: f64,
+    pub x0: State,
+    pub x1: State,
+    /// `f(t0 + h, x1)`: the first stage of the next step (FSAL) while the right-hand side is unchanged.
+    pub k_end: State,
+    /// Largest |z''| over the stages, m/s^2 (bounds the curvature of a foot-height guard).
+    pub max_accel_z: f64,
+    cont: [State; 4],
+}
+
+impl DenseStep for Step {
+    fn t0(&self) -> f64 {
+        self.t0
+    }
+    fn h(&self) -> f64 {
+        self.h
+    }
+    fn x1(&self) -> &State {
+        &self.x1
+    }
+    fn k_end(&self) -> &State {
+        &self.k_end
+    }
+    fn max_accel_z(&self) -> f64 {
+        self.max_accel_z
+    }
+    fn prepare<S: System + ?Sized>(&mut self, _sys: &S) -> u64 {
+        0
+    }
+    fn at(&self, t: f64) -> State {
+        let th = ((t - self.t0) / self.h).clamp(0.0, 1.0);
+        let th1 = 1.0 - th;
+        let mut out = self.x0;
+        for i in 0..DIM {
+            out[i] = self.x0[i]
+                + th * (self.cont[0][i] + th1 * (self.cont[1][i] + th * (self.cont[2][i] + th1 * self.cont[3][i])));
+        }
+        out
+    }
+}
+
+/// The seven stages of one step of size `h` (stage 1 given). Returns the stages and the solution.
+fn stages<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> ([State; 7], State) {
+    let mut k = [[0.0; DIM]; 7];
+    k[0] = *k1;
+    let mut xs = *x;
+    for s in 1..7 {
+        for i in 0..DIM {
+            let mut acc = 0.0;
+            for (r, a) in A[s].iter().enumerate().take(s) {
+                acc += a * k[r][i];
+            }
+            xs[i] = x[i] + h * acc;
+        }
+        sys.rhs(t + C[s] * h, &xs, &mut k[s]);
+    }
+    // Stage 7 is evaluated at the fifth-order solution (FSAL), so `xs` is x1.
+    (k, xs)
+}
+
+fn error_norm(x0: &State, x1: &State, k: &[State; 7], h: f64, tol: &Tolerances) -> f64 {
+    let mut sum = 0.0;
+    for i in 0..NORM_DIM {
+        let mut e = 0.0;
+        for (s, w) in E.iter().enumerate() {
+            e += w * k[s][i];
+        }
+        sum += (h * e / tol.scale(i, x0, x1)).powi(2);
+    }
+    (sum / NORM_DIM as f64).sqrt()
+}
+
+fn finish(t: f64, x: &State, x1: State, k: &[State; 7], h: f64) -> Step {
+    let mut cont = [[0.0; DIM]; 4];
+    for i in 0..DIM {
+        let diff = x1[i] - x[i];
+        let bspl = h * k[0][i] - diff;
+        cont[0][i] = diff;
+        cont[1][i] = bspl;
+        cont[2][i] = diff - h * k[6][i] - bspl;
+        let mut d = 0.0;
+        for (s, w) in D.iter().enumerate() {
+            d += w * k[s][i];
+        }
+        cont[3][i] = h * d;
+    }
+    let max_accel_z = k.iter().map(|s| s[3].abs()).fold(0.0, f64::max);
+    Step { t0: t, h, x0: *x, x1, k_end: k[6], max_accel_z, cont }
+}
+
+/// Dormand-Prince 5(4).
+pub struct Dopri5;
+
+impl Method for Dopri5 {
+    type Step = Step;
+
+    fn step<S: System + ?Sized>(
+        sys: &S,
+        ctl: &mut Controller,
+        tol: &Tolerances,
+        t: f64,
+        x: &State,
+        k1: &State,
+        h_max: f64,
+    ) -> (Step, Stats) {
+        let mut stats = Stats::default();
+        let limit = h_max.min(tol.h_max);
+        let mut h = ctl.h.min(tol.h_max);
+        let mut rejected = false;
+        for _ in 0..MAX_REJECTS {
+            let hs = Control::fit(h, limit);
+            let (k, x1) = stages(sys, t, x, k1, hs);
+            stats.evals += 6;
+            let err = error_norm(x, &x1, &k, hs, tol);
+            if err <= 1.0 {
+                CONTROL.accept(ctl, h, hs, err, rejected);
+                return (finish(t, x, x1, &k, hs), stats);
+            }
+            stats.rejected += 1;
+            rejected = true;
+            h = CONTROL.reject(hs, err);
+        }
+        // Tolerance unattainable (a non-finite state): the caller's state checks end the run.
+        let hs = Control::fit(h, limit);
+        let (k, x1) = stages(sys, t, x, k1, hs);
+        stats.evals += 6;
+        (finish(t, x, x1, &k, hs), stats)
+    }
+
+    fn step_exact<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> (Step, Stats) {
+        let (k, x1) = stages(sys, t, x, k1, h);
+        (finish(t, x, x1, &k, h), Stats { evals: 6, rejected: 0 })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ode::dop853::Dop853;
+
+    struct Osc;
+    impl System for Osc {
+        fn rhs(&self, _t: f64, x: &State, d: &mut State) {
+            *d = [0.0; DIM];
+            d[0] = x[2];
+            d[1] = x[3];
+            d[2] = -x[0];
+            d[3] = -4.0 * x[1];
+        }
+    }
+
+    fn run<M: Method>(rtol: f64) -> (State, u64, f64) {
+        let tol = Tolerances { rtol, atol: rtol * 1e-2, h_max: 1.0 };
+        let mut ctl = Controller::default();
+        let (mut t, mut x) = (0.0, [1.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let mut k1 = [0.0; DIM];
+        Osc.rhs(t, &x, &mut k1);
+        let mut evals = 1;
+        let mut dense_err: f64 = 0.0;
+        while t < 3.0 {
+            let (mut s, st) = M::step(&Osc, &mut ctl, &tol, t, &x, &k1, 3.0 - t);
+            evals += st.evals + s.prepare(&Osc);
+            let tm = s.t0() + 0.37 * s.h();
+            let xm = s.at(tm);
+            dense_err = dense_err.max((xm[0] - tm.cos()).abs()).max((xm[1] - 0.5 * (2.0 * tm).cos()).abs());
+            t = s.t1();
+            x = *s.x1();
+            k1 = *s.k_end();
+        }
+        (x, evals, dense_err)
+    }
+
+    #[test]
+    fn error_falls_with_the_tolerance_and_the_dense_output_is_accurate() {
+        check::<Dopri5>();
+        check::<Dop853>();
+    }
+
+    fn check<M: Method>() {
+        let exact = [3.0f64.cos(), 0.5 * 6.0f64.cos()];
+        let mut last = f64::INFINITY;
+        let mut last_evals = 0;
+        for rtol in [1e-6, 1e-8, 1e-10] {
+            let (x, evals, dense) = run::<M>(rtol);
+            let err = (x[0] - exact[0]).abs().max((x[1] - exact[1]).abs());
+            assert!(err < 100.0 * rtol, "rtol {rtol}: error {err:e}");
+            assert!(err < last && evals > last_evals, "rtol {rtol}: {err:e}, {evals}");
+            assert!(dense < 300.0 * rtol, "rtol {rtol}: dense output error {dense:e}");
+            last = err;
+            last_evals = evals;
+        }
+    }
+}

@@ -1,0 +1,146 @@
+//! Error-controlled embedded Runge-Kutta pairs with dense output, in the shape of the `ode-solvers`
+//! crate: a system with an in-place right-hand side, steppers that propose the next step size, and
+//! counters. Dormand-Prince 5(4) (`dopri5`) and 8(5,3) (`dop853`), after Hairer, Norsett & Wanner,
+//! *Solving ODEs I*, Sec. II.4-II.6 and their `DOPRI5`/`DOP853` codes.
+//!
+//! Written here rather than taken from a crate: the hybrid plant needs steps that end exactly on known
+//! discontinuities (clock corners), re-steps to a located kink, the stale-FSAL rule after every event,
+//! guards evaluated on a lazily built dense output, and no allocation per step; `ode-solvers` offers a
+//! stop hook at step ends but no step-end constraint or event location, so the loop would have been
+//! rewritten around it anyway.
+
+use crate::integrator::State;
+
+pub mod dop853;
+pub mod dopri5;
+
+/// A system `x' = f(t, x)` with the derivative written into the caller's buffer.
+pub trait System {
+    fn rhs(&self, t: f64, x: &State, dx: &mut State);
+}
+
+/// Error tolerances. Only the mechanical state `[y, z, vy, vz]` is error-controlled: the energy
+/// quadratures are integrals along it and inherit its accuracy, and `y` is scaled like `z` (a length
+/// on the leg's scale) so that the tolerance does not loosen as the robot walks away from the origin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerances {
+    pub rtol: f64,
+    pub atol: f64,
+    /// Longest step, s.
+    pub h_max: f64,
+}
+
+impl Tolerances {
+    /// Scale of component `i` of the error-controlled state between `x0` and `x1`.
+    #[inline]
+    pub fn scale(&self, i: usize, x0: &State, x1: &State) -> f64 {
+        let j = if i == 0 { 1 } else { i };
+        self.atol + self.rtol * x0[j].abs().max(x1[j].abs())
+    }
+}
+
+/// Error-controlled components (see `Tolerances`).
+pub const NORM_DIM: usize = 4;
+
+/// Step-size controller state carried from step to step.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Controller {
+    /// Proposed size of the next step, s.
+    pub h: f64,
+    /// Previous accepted error norm (the PI controller's memory).
+    pub err_old: f64,
+}
+
+impl Default for Controller {
+    fn default() -> Self {
+        Controller { h: 1e-3, err_old: 1e-4 }
+    }
+}
+
+/// Statistics of one call.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Stats {
+    pub evals: u64,
+    pub rejected: u64,
+}
+
+/// An accepted step: its end, the FSAL stage, and a dense output built on demand.
+pub trait DenseStep: Copy {
+    fn t0(&self) -> f64;
+    fn h(&self) -> f64;
+    fn x1(&self) -> &State;
+    /// `f(t0 + h, x1)`: the first stage of the next step while the right-hand side is unchanged.
+    fn k_end(&self) -> &State;
+    /// Largest |z''| over the stages, m/s^2 (bounds the curvature of a foot-height guard).
+    fn max_accel_z(&self) -> f64;
+    /// Builds the dense output (extra stages for `dop853`); returns the evaluations it took.
+    fn prepare<S: System + ?Sized>(&mut self, sys: &S) -> u64;
+    /// The dense output at `t` in `[t0, t0 + h]` (after `prepare`).
+    fn at(&self, t: f64) -> State;
+    fn t1(&self) -> f64 {
+        self.t0() + self.h()
+    }
+}
+
+/// An embedded pair: one accepted step under the controller, or one step of a given size.
+pub trait Method {
+    type Step: DenseStep;
+    /// One accepted step from `(t, x)` (with `k1 = f(t, x)`) of at most `h_max`.
+    fn step<S: System + ?Sized>(
+        sys: &S,
+        ctl: &mut Controller,
+        tol: &Tolerances,
+        t: f64,
+        x: &State,
+        k1: &State,
+        h_max: f64,
+    ) -> (Self::Step, Stats);
+    /// One step of exactly `h` without error control (a re-step to a point inside an accepted step).
+    fn step_exact<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> (Self::Step, Stats);
+}
+
+/// The shared controller: PI step-size control (Hairer's), landing on the step-end constraint.
+pub(crate) struct Control {
+    pub order: f64,
+    pub safety: f64,
+    pub beta: f64,
+    pub fac_min: f64,
+    pub fac_max: f64,
+}
+
+pub(crate) const MAX_REJECTS: usize = 60;
+
+impl Control {
+    /// Step size to try first, given the proposal `h` and the constraint `limit`: land on the
+    /// constraint, and split what is left in two rather than leave a sliver.
+    pub fn fit(h: f64, limit: f64) -> f64 {
+        if h >= limit {
+            limit
+        } else if h > 0.5 * limit {
+            0.5 * limit
+        } else {
+            h
+        }
+    }
+
+    /// Updates the controller after accepting a step of `hs` (proposed `h`) with error norm `err`.
+    pub fn accept(&self, ctl: &mut Controller, h: f64, hs: f64, err: f64, rejected: bool) {
+        let e = 1.0 / self.order;
+        let fac11 = err.max(1e-300).powf(e - self.beta * 0.75);
+        let mut fac = fac11 / ctl.err_old.powf(self.beta);
+        fac = (fac / self.safety).clamp(1.0 / self.fac_max, 1.0 / self.fac_min);
+        let mut h_new = hs / fac;
+        if rejected {
+            h_new = h_new.min(hs);
+        }
+        // A step cut short by the constraint says nothing about how long the next may be.
+        ctl.h = if hs < h { h.max(h_new) } else { h_new };
+        ctl.err_old = err.max(1e-4);
+    }
+
+    /// The next size to try after rejecting a step of `hs` with error norm `err`.
+    pub fn reject(&self, hs: f64, err: f64) -> f64 {
+        let fac = if err.is_finite() { (err.powf(1.0 / self.order) / self.safety).min(1.0 / self.fac_min) } else { 1.0 / self.fac_min };
+        hs / fac
+    }
+}

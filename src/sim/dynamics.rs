@@ -1,0 +1,134 @@
+//! The right-hand side of eq. (12) and the switching functions of eqs. (9), (13), (14).
+
+use super::{Contact, Sim};
+use crate::integrator::State;
+use crate::leg::{pd_voltage, stance, Drive, StanceLeg};
+use crate::params::{LiftoffRule, PdMode, TorqueModel, TouchdownRule};
+
+impl Sim {
+    /// The stance equations of tripod `j` at `(t, x)`, or `None` in flight.
+    pub fn stance_leg(&self, j: usize, t: f64, x: &State) -> Option<StanceLeg> {
+        match self.contact[j] {
+            Contact::Flight { .. } => None,
+            Contact::Stance { foot_y, .. } => Some(stance(&self.robot, &self.motor, self.drive(j, t), foot_y, &x[..4])),
+        }
+    }
+
+    pub(super) fn drive(&self, j: usize, t: f64) -> Drive {
+        if self.plant.torque == TorqueModel::Off {
+            return Drive::Off;
+        }
+        match self.plant.pd_mode {
+            PdMode::ZeroOrderHold => Drive::Held { voltage: self.held_voltage[j] },
+            PdMode::Continuous => {
+                let g = &self.clock.active[j];
+                Drive::Pd {
+                    sign: self.plant.pd_sign,
+                    k_p: g.k_p,
+                    k_d: g.k_d,
+                    phi_r: self.clock.angle(j, t),
+                    phi_r_dot: self.clock.rate(j),
+                }
+            }
+        }
+    }
+
+    /// The flight leg angle: on the clock (eq. 4) or held at the touchdown angle.
+    pub(super) fn flight_angle(&self, j: usize, t: f64) -> f64 {
+        match self.plant.touchdown {
+            TouchdownRule::Clock => self.clock.angle(j, t),
+            TouchdownRule::FixedAngle => self.plant.touchdown_angle,
+        }
+    }
+
+    /// Right-hand side of eq. (12), with the energy quadratures, for the current contacts and clock
+    /// segment (public for the criterion benches, which time it alone).
+    pub fn rhs(&self, t: f64, x: &State, d: &mut State) {
+        let mut f = [0.0, 0.0];
+        let (mut pw, mut pd, mut pe) = (0.0, 0.0, 0.0);
+        for j in 0..2 {
+            if let Some(leg) = self.stance_leg(j, t, x) {
+                f[0] += leg.force[0];
+                f[1] += leg.force[1];
+                pw += leg.motor_power;
+                pd += leg.damper_power;
+                pe += leg.electrical_power;
+            }
+        }
+        let m = self.robot.mass;
+        *d = [x[2], x[3], f[0] / m, f[1] / m - self.robot.gravity, pw, pd, pe];
+    }
+
+    /// Switching function of tripod `j` (eqs. 13-14): foot height in flight, the liftoff rule in stance.
+    pub(super) fn guard_value(&self, j: usize, t: f64, x: &State) -> f64 {
+        match self.contact[j] {
+            Contact::Flight { .. } => x[1] - self.robot.leg_length * self.flight_angle(j, t).cos(),
+            Contact::Stance { .. } => {
+                let leg = self.stance_leg(j, t, x).unwrap_or_default();
+                match self.plant.lo_rule {
+                    LiftoffRule::VerticalForce => leg.force[1],
+                    LiftoffRule::LegForce => leg.f_k,
+                    LiftoffRule::LiteralEq14 => leg.force[1] - self.robot.mass * self.robot.gravity,
+                    LiftoffRule::RestLength => self.robot.leg_length - leg.zeta,
+                }
+            }
+        }
+    }
+
+    /// `V_s - |V|` for a stance tripod under continuous PD: where it changes sign, eq. (9) has a kink.
+    pub(super) fn saturation_margin(&self, j: usize, t: f64, x: &State) -> f64 {
+        match (self.contact[j], self.plant.torque, self.plant.pd_mode) {
+            (Contact::Stance { foot_y, .. }, TorqueModel::Motor, PdMode::Continuous) => {
+                let g = &self.clock.active[j];
+                let leg = stance(&self.robot, &self.motor, Drive::Off, foot_y, &x[..4]);
+                let v = pd_voltage(
+                    self.plant.pd_sign,
+                    g.k_p,
+                    g.k_d,
+                    self.clock.angle(j, t),
+                    self.clock.rate(j),
+                    leg.phi,
+                    leg.phi_dot,
+                );
+                self.motor.supply_voltage - v.abs()
+            }
+            _ => 1.0,
+        }
+    }
+
+    pub(super) fn switching_value(&self, k: usize, t: f64, x: &State) -> f64 {
+        if k < 2 {
+            self.guard_value(k, t, x)
+        } else {
+            self.saturation_margin(k - 2, t, x)
+        }
+    }
+
+    pub(super) fn sample_voltages(&mut self) {
+        for j in 0..2 {
+            self.held_voltage[j] = match self.contact[j] {
+                Contact::Flight { .. } => 0.0,
+                Contact::Stance { foot_y, .. } => {
+                    let g = &self.clock.active[j];
+                    let leg = stance(&self.robot, &self.motor, Drive::Off, foot_y, &self.x[..4]);
+                    pd_voltage(
+                        self.plant.pd_sign,
+                        g.k_p,
+                        g.k_d,
+                        self.clock.angle(j, self.t),
+                        self.clock.rate(j),
+                        leg.phi,
+                        leg.phi_dot,
+                    )
+                }
+            };
+        }
+    }
+}
+
+impl crate::ode::System for Sim {
+    #[inline]
+    fn rhs(&self, t: f64, x: &State, dx: &mut State) {
+        Sim::rhs(self, t, x, dx)
+    }
+}
