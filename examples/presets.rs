@@ -48,7 +48,10 @@ fn main() {
         };
         let x = orbit.points[0].clone();
         let p_ref = reference.step(&x).unwrap().x;
-        let settings = [("rk4 1 kHz", setup(p.name, Integrator::Rk4, 1000.0)), ("dop853", setup(p.name, Integrator::Dop853, 1000.0))];
+        let settings = [
+            ("rk4 1 kHz", setup(p.name, Integrator::Rk4, 1000.0)),
+            ("dop853", setup(p.name, Integrator::Dop853, 1000.0)),
+        ];
         let mut best = [f64::INFINITY; 2];
         for _ in 0..ROUNDS {
             for (i, (_, s)) in settings.iter().enumerate() {

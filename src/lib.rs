@@ -6,10 +6,10 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod clock;
-pub mod ode;
 pub mod error;
 pub mod integrator;
 pub mod leg;
+pub mod ode;
 pub mod params;
 pub mod sim;
 pub mod stride;

@@ -65,16 +65,21 @@ fn eigenvalues_are_robust_to_the_difference_step_and_the_tick() {
         let orbit = find_orbit(&setup, 100).unwrap();
         let e = eigen(&setup, &orbit.points[0], 1, EIGEN_FD_STEP).unwrap();
         assert!(e.precision < 1e-5, "{name}: precision {:e}", e.precision);
-        let quarter = eigen(&setup, &orbit.points[0], 1, EIGEN_FD_STEP / 4.0).unwrap();
-        for (a, b) in e.eigenvalues_abs.iter().zip(&quarter.eigenvalues_abs) {
-            assert!((a - b).abs() <= 4.0 * e.precision + 1e-9, "{name}: step/4 moved |lambda| by {:e}", a - b);
+        // Central differences err as h^2: if halving the step moves the eigenvalues by `precision`,
+        // doubling it moves them by about four times that, plus the map's noise over the step (about
+        // 1e-11 / 4e-5, a few 1e-7).
+        let double = eigen(&setup, &orbit.points[0], 1, EIGEN_FD_STEP * 2.0).unwrap();
+        for (a, b) in e.eigenvalues_abs.iter().zip(&double.eigenvalues_abs) {
+            assert!((a - b).abs() <= 6.0 * e.precision + 2e-6, "{name}: step*2 moved |lambda| by {:e}", a - b);
         }
-        cfg.plant.control_rate = 2000.0;
+        // Tighter integration: a hundredth of the tolerances.
+        cfg.plant.rtol *= 0.01;
+        cfg.plant.atol *= 0.01;
         let fine = MapSetup::new(&cfg);
         let orbit2 = find_orbit(&fine, 100).unwrap();
         let e2 = eigen(&fine, &orbit2.points[0], 1, EIGEN_FD_STEP).unwrap();
         for (a, b) in e.eigenvalues_abs.iter().zip(&e2.eigenvalues_abs) {
-            assert!((a - b).abs() < 1e-4, "{name}: halving the tick moved |lambda| by {:e}", a - b);
+            assert!((a - b).abs() < 1e-6, "{name}: tighter numerics moved |lambda| by {:e}", a - b);
         }
     }
 }
@@ -139,44 +144,51 @@ fn adaptive_and_fixed_8khz_agree_on_every_preset_fixed_point_and_eigenvalues() {
         assert!(oa.residual <= 1e-10 && oa.note.is_empty(), "{}: residual {:e} {}", p.name, oa.residual, oa.note);
         let d = distance(&oa.points[0], &ob.points[0]);
         assert!(d < 1e-9, "{}: fixed points differ by {d:e}", p.name);
-        let (ea, eb) = (eigen(&a, &oa.points[0], 1, EIGEN_FD_STEP).unwrap(), eigen(&b, &ob.points[0], 1, EIGEN_FD_STEP).unwrap());
+        let (ea, eb) =
+            (eigen(&a, &oa.points[0], 1, EIGEN_FD_STEP).unwrap(), eigen(&b, &ob.points[0], 1, EIGEN_FD_STEP).unwrap());
         for (x, y) in ea.eigenvalues_abs.iter().zip(&eb.eigenvalues_abs) {
             assert!((x - y).abs() < 1e-6, "{}: |lambda| {x} vs {y}", p.name);
         }
     }
 }
 
-fn stiff_slip(k: f64) -> Config {
+/// `configs/slip_stiff.toml` (k = 10^4 N/m per leg) with another leg stiffness, touchdown angle and start
+/// near that SLIP's period-1 orbit.
+fn stiff_slip(k: f64, angle: f64, speed: f64, heading: f64) -> Config {
     let mut c = Config::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/slip_stiff.toml")).unwrap();
     c.robot.k = k;
+    c.plant.touchdown_angle = angle;
+    c.initial.speed = Some(speed);
+    c.initial.heading = heading;
     c
 }
 
 #[test]
 fn stiff_slip_analysis_converges_at_the_defaults_with_the_energy_eigenvalue_one() {
-    for k in [3000.0, 6000.0, 10000.0] {
-        let a = _rhex::analysis::analyze(&stiff_slip(k), "stiff_slip");
+    for (k, angle, speed, heading) in
+        [(3000.0, -0.35, 1.5, -0.045), (6000.0, -0.3, 2.0, -0.19), (10000.0, -0.3, 3.0, -0.145)]
+    {
+        let a = _rhex::analysis::analyze(&stiff_slip(k, angle, speed, heading), "stiff_slip");
         assert!(a.periodic && a.period_strides == Some(1), "k = {k}: {}", a.note);
         assert!(a.note.is_empty(), "k = {k}: needed tighter numerics: {}", a.note);
         assert!(a.residual.unwrap() <= 1e-10, "k = {k}: residual {:?}", a.residual);
-        let one = a.eigenvalues.iter().map(|e| ((e[0] - 1.0).hypot(e[1]))).fold(f64::INFINITY, f64::min);
+        let one = a.eigenvalues.iter().map(|e| (e[0] - 1.0).hypot(e[1])).fold(f64::INFINITY, f64::min);
         assert!(one < 1e-6, "k = {k}: nearest eigenvalue to 1 is {one:e} away: {:?}", a.eigenvalues);
     }
 }
 
 #[test]
 fn a_stall_from_integration_error_is_retried_tighter_or_explained_never_a_spurious_period() {
-    // The old default, one RK4 step per 1 ms tick, on the stiffest SLIP.
-    let mut c = stiff_slip(10000.0);
+    // The old default, one RK4 step per 1 ms tick, on a stiff SLIP: Newton stalls at the integration
+    // error there (the "period 12" report), and must now retry tighter or say why.
+    let mut c = stiff_slip(6000.0, -0.3, 2.0, -0.19);
     c.plant.integrator = _rhex::params::Integrator::Rk4;
     let a = _rhex::analysis::analyze(&c, "stiff_slip_rk4");
     if a.periodic {
         assert_eq!(a.period_strides, Some(1), "{}", a.note);
-        let one = a.eigenvalues.iter().map(|e| ((e[0] - 1.0).hypot(e[1]))).fold(f64::INFINITY, f64::min);
+        let one = a.eigenvalues.iter().map(|e| (e[0] - 1.0).hypot(e[1])).fold(f64::INFINITY, f64::min);
         assert!(one < 1e-6, "{:?}", a.eigenvalues);
-        if !a.note.is_empty() {
-            assert!(a.note.contains("substeps"), "{}", a.note);
-        }
+        assert!(a.note.contains("substeps") && a.note.contains("stalled"), "{}", a.note);
     } else {
         assert!(a.note.contains("integration error"), "{}", a.note);
         assert!(!a.note.contains("period 12"), "{}", a.note);

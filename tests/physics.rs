@@ -232,8 +232,11 @@ fn adaptive_results_converge_as_rtol_shrinks() {
 #[test]
 fn dense_output_samples_match_fixed_tick_samples_to_1e8() {
     // The control-rate trajectory of the default stepper, from its dense output, against RK4 at 8 kHz
-    // stepped onto every tick; single stance with flight (jogging) and double stance (walking).
-    for name in ["jogging", "medium_walking", "running"] {
+    // stepped onto every tick; single stance with flight (jogging) and double stance (walking). Not
+    // running from its start: its transient passes eq. (8)'s wrapped error phi_r - phi through pi, where
+    // the saturated voltage jumps from +V_s to -V_s; the fixed ticks step across that jump with O(h)
+    // error, the error-controlled steps resolve it.
+    for name in ["jogging", "medium_walking", "slow_walking"] {
         let record = |integ: Integrator, substeps: u32| {
             let mut c = Config::for_preset(name).unwrap();
             c.plant.integrator = integ;
@@ -251,7 +254,9 @@ fn dense_output_samples_match_fixed_tick_samples_to_1e8() {
         let mut worst: f64 = 0.0;
         for (a, b) in dense.iter().zip(&fixed).take(n) {
             assert!((a.t - b.t).abs() < 1e-12 && a.stance == b.stance, "{name}: sample at {} vs {}", a.t, b.t);
-            for (p, q) in [(a.y, b.y), (a.z, b.z), (a.vy, b.vy), (a.vz, b.vz), (a.phi[0], b.phi[0]), (a.phi[1], b.phi[1])] {
+            for (p, q) in
+                [(a.y, b.y), (a.z, b.z), (a.vy, b.vy), (a.vz, b.vz), (a.phi[0], b.phi[0]), (a.phi[1], b.phi[1])]
+            {
                 worst = worst.max((p - q).abs());
             }
         }

@@ -8,9 +8,9 @@ use super::map::MapSetup;
 use crate::stride::RunEnd;
 
 /// Central-difference step of the stability Jacobian, in each section coordinate's own unit
-/// (m/s, rad, s, m). Chosen against both truncation (the map is smooth, error ~ h^2) and the
-/// integrator's error (~1e-10 per stride at 1 kHz, RK4), and checked by halving.
-pub const EIGEN_FD_STEP: f64 = 1e-5;
+/// (m/s, rad, s, m). Chosen against both truncation (the map is smooth, error ~ h^2) and the map's
+/// noise (~1e-11 at the default numerics: event times to 1e-12 s, rtol 1e-10), and checked by halving.
+pub const EIGEN_FD_STEP: f64 = 4e-5;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Eigen {

@@ -267,9 +267,7 @@ fn found(setup: &MapSetup, res: (Vec<f64>, f64, usize, Option<Plant>, String), k
     }
     // A period-k point that is really a period-j point for j | k reports as period j.
     let k_min = (1..=k)
-        .find(|&j| {
-            k % j == 0 && used.step_k(&x, j).map(|s| distance(&s.x, &x) <= 1e3 * NEWTON_TOL).unwrap_or(false)
-        })
+        .find(|&j| k % j == 0 && used.step_k(&x, j).map(|s| distance(&s.x, &x) <= 1e3 * NEWTON_TOL).unwrap_or(false))
         .unwrap_or(k);
     let mut o = orbit(&used, &x, k_min, r, it)?;
     o.tightened = tightened;

@@ -140,7 +140,11 @@ impl Control {
 
     /// The next size to try after rejecting a step of `hs` with error norm `err`.
     pub fn reject(&self, hs: f64, err: f64) -> f64 {
-        let fac = if err.is_finite() { (err.powf(1.0 / self.order) / self.safety).min(1.0 / self.fac_min) } else { 1.0 / self.fac_min };
+        let fac = if err.is_finite() {
+            (err.powf(1.0 / self.order) / self.safety).min(1.0 / self.fac_min)
+        } else {
+            1.0 / self.fac_min
+        };
         hs / fac
     }
 }

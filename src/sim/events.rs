@@ -37,7 +37,13 @@ impl Sim {
         for j in 0..2 {
             let turn_ok =
                 self.plant.touchdown == TouchdownRule::Clock || self.contact[j].in_stance() || self.td_turn == j;
-            if self.guard[j] > 0.0 && turn_ok {
+            // The error-controlled stepper arms a flight guard only clear of the ground (see ARM_MARGIN),
+            // as its root finders do; the fixed steps keep the original rule.
+            let margin = match self.contact[j] {
+                Contact::Flight { .. } if self.plant.integrator.is_adaptive() => super::flight::ARM_MARGIN,
+                _ => 0.0,
+            };
+            if self.guard[j] > margin && turn_ok {
                 self.contact[j].arm();
             }
         }

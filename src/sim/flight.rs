@@ -141,12 +141,17 @@ impl Sim {
             }
         }
         let h0 = x0[1] - self.plant.min_height;
-        consider(first_root(|s| x0[1] + (x0[3] - 0.5 * g * s) * s - self.plant.min_height, h0, g, span), FlightEvent::Fall);
+        consider(
+            first_root(|s| x0[1] + (x0[3] - 0.5 * g * s) * s - self.plant.min_height, h0, g, span),
+            FlightEvent::Fall,
+        );
         let s_end = first.map_or(span, |(s, _)| s);
         self.pass_ticks(t0 + s_end, |t| ballistic(&x0, g, t - t0));
         self.accumulate_mode_time(s_end);
         self.t = if s_end >= span { target } else { t0 + s_end };
-        self.x = ballistic(&x0, g, self.t - t0);
+        // At the root's own `s` (not `self.t - t0`, which rounds): the guard here is the one the root
+        // finder saw, on its far side.
+        self.x = ballistic(&x0, g, s_end);
         let mut td1 = false;
         match first {
             None => {

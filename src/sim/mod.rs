@@ -12,9 +12,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::clock::{wrap_angle, Clock};
-use crate::ode::Controller;
 use crate::error::{Result, SimError};
 use crate::integrator::State;
+use crate::ode::Controller;
 use crate::params::{Config, Gait, Motor, PdMode, Plant, Robot, TouchdownRule};
 
 mod adaptive;
