@@ -1,4 +1,4 @@
-"""``rhex-gym bench --quick --json``: a smoke test of the benchmark's keys. Speed is measured by the bench
+"""``rhex-gym perf --quick --json`` (and its alias ``bench``): a smoke test of the benchmark's keys. Speed is measured by the bench
 itself, never asserted here: only that every number is there, finite and positive."""
 
 import json
@@ -18,6 +18,8 @@ TARGETS = {
     "vector_env_over_batch_n1024",
     "threads_2_over_1_n1024",
     "gym_make_overhead_us",
+    "us_per_jogging_stride",
+    "rhs_evals_per_jogging_stride",
 }
 
 
@@ -25,7 +27,7 @@ TARGETS = {
 def report():
     exe = pathlib.Path(sys.executable).parent / "rhex-gym"
     out = subprocess.run(
-        [str(exe), "bench", "--quick", "--json", "--benchmarks", str(ROOT / "benchmarks")],
+        [str(exe), "perf", "--quick", "--json", "--benchmarks", str(ROOT / "benchmarks")],
         capture_output=True,
         text=True,
         check=False,
@@ -74,7 +76,11 @@ def test_ratios_are_positive(report):
 
 def test_accuracy_sweep_and_scipy_agreement(report):
     rows = report["accuracy"]["rust"]
-    assert {(r["integrator"], r["control_rate"]) for r in rows} >= {("rk4", 1000.0), ("rk2", 1000.0)}
+    assert {(r["integrator"], r["control_rate"]) for r in rows} >= {("rk4", 1000.0), ("rk2", 1000.0), ("dop853", 1000.0)}
+    # The default is as accurate as the previous default (RK4 at 1 kHz) and needs fewer evaluations.
+    acc = report["accuracy"]
+    assert acc["default"]["map_error"] <= acc["before"]["map_error"]
+    assert acc["default"]["rhs_evals_per_stride"] < acc["before"]["rhs_evals_per_stride"]
     for r in rows:
         assert r["map_error"] >= 0 and positive(r["us_per_stride"]) and positive(r["rhs_evals_per_stride"])
     sp = report["scipy"]
@@ -85,3 +91,9 @@ def test_accuracy_sweep_and_scipy_agreement(report):
     assert positive(report["ratios"]["batch_vs_scipy_per_core"])
     for r in sp["rows"]:
         assert positive(r["us_per_stride"]) and r["map_error"] >= 0
+
+
+def test_bench_is_an_alias_of_perf():
+    exe = pathlib.Path(sys.executable).parent / "rhex-gym"
+    out = subprocess.run([str(exe), "bench", "--help"], capture_output=True, text=True, check=False, timeout=60)
+    assert out.returncode == 0 and "--quick" in out.stdout
