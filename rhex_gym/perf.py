@@ -473,7 +473,8 @@ def run(quick: bool = False, benchmarks: str | None = None, criterion: str | Non
         "settings": {
             "gait": "jogging",
             "action": JOGGING.tolist(),
-            "plant": "defaults (continuous PD, dop853 rtol 1e-10 atol 1e-12 in stance, closed-form flight, 1 kHz ticks)",
+            "plant": "defaults (continuous PD, dop853 rtol 1e-10 atol 1e-12 in stance, closed-form flight, "
+            "1 kHz ticks)",
             "start": START,
             "rounds": rounds,
             "block_seconds": block,

@@ -1,5 +1,5 @@
-"""``rhex-gym perf --quick --json`` (and its alias ``bench``): a smoke test of the benchmark's keys. Speed is measured by the bench
-itself, never asserted here: only that every number is there, finite and positive."""
+"""``rhex-gym perf --quick --json`` (alias ``bench``): a smoke test of the benchmark's keys. Speed is measured by
+the bench itself, never asserted here: only that every number is there, finite and positive."""
 
 import json
 import math
@@ -76,7 +76,8 @@ def test_ratios_are_positive(report):
 
 def test_accuracy_sweep_and_scipy_agreement(report):
     rows = report["accuracy"]["rust"]
-    assert {(r["integrator"], r["control_rate"]) for r in rows} >= {("rk4", 1000.0), ("rk2", 1000.0), ("dop853", 1000.0)}
+    settings = {(r["integrator"], r["control_rate"]) for r in rows}
+    assert settings >= {("rk4", 1000.0), ("rk2", 1000.0), ("dop853", 1000.0)}
     # The default is as accurate as the previous default (RK4 at 1 kHz) and needs fewer evaluations.
     acc = report["accuracy"]
     assert acc["default"]["map_error"] <= acc["before"]["map_error"]

@@ -184,14 +184,13 @@ fn newton_detail(setup: &MapSetup, x0: &[f64], k: usize) -> Result<(Vec<f64>, f6
     }
 }
 
+/// Newton's point, residual and iterations, the numerics used when tightened, and the note.
+type Found = (Vec<f64>, f64, usize, Option<Plant>, String);
+
 /// Newton on `P^k`; when it stalls at a residual the integration error explains (the map changes by
 /// at least a thousandth of the residual when the numerics are tightened), retries with tighter
 /// numerics. Returns the point, residual, iterations and the numerics used when tightened.
-fn newton_honest(
-    setup: &MapSetup,
-    x0: &[f64],
-    k: usize,
-) -> Result<(Vec<f64>, f64, usize, Option<Plant>, String), String> {
+fn newton_honest(setup: &MapSetup, x0: &[f64], k: usize) -> Result<Found, String> {
     let mut cur = setup.clone();
     let mut history = String::new();
     for attempt in 0..=TIGHTEN_TRIES {
@@ -259,7 +258,7 @@ pub fn orbit(setup: &MapSetup, x: &[f64], k: usize, residual: f64, iters: usize)
     })
 }
 
-fn found(setup: &MapSetup, res: (Vec<f64>, f64, usize, Option<Plant>, String), k: usize) -> Result<Orbit, String> {
+fn found(setup: &MapSetup, res: Found, k: usize) -> Result<Orbit, String> {
     let (x, r, it, tightened, note) = res;
     let mut used = setup.clone();
     if let Some(p) = tightened {
@@ -267,7 +266,9 @@ fn found(setup: &MapSetup, res: (Vec<f64>, f64, usize, Option<Plant>, String), k
     }
     // A period-k point that is really a period-j point for j | k reports as period j.
     let k_min = (1..=k)
-        .find(|&j| k % j == 0 && used.step_k(&x, j).map(|s| distance(&s.x, &x) <= 1e3 * NEWTON_TOL).unwrap_or(false))
+        .find(|&j| {
+            k.is_multiple_of(j) && used.step_k(&x, j).map(|s| distance(&s.x, &x) <= 1e3 * NEWTON_TOL).unwrap_or(false)
+        })
         .unwrap_or(k);
     let mut o = orbit(&used, &x, k_min, r, it)?;
     o.tightened = tightened;
