@@ -1,5 +1,6 @@
-//! Criterion benches of the core (issue 7): one stride of each preset gait, a batch of 1024 strides on
-//! one and two threads, and the right-hand side of eq. (12) alone.
+//! Criterion benches of the core (issues 7, 12): one stride of each preset gait at the default numerics
+//! (`dop853`) and at the previous default (one RK4 step per 1 ms tick), a batch of 1024 strides on one
+//! and two threads, and the right-hand side of eq. (12) alone.
 //!
 //! `cargo bench --bench core` (about 1.5 minutes with the build); `cargo bench --bench core -- rhs`
 //! runs one group. Every measurement is short (a few seconds): compare numbers taken in one run.
@@ -34,29 +35,33 @@ fn settled(name: &str, integrator: Integrator) -> Sim {
     sim
 }
 
-/// One stride of each preset gait from a settled touchdown (the same stride every iteration).
+/// One stride of each preset gait from a settled touchdown (the same stride every iteration), with the
+/// default `dop853` and with the previous default, RK4 at 1 kHz.
 fn bench_strides(c: &mut Criterion) {
     let mut g = c.benchmark_group("stride");
     g.measurement_time(Duration::from_secs(2)).warm_up_time(Duration::from_millis(500));
     for p in PRESETS.iter() {
-        let sim = settled(p.name, Integrator::Rk4);
-        match next_stride(&mut sim.clone()) {
-            Ok(s) => {
-                let c = s.counters;
-                eprintln!(
-                    "stride/{}: {} ticks, {} steps, {} RHS and {} guard evaluations, {} events per stride",
-                    p.name, c.ticks, c.steps, c.rhs_evals, c.guard_evals, c.events
-                );
+        for (label, m) in [("dop853", Integrator::Dop853), ("rk4", Integrator::Rk4)] {
+            let sim = settled(p.name, m);
+            match next_stride(&mut sim.clone()) {
+                Ok(s) => {
+                    let c = s.counters;
+                    eprintln!(
+                        "stride/{}/{label}: {} ticks, {} steps ({} rejected), {} RHS and {} guard evaluations, \
+                         {} events per stride",
+                        p.name, c.ticks, c.steps, c.rejected_steps, c.rhs_evals, c.guard_evals, c.events
+                    );
+                }
+                Err(_) => {
+                    eprintln!("stride/{}/{label}: the settled stride fails; skipped", p.name);
+                    continue;
+                }
             }
-            Err(_) => {
-                eprintln!("stride/{}: the settled stride fails; skipped", p.name);
-                continue;
-            }
+            g.throughput(Throughput::Elements(1));
+            g.bench_function(format!("{}/{label}", p.name), |b| {
+                b.iter_batched(|| sim.clone(), |mut s| black_box(next_stride(&mut s).is_ok()), BatchSize::SmallInput)
+            });
         }
-        g.throughput(Throughput::Elements(1));
-        g.bench_function(p.name, |b| {
-            b.iter_batched(|| sim.clone(), |mut s| black_box(next_stride(&mut s).is_ok()), BatchSize::SmallInput)
-        });
     }
     g.finish();
 }
@@ -71,7 +76,7 @@ fn bench_batch(c: &mut Criterion) {
     let jog: Gait = PRESETS.iter().find(|p| p.name == "jogging").expect("jogging").gait;
     let gaits = vec![jog; N];
     // No time limit and starts near the jogging fixed point (v, delta) = (1.073, -0.747), as in
-    // `rhex-gym bench`: every env keeps walking, so every iteration simulates N strides.
+    // `rhex-gym perf`: every env keeps walking, so every iteration simulates N strides.
     let task = TaskSpec {
         max_strides: 1_000_000_000,
         initial_speed: Range(1.0, 1.15),
