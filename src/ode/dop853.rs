@@ -4,7 +4,7 @@
 //! SciPy's `dop853_coefficients.py`).
 #![allow(clippy::excessive_precision)]
 
-use super::{Control, Controller, DenseStep, Method, Stats, System, Tolerances, MAX_REJECTS, NORM_DIM};
+use super::{controlled, Control, Controller, DenseStep, Method, Stats, System, Tolerances, NORM_DIM};
 use crate::integrator::{State, DIM};
 
 const C: [f64; 16] = [
@@ -521,27 +521,11 @@ impl Method for Dop853 {
         k1: &State,
         h_max: f64,
     ) -> (Step, Stats) {
-        let mut stats = Stats::default();
-        let limit = h_max.min(tol.h_max);
-        let mut h = ctl.h.min(tol.h_max);
-        let mut rejected = false;
-        for _ in 0..MAX_REJECTS {
-            let hs = Control::fit(h, limit);
+        controlled(&CONTROL, ctl, tol, h_max, STAGES as u64, |hs| {
             let (k, x1) = stages(sys, t, x, k1, hs);
-            stats.evals += STAGES as u64;
             let err = error_norm(x, &x1, &k, hs, tol);
-            if err <= 1.0 {
-                CONTROL.accept(ctl, h, hs, err, rejected);
-                return (finish(t, x, x1, k, hs), stats);
-            }
-            stats.rejected += 1;
-            rejected = true;
-            h = CONTROL.reject(hs, err);
-        }
-        let hs = Control::fit(h, limit);
-        let (k, x1) = stages(sys, t, x, k1, hs);
-        stats.evals += STAGES as u64;
-        (finish(t, x, x1, k, hs), stats)
+            (finish(t, x, x1, k, hs), err)
+        })
     }
 
     fn step_exact<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> (Step, Stats) {

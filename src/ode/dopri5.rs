@@ -1,7 +1,7 @@
 //! Dormand-Prince 5(4) with its fourth-order continuous extension (Hairer's `DOPRI5`/`CONTD5`): six
 //! new evaluations a step (first same as last), dense output at no extra cost.
 
-use super::{Control, Controller, DenseStep, Method, Stats, System, Tolerances, MAX_REJECTS, NORM_DIM};
+use super::{controlled, Control, Controller, DenseStep, Method, Stats, System, Tolerances, NORM_DIM};
 use crate::integrator::{State, DIM};
 
 const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
@@ -139,28 +139,11 @@ impl Method for Dopri5 {
         k1: &State,
         h_max: f64,
     ) -> (Step, Stats) {
-        let mut stats = Stats::default();
-        let limit = h_max.min(tol.h_max);
-        let mut h = ctl.h.min(tol.h_max);
-        let mut rejected = false;
-        for _ in 0..MAX_REJECTS {
-            let hs = Control::fit(h, limit);
+        controlled(&CONTROL, ctl, tol, h_max, 6, |hs| {
             let (k, x1) = stages(sys, t, x, k1, hs);
-            stats.evals += 6;
             let err = error_norm(x, &x1, &k, hs, tol);
-            if err <= 1.0 {
-                CONTROL.accept(ctl, h, hs, err, rejected);
-                return (finish(t, x, x1, &k, hs), stats);
-            }
-            stats.rejected += 1;
-            rejected = true;
-            h = CONTROL.reject(hs, err);
-        }
-        // Tolerance unattainable (a non-finite state): the caller's state checks end the run.
-        let hs = Control::fit(h, limit);
-        let (k, x1) = stages(sys, t, x, k1, hs);
-        stats.evals += 6;
-        (finish(t, x, x1, &k, hs), stats)
+            (finish(t, x, x1, &k, hs), err)
+        })
     }
 
     fn step_exact<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> (Step, Stats) {

@@ -148,3 +148,35 @@ impl Control {
         hs / fac
     }
 }
+
+/// The accept/reject loop the pairs share: `attempt(hs)` takes one step of `hs` (costing `evals`
+/// evaluations) and returns it with its error norm.
+pub(crate) fn controlled<St>(
+    control: &Control,
+    ctl: &mut Controller,
+    tol: &Tolerances,
+    h_max: f64,
+    evals: u64,
+    mut attempt: impl FnMut(f64) -> (St, f64),
+) -> (St, Stats) {
+    let mut stats = Stats::default();
+    let limit = h_max.min(tol.h_max);
+    let mut h = ctl.h.min(tol.h_max);
+    let mut rejected = false;
+    for _ in 0..MAX_REJECTS {
+        let hs = Control::fit(h, limit);
+        let (st, err) = attempt(hs);
+        stats.evals += evals;
+        if err <= 1.0 {
+            control.accept(ctl, h, hs, err, rejected);
+            return (st, stats);
+        }
+        stats.rejected += 1;
+        rejected = true;
+        h = control.reject(hs, err);
+    }
+    // Tolerance unattainable (a non-finite state): the caller's state checks end the run.
+    let (st, _) = attempt(Control::fit(h, limit));
+    stats.evals += evals;
+    (st, stats)
+}

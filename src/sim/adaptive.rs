@@ -11,7 +11,6 @@
 
 use super::flight::{first_root, illinois, ARM_MARGIN};
 use super::{Contact, Sim, Stop, StopAt, NG, ROOT_TIME_TOL};
-use crate::clock::SegmentKind;
 use crate::integrator::{State, DIM};
 use crate::ode::dop853::Dop853;
 use crate::ode::dopri5::Dopri5;
@@ -113,21 +112,10 @@ impl Sim {
             };
             if self.status.is_none() && self.t >= corner {
                 self.fsal = None;
-                // Stop before rolling at a stride boundary, so that a gait commanded now is the one
-                // tripod 1's recirculation takes.
-                let at_boundary = self.clock.seg[0].kind == SegmentKind::SlowSweep && self.clock.seg[0].t1 <= self.t;
-                if td1 && stop.touchdown_1 {
-                    return Stop::Touchdown1;
+                match self.at_corner(stop, td1) {
+                    Ok(jumped) => td1 |= jumped,
+                    Err(s) => return s,
                 }
-                if at_boundary && stop.stride_boundary && !self.paused_at_boundary {
-                    self.paused_at_boundary = true;
-                    return Stop::StrideBoundary;
-                }
-                self.paused_at_boundary = false;
-                if self.clock.roll(self.t).stride_boundary {
-                    self.events_in_stride = 0;
-                }
-                td1 |= self.settle_jumps();
             }
             td1 |= self.ticks_here();
             self.check_state();

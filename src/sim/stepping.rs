@@ -9,6 +9,26 @@ use crate::integrator::{self, State, DIM};
 use crate::params::PdMode;
 
 impl Sim {
+    /// At a clock corner (the current point): stops before rolling when asked to (a tripod-1 touchdown
+    /// here, or a stride boundary, so that a gait commanded now is the one tripod 1's recirculation
+    /// takes), else rolls the clock and fires the guards that jumped. Returns whether tripod 1 touched
+    /// down, or the stop.
+    pub(super) fn at_corner(&mut self, stop: StopAt, td1: bool) -> Result<bool, Stop> {
+        let at_boundary = self.clock.seg[0].kind == SegmentKind::SlowSweep && self.clock.seg[0].t1 <= self.t;
+        if td1 && stop.touchdown_1 {
+            return Err(Stop::Touchdown1);
+        }
+        if at_boundary && stop.stride_boundary && !self.paused_at_boundary {
+            self.paused_at_boundary = true;
+            return Err(Stop::StrideBoundary);
+        }
+        self.paused_at_boundary = false;
+        if self.clock.roll(self.t).stride_boundary {
+            self.events_in_stride = 0;
+        }
+        Ok(self.settle_jumps())
+    }
+
     pub(super) fn grid_time(&self, n: u64) -> f64 {
         self.anchor + n as f64 / (self.plant.control_rate * self.plant.substeps as f64)
     }
@@ -127,21 +147,10 @@ impl Sim {
                 }
             }
             if target >= corner {
-                // Stop before rolling at a stride boundary, so that a gait commanded now is the one
-                // tripod 1's recirculation takes.
-                let at_boundary = self.clock.seg[0].kind == SegmentKind::SlowSweep && self.clock.seg[0].t1 <= self.t;
-                if td1 && stop.touchdown_1 {
-                    return Stop::Touchdown1;
+                match self.at_corner(stop, td1) {
+                    Ok(jumped) => td1 |= jumped,
+                    Err(s) => return s,
                 }
-                if at_boundary && stop.stride_boundary && !self.paused_at_boundary {
-                    self.paused_at_boundary = true;
-                    return Stop::StrideBoundary;
-                }
-                self.paused_at_boundary = false;
-                if self.clock.roll(self.t).stride_boundary {
-                    self.events_in_stride = 0;
-                }
-                td1 |= self.settle_jumps();
             }
             if target >= sub_t {
                 self.next_sub += 1;
