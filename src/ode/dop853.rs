@@ -464,12 +464,18 @@ fn stages<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) ->
     k[0] = *k1;
     let mut xs = *x;
     for s in 1..=STAGES {
-        for i in 0..DIM {
-            let mut acc = 0.0;
-            for r in 0..s {
-                acc += A[s][r] * k[r][i];
+        let mut acc = [0.0; DIM];
+        // A is sparse (stages 2-3 feed only the first few): skip its zeros.
+        for r in 0..s {
+            let a = A[s][r];
+            if a != 0.0 {
+                for i in 0..DIM {
+                    acc[i] += a * k[r][i];
+                }
             }
-            xs[i] = x[i] + h * acc;
+        }
+        for i in 0..DIM {
+            xs[i] = x[i] + h * acc[i];
         }
         // Row 12 of A holds the eighth-order weights: stage 13 is evaluated at the solution (FSAL).
         let mut d = [0.0; DIM];
