@@ -9,7 +9,8 @@ import sys
 from rhex_gym import RhexError
 
 # Subcommand -> module in rhex_gym.commands (imported when used, so `gaits` never loads matplotlib).
-COMMANDS = ("gaits", "analyze", "attractor", "atlas", "claims", "library", "bench", "baselines", "train", "evaluate",
+# `perf` (speed; alias `bench`) and `baselines` (RL baselines; alias `benchmark`) are different commands.
+COMMANDS = ("gaits", "analyze", "attractor", "atlas", "claims", "library", "perf", "baselines", "train", "evaluate",
             "sweep")
 
 

@@ -9,6 +9,7 @@ pub mod clock;
 pub mod error;
 pub mod integrator;
 pub mod leg;
+pub mod ode;
 pub mod params;
 pub mod sim;
 pub mod stride;

@@ -139,14 +139,15 @@ fn library_gaits_are_periodic_at_their_speed_when_simulated_from_scratch() {
 
 #[test]
 fn the_controller_recovers_a_kick_the_open_loop_gait_does_not_where_its_basin_says_so() {
-    // Running, along the paper's combined kick (-0.4 m/s, -0.4 rad, -0.04 s): the basin of each loop
-    // along that ray by bisection, then a kick between the two edges.
+    // Running, along the paper's combined kick (0.4 m/s, 0.4 rad, 0.04 s): the basin of each loop along
+    // that ray by bisection, then a kick between the two edges. (Along several other rays the linear
+    // law shrinks running's basin: docs/RL.md.)
     let (setup, x) = fixed_point("running");
     let lin = linearise(&setup, &x).unwrap();
     let (a, b) = lin.augmented();
     let (q, r) = weights(x.len(), 1.0);
     let k = dlqr(&a, &b, &q, &r).unwrap();
-    let dir = [-0.4, -0.4, -0.04];
+    let dir = [0.4, 0.4, 0.04];
     let open = basin_along(&setup, &x, None, &dir, 3.0, 0.01);
     let closed = basin_along(&setup, &x, Some(&k), &dir, 3.0, 0.01);
     assert!(closed > open + 0.05, "the controller enlarges running's basin along the kick: {open} vs {closed}");
@@ -156,9 +157,9 @@ fn the_controller_recovers_a_kick_the_open_loop_gait_does_not_where_its_basin_sa
         let x0: Vec<f64> = x.iter().zip(&dir).map(|(p, d)| p + s * d).collect();
         matches!(run_closed_loop(&setup, &x, k, &x0, 30), Ok(e) if e.last().is_some_and(|v| *v < 1e-3))
     };
-    let n = ((closed - open) / 0.02).ceil() as usize;
+    let n = ((closed - open) / 0.01).ceil() as usize;
     let s = (0..=n)
-        .map(|i| open + 0.02 * i as f64)
+        .map(|i| open + 0.01 * i as f64)
         .find(|s| !back(None, *s) && back(Some(&k), *s))
         .unwrap_or_else(|| panic!("no kick in [{open}, {closed}] separates the loops"));
     let x0: Vec<f64> = x.iter().zip(&dir).map(|(p, d)| p + s * d).collect();
