@@ -154,7 +154,8 @@ fn stride_results_change_by_at_most_1e6_when_the_tick_is_halved() {
     // steps are its own and the tick only sets where it samples). RK4 runs three strides from near each
     // orbit: running's transient from the robot's 1.47 m/s (2.5x its model speed) grazes a touchdown
     // within a few strides, where a fixed-tick result jumps (one more tripod-1 touchdown or not).
-    for (integ, bound, strides, speed) in [(Integrator::Rk4, 1e-6, 3, Some(0.6)), (Integrator::Dop853, 1e-12, 10, None)] {
+    for (integ, bound, strides, speed) in [(Integrator::Rk4, 1e-6, 3, Some(0.6)), (Integrator::Dop853, 1e-12, 10, None)]
+    {
         for name in PAPER_GAITS {
             let mut c = Config::for_preset(name).unwrap();
             c.plant.integrator = integ;
