@@ -67,7 +67,7 @@ class RHexSLIPVecEnv(VecEnv):
     def reset(self) -> np.ndarray:
         seeds = list(self._seeds)
         options = [dict(o) for o in self._options]
-        self.vector_env._apply_pending_task()
+        self.vector_env.apply_pending_task()
         groups: list[tuple[dict[str, Any], np.ndarray]] = []
         for i, opt in enumerate(options):
             for known, mask in groups:

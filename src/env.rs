@@ -394,7 +394,8 @@ impl RobotEnv {
         let (t0, y0, e0) = (self.sim.t, self.sim.x[0], self.sim.x[6]);
         let c0 = self.sim.counters;
         let mut td_pre: Option<Touchdown> = None;
-        let t_end = self.sim.t + ENV_STRIDE_TIMEOUT_PERIODS * self.sim.clock.commanded.t_c.max(self.sim.clock.active[0].t_c);
+        let t_end =
+            self.sim.t + ENV_STRIDE_TIMEOUT_PERIODS * self.sim.clock.commanded.t_c.max(self.sim.clock.active[0].t_c);
         let stop = loop {
             match self.sim.advance(t_end, StopAt { touchdown_1: true, stride_boundary: true }) {
                 Stop::Touchdown1 => {

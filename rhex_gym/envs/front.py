@@ -16,12 +16,19 @@ from rhex_gym.envs.settings import TASK_KWARGS, check_task_changes
 
 class EnvFront:
     _settings: dict[str, Any]
+    _sim: Any
     _pending_task: dict[str, Any] | None
     _low: np.ndarray
     _high: np.ndarray
 
     def _build(self, settings: dict[str, Any]) -> Any:  # pragma: no cover - each env defines it
         raise NotImplementedError
+
+    @property
+    def sim(self) -> Any:
+        """The :class:`rhex_gym.BatchSim` underneath (for its state accessors: ``get_state``,
+        ``set_state``, ``trajectory``); rebuilt when a pending task change applies."""
+        return self._sim
 
     @property
     def action_bounds(self) -> dict[str, tuple[float, float]]:

@@ -133,7 +133,7 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
             if len(seeds) != self.num_envs:
                 raise ConfigError(f"seed: a list of {len(seeds)} seeds for num_envs = {self.num_envs}")
         if mask is None:
-            self._apply_pending_task()
+            self.apply_pending_task()
         obs, info = self._reset_envs(seeds, mask, options)
         return obs, self._vector_info(info, mask)
 
@@ -248,7 +248,8 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
 
     # -- internals -------------------------------------------------------------------------------------
 
-    def _apply_pending_task(self) -> None:
+    def apply_pending_task(self) -> None:
+        """Applies the task changes of :meth:`set_task` now (a reset of the whole batch does it)."""
         if self._pending_task is None:
             return
         self._settings = {**self._settings, **self._pending_task}

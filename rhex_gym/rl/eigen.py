@@ -48,7 +48,7 @@ BODY = ("z", "vy", "vz", "y")
 
 def _coords(env, info, obs, gaits) -> np.ndarray:
     """Closed-loop state of every env, (N, len(COORDS)), float64."""
-    st = env._sim.get_state()
+    st = env.sim.get_state()
     n = env.num_envs
     x = np.empty((n, len(COORDS)))
     x[:, 0], x[:, 1], x[:, 2] = st["z"], st["vy"], st["vz"]
@@ -62,7 +62,7 @@ def _coords(env, info, obs, gaits) -> np.ndarray:
 
 def _obs_of_state(env, obs) -> np.ndarray:
     """The observation after ``set_state``: its boundary-state entries recomputed from the core's state."""
-    st = env._sim.get_state()
+    st = env.sim.get_state()
     o = obs.copy()
     o[:, OBS["vy"]], o[:, OBS["vz"]], o[:, OBS["z"]] = st["vy"], st["vz"], st["z"]
     o[:, OBS["foot_1"]] = np.where(st["stance"][:, 0] > 0.5, st["foot"][:, 0], 0.0)
@@ -112,23 +112,23 @@ def _jacobian(policy, env_kwargs, settle, max_period, h, seed, num_threads):
     # Stride k-1: body perturbations one stride early, previous-action perturbations.
     a_nom = np.asarray(policy(obs[:1]), dtype=np.float64)[0]
     a = np.tile(a_nom, (n, 1))
-    st = env._sim.get_state()
+    st = env.sim.get_state()
     for i in range(1, n):
         kind, w = which[i]
         if kind == "body_prev":
-            env._sim.set_state(i, {w: float(st[w][i]) + sign[i] * h})
+            env.sim.set_state(i, {w: float(st[w][i]) + sign[i] * h})
         elif kind == "action_prev":
             a[i, w] += sign[i] * h
     obs = _obs_of_state(env, obs)
     gaits_prev = rspaces.action_to_physical(a, (low, high))
     obs, _, term, _, info = env.step(a)
-    stance0 = env._sim.get_state()["stance"].copy()
+    stance0 = env.sim.get_state()["stance"].copy()
     # Boundary k: body perturbations, memory perturbations (policy input only).
-    st = env._sim.get_state()
+    st = env.sim.get_state()
     for i in range(1, n):
         kind, w = which[i]
         if kind == "body":
-            env._sim.set_state(i, {w: float(st[w][i]) + sign[i] * h})
+            env.sim.set_state(i, {w: float(st[w][i]) + sign[i] * h})
     obs = _obs_of_state(env, obs)
     x0 = _coords(env, info, obs, gaits_prev)
     fed = obs.copy()
@@ -138,7 +138,7 @@ def _jacobian(policy, env_kwargs, settle, max_period, h, seed, num_threads):
             j = 5 + MEMORY.index(w)
             fed[i, OBS[w]] = np.float32(fed[i, OBS[w]] + sign[i] * h)
             x0[i, j] += sign[i] * h
-    stance_k = env._sim.get_state()["stance"].copy()
+    stance_k = env.sim.get_state()["stance"].copy()
     o = fed
     for _ in range(p):
         a = np.asarray(policy(o), dtype=np.float64)
@@ -146,7 +146,7 @@ def _jacobian(policy, env_kwargs, settle, max_period, h, seed, num_threads):
         if term.any():
             return {"error": "a perturbed robot fell: use a smaller step h"}
     x1 = _coords(env, info, o, rspaces.action_to_physical(a, (low, high)))
-    stance_1 = env._sim.get_state()["stance"]
+    stance_1 = env.sim.get_state()["stance"]
     contact_changed = bool((stance_k != stance_k[0]).any() or (stance_1 != stance_1[0]).any()
                            or (stance0 != stance0[0]).any())
     d0 = (x0[1::2] - x0[2::2]) / 2.0  # (m, coords)
