@@ -126,7 +126,8 @@ def presets() -> list[dict[str, Any]]:
     """The preset gaits of Table 3 (plus ``jogging_table3``, t_c as printed)."""
 
 def limits() -> dict[str, Any]:
-    """The core's limits: ``gait``, ``domain``, ``task`` ({name: (lo, hi)}) and ``max_stride_periods``."""
+    """The core's limits: ``gait``, ``domain``, ``task`` ({name: (lo, hi)}), ``max_stride_periods`` and
+    ``clock_jitter_clamp``."""
 
 def load_config(config: Any = None) -> str:
     """Validates a config and returns it as TOML with every default filled in."""

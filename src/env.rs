@@ -21,6 +21,9 @@ pub const OBS_DIM: usize = Observation::LEN;
 pub const REWARD_NAMES: &[&str] = Rewards::NAMES;
 pub const DIAG_NAMES: &[&str] = Diagnostics::NAMES;
 pub const DIAG_DIM: usize = Diagnostics::LEN;
+/// The clock jitter's standard-normal draw is clamped to +-this (so t_c stays within a known band,
+/// which the observation bounds use).
+pub const JITTER_CLAMP: f64 = 3.0;
 /// Observation entries are clamped to +-this (far beyond any physical value, finite in float32).
 pub const OBS_LIMIT: f64 = 1e6;
 
@@ -380,7 +383,8 @@ impl RobotEnv {
             if self.domain.clock_jitter > 0.0 {
                 let xi: f64 = StandardNormal.sample(&mut self.rng);
                 let (lo, hi, _, _) = GAIT_BOUNDS[0];
-                g.t_c = (g.t_c * (1.0 + self.domain.clock_jitter * xi.clamp(-3.0, 3.0))).clamp(lo, hi);
+                let xi = xi.clamp(-JITTER_CLAMP, JITTER_CLAMP);
+                g.t_c = (g.t_c * (1.0 + self.domain.clock_jitter * xi)).clamp(lo, hi);
             }
             // The gait was validated by the caller; jitter stays inside the bounds.
             let _ = self.sim.command(g);

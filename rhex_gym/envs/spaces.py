@@ -47,7 +47,8 @@ TASK_DEFAULTS: dict[str, Any] = json.loads(task_defaults_json())
 #: Strides before an episode is truncated, by default: the core's `task.max_strides`.
 MAX_EPISODE_STEPS: int = TASK_DEFAULTS["max_strides"]
 _CORE_GAIT_LIMITS: dict[str, tuple[float, float]] = {k: (lo, hi) for k, (lo, hi) in _LIMITS["gait"].items()}
-_CORE_CLOCK_JITTER_MAX = _LIMITS["domain"]["clock_jitter"][1]  # the core clamps the N(0, 1) draw to +-3
+_CORE_CLOCK_JITTER_MAX = _LIMITS["domain"]["clock_jitter"][1]
+_CORE_JITTER_CLAMP = _LIMITS["clock_jitter_clamp"]  # the core clamps the N(0, 1) draw to +-this
 _CORE_PERTURB_HEADING_MAX = _LIMITS["task"]["perturbation.heading"][1]  # rad
 _CORE_PERTURB_PHASE_MAX = _LIMITS["task"]["perturbation.phase"][1]  # s
 _CORE_TARGET_SPEED_MAX = _LIMITS["task"]["target_speed"][1]  # m/s
@@ -178,8 +179,8 @@ def observation_bounds(low: np.ndarray, high: np.ndarray, leg_length: float) -> 
     # The gait in force is the last action or, after reset, a preset (the warm-up gait).
     g_lo = np.minimum(low, table.min(axis=0))
     g_hi = np.maximum(high, table.max(axis=0))
-    # Clock jitter scales t_c by (1 + j xi), |xi| <= 3, and is clamped to the core's t_c range.
-    j = 3.0 * _CORE_CLOCK_JITTER_MAX
+    # Clock jitter scales t_c by (1 + j xi), |xi| <= the core's clamp, and is clamped to its t_c range.
+    j = _CORE_JITTER_CLAMP * _CORE_CLOCK_JITTER_MAX
     tc_lo, tc_hi = _CORE_GAIT_LIMITS["t_c"]
     g_lo[0] = max(tc_lo, g_lo[0] * (1.0 - j) * (1.0 - _ROUNDING))
     g_hi[0] = min(tc_hi, g_hi[0] * (1.0 + j) * (1.0 + _ROUNDING))

@@ -74,8 +74,8 @@ pub fn gait_table_json(
 }
 
 /// The core's limits: `gait` {field: (lo, hi)} (closed ranges of the six action fields), `domain`
-/// {name: (lo, hi)}, `task` {name: (lo, hi)}, and `max_stride_periods` (a stride longer than this
-/// many clock periods is cut).
+/// {name: (lo, hi)}, `task` {name: (lo, hi)}, `max_stride_periods` (a stride longer than this many
+/// clock periods is cut) and `clock_jitter_clamp` (the jitter's normal draw is clamped to +-this).
 #[pyfunction]
 pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -92,6 +92,7 @@ pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         d.set_item(key, t)?;
     }
     d.set_item("max_stride_periods", crate::env::ENV_STRIDE_TIMEOUT_PERIODS)?;
+    d.set_item("clock_jitter_clamp", crate::env::JITTER_CLAMP)?;
     Ok(d)
 }
 
