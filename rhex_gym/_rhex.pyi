@@ -176,3 +176,6 @@ def gait_library_json(
 
 def linear_design_json(x: list[float], gait: list[float], q: list[float], r: list[float], config: Any = None) -> str:
     """A, B_prev, B, controllability, the LQR gain and the predicted closed loop at a gait, as JSON."""
+
+def control_constants() -> dict[str, Any]:
+    """The stride controller's ``state_scale``, ``gait_scale`` and ``z_limit``."""

@@ -20,20 +20,19 @@ from rhex_gym.envs import spaces as rspaces
 LIBRARY_SEEDS = ("slow_walking", "jogging")
 # The t_c range the branches are followed over, s: inside the env's default action bounds (0.2-1.0 s).
 LIBRARY_T_RANGE = (0.25, 1.0)
-# LQR weights. State: deviations of (v, delta, tau, p_rel) of 0.1 m/s, 0.1 rad, 0.01 s and 0.01 m cost
-# one unit each. Input: a deviation of one GAIT_SCALE unit of each field (0.1 s, 0.1, 0.1 rad, 0.1 rad,
-# 10 V/rad, 0.5 V s/rad) from u* costs R_WEIGHT, and the same deviation of the gait in force (the
-# augmented state's other half) Q_GAIT_WEIGHT. Without the latter, oscillating gait sequences that the
-# touchdown state does not see go undamped (the closed loop is then slower than the open loop).
-Q_SCALES = (0.1, 0.1, 0.01, 0.01)
+# LQR weights. State: deviations of (v, delta, tau, p_rel) of one STATE_SCALE unit (0.1 m/s, 0.1 rad,
+# 0.01 s, 0.01 m) cost one unit each. Input: a deviation of one GAIT_SCALE unit of each field (0.1 s,
+# 0.1, 0.1 rad, 0.1 rad, 10 V/rad, 0.5 V s/rad) from u* costs R_WEIGHT, and the same deviation of the
+# gait in force (the augmented state's other half) Q_GAIT_WEIGHT. Without the latter, oscillating gait
+# sequences that the touchdown state does not see go undamped (the closed loop is then slower than the
+# open loop). The scales and the feedback's saturation Z_LIMIT are the core's.
+_CONSTANTS = _rhex.control_constants()
+STATE_SCALE = tuple(_CONSTANTS["state_scale"])
+GAIT_SCALE = tuple(_CONSTANTS["gait_scale"])
+Z_LIMIT = float(_CONSTANTS["z_limit"])
+Q_SCALES = STATE_SCALE
 Q_GAIT_WEIGHT = 1.0
 R_WEIGHT = 1.0
-# The linear law holds near the orbit only. Each entry of the deviation z fed back is clipped to this
-# many of its scale units (Q_SCALES for the state, GAIT_SCALE for the gait in force), so that far from
-# the orbit (a start from another gait, a large kick) the policy falls back towards the library gait
-# instead of extrapolating the linearisation.
-Z_LIMIT = 2.0
-GAIT_SCALE = (0.1, 0.1, 0.1, 0.1, 10.0, 0.5)  # src/analysis/control.rs GAIT_SCALE
 
 _OBS = list(rspaces.BatchSim.obs_names)
 _X_COLS = [_OBS.index(n) for n in ("td_speed", "td_heading", "td_phase", "td_other_foot")]
@@ -73,7 +72,8 @@ def linear_design(x: Sequence[float], gait: Sequence[float], q_scales: Sequence[
 class LinearStridePolicy:
     """u_k = u*(v) - K(v) sat(z_k), z_k = [x_k - x*(v); u_{k-1} - u*(v)], with (x*, u*, K) scheduled over the
     library by the episode's target speed (the nearest library speed), each entry of z clipped to
-    ``Z_LIMIT`` of its scale (linear within it) and u clipped to the action bounds.
+    ``Z_LIMIT`` of its scale (linear within it; ``src/analysis/control.rs::feedback`` is the same law)
+    and u clipped to the action bounds.
 
     ``x_k`` is the touchdown state of the observation (``td_speed``, ``td_heading``, ``td_phase`` and, for
     a gait with tripod 2 in stance at touchdown, ``td_other_foot``); ``u_{k-1}`` is the gait in force.
@@ -86,7 +86,6 @@ class LinearStridePolicy:
                  bounds=None, config=None, name: str = "lqr", z_limit: float = Z_LIMIT):
         self.name = name
         self.z_limit = float(z_limit)
-        self.q_scales = tuple(q_scales)
         self.bounds = rspaces.action_bounds(bounds)
         self.designs = []
         for e in doc["entries"]:
@@ -121,7 +120,7 @@ class LinearStridePolicy:
                 out[i] = d["u"]
                 continue
             z = np.concatenate([o[_X_COLS[:n]] - d["x"], o[_U_COLS] - d["u"]])
-            scale = np.concatenate([self.q_scales[:n], GAIT_SCALE])
+            scale = np.concatenate([STATE_SCALE[:n], GAIT_SCALE])
             z = np.clip(z, -self.z_limit * scale, self.z_limit * scale)
             out[i] = d["u"] - d["K"] @ z
         return np.clip(out, self.bounds[0], self.bounds[1])

@@ -27,6 +27,13 @@ use crate::stride::{RunEnd, MAX_STRIDE_PERIODS};
 /// Scale of each gait field (in `GAIT_FIELDS` order): the unit in which the action's difference
 /// step and the LQR's input weight are measured (roughly a tenth of each field's range in Table 3).
 pub const GAIT_SCALE: [f64; 6] = [0.1, 0.1, 0.1, 0.1, 10.0, 0.5];
+/// Scale of each section coordinate (v, delta, tau, p_rel): 0.1 m/s, 0.1 rad, 0.01 s, 0.01 m. The LQR's
+/// default state weight is one over its square, and the feedback's saturation is measured in it.
+pub const STATE_SCALE: [f64; 4] = [0.1, 0.1, 0.01, 0.01];
+/// The linear law holds near the orbit only: each entry of the deviation fed back is clipped to this
+/// many of its scale units (`STATE_SCALE`, `GAIT_SCALE`), so that far from the orbit (a start from
+/// another gait, a large kick) the feedback does not extrapolate the linearisation.
+pub const Z_LIMIT: f64 = 2.0;
 /// Central-difference step of the action Jacobian, in units of `GAIT_SCALE`. Larger than the state
 /// step (1e-5) because a gait change moves clock corners, where the fixed-tick map is rough at the
 /// 1e-9 level.
@@ -226,10 +233,18 @@ pub fn closed_loop(a: &DMatrix<f64>, b: &DMatrix<f64>, k: &DMatrix<f64>) -> Vec<
     eigenvalues(&(a - b * k))
 }
 
-/// The gait `u* - K z` for the augmented deviation `z`, or `None` where it leaves the gait bounds
-/// (the env clips it; here a clipped step would no longer be the linear law).
-fn feedback(u_star: &Gait, k: &DMatrix<f64>, z: &nalgebra::DVector<f64>) -> Gait {
-    let du = -(k * z);
+/// The gait `u* - K sat(z)` for the augmented deviation `z` (`sat` clips each entry to `Z_LIMIT` of its
+/// scale), clipped to the gait bounds as the env's action bounds clip.
+pub fn feedback(u_star: &Gait, k: &DMatrix<f64>, z: &nalgebra::DVector<f64>) -> Gait {
+    let n = z.len() - 6;
+    let sat = nalgebra::DVector::from_iterator(
+        z.len(),
+        z.iter().enumerate().map(|(i, v)| {
+            let scale = if i < n { STATE_SCALE[i] } else { GAIT_SCALE[i - n] };
+            v.clamp(-Z_LIMIT * scale, Z_LIMIT * scale)
+        }),
+    );
+    let du = -(k * sat);
     let base = u_star.to_array();
     let mut a = [0.0; 6];
     for i in 0..6 {
@@ -240,8 +255,9 @@ fn feedback(u_star: &Gait, k: &DMatrix<f64>, z: &nalgebra::DVector<f64>) -> Gait
     Gait::from_array(a)
 }
 
-/// Strides from the touchdown `x0` with the gait in force `u*` under the law `u_k = u* - K z_k`
-/// (`k = None`: open loop, `u_k = u*`). Returns the distance of each touchdown to `x*`, or the reason
+/// Strides from the touchdown `x0` with the gait in force `u*` under the law `u_k = u* - K sat(z_k)`
+/// (`k = None`: open loop, `u_k = u*`); a stride whose touchdown has another contact mode than the
+/// design's gets `u*` (the policy of rhex_gym.control does the same). Returns the distance of each touchdown to `x*`, or the reason
 /// the run ended.
 pub fn run_closed_loop(
     setup: &MapSetup,

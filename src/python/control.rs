@@ -6,7 +6,9 @@ use pyo3::prelude::*;
 
 use super::convert::config_from;
 use super::errors::{to_py, ConfigError};
-use crate::analysis::control::{basin_along, closed_loop, controllability, dlqr, linearise, GAIT_SCALE};
+use crate::analysis::control::{
+    basin_along, closed_loop, controllability, dlqr, linearise, GAIT_SCALE, STATE_SCALE, Z_LIMIT,
+};
 use crate::analysis::library::{entry, trace_branch};
 use crate::analysis::MapSetup;
 use crate::params::Gait;
@@ -133,4 +135,15 @@ pub fn linear_design_json(
         }))
     });
     json(&out.map_err(ConfigError::new_err)?)
+}
+
+/// The controller's constants: `state_scale` (v, delta, tau, p_rel), `gait_scale` (the six fields) and
+/// `z_limit` (the feedback's saturation, in scale units).
+#[pyfunction]
+pub fn control_constants(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
+    let d = pyo3::types::PyDict::new(py);
+    d.set_item("state_scale", STATE_SCALE.to_vec())?;
+    d.set_item("gait_scale", GAIT_SCALE.to_vec())?;
+    d.set_item("z_limit", Z_LIMIT)?;
+    Ok(d)
 }

@@ -28,6 +28,7 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::slow_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(control::gait_library_json, m)?)?;
     m.add_function(wrap_pyfunction!(control::linear_design_json, m)?)?;
+    m.add_function(wrap_pyfunction!(control::control_constants, m)?)?;
     m.add("RhexError", py.get_type::<errors::RhexError>())?;
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
     m.add("ActionError", py.get_type::<errors::ActionError>())?;
