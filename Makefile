@@ -94,6 +94,7 @@ figures: setup
 	$(BIN)/rhex-gym claims > docs/figures/claims.txt
 	$(BIN)/rhex-gym claims --json > docs/figures/claims.json
 	$(BIN)/rhex-gym claims --readings --out docs/figures/readings.json > docs/figures/readings.md
+	$(BIN)/rhex-gym library --plot docs/figures > docs/figures/library.txt
 	rm -f docs/figures/atlas_jogging.json
 	$(BIN)/rhex-gym atlas --out docs/figures/atlas_jogging.json --plot docs/figures
 
