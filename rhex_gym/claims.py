@@ -101,7 +101,11 @@ def judge_speed_three(ev: Evidence) -> Verdict:
     for g, r in ev.gaits.items():
         v = r.get("mean_speed") if r.get("periodic") else None
         err[g] = None if v is None else v / ev.robot[g] - 1.0
-    good = [g for g in ("slow_walking", "medium_walking", "jogging") if err[g] is not None and abs(err[g]) <= SPEED_ACCEPTABLE]
+    good = [
+        g
+        for g in ("slow_walking", "medium_walking", "jogging")
+        if err[g] is not None and abs(err[g]) <= SPEED_ACCEPTABLE
+    ]
     running_off = err["running"] is None or abs(err["running"]) > SPEED_ACCEPTABLE
     status = "reproduced" if len(good) == 3 and running_off else ("partly" if good else "not")
     text = ", ".join(f"{g} {_fmt(err[g], '+.0%')}" for g in err)
@@ -163,7 +167,9 @@ def judge_walking_order_of_ten(ev: Evidence) -> Verdict:
         return Verdict("not", "a gait has no periodic orbit", {"max_abs": m})
     ratio = m["running"] / m["slow_walking"] if m["slow_walking"] > 0 else math.inf
     smaller = max(m[g] for g in WALKING) < min(m["jogging"], m["running"])
-    status = "reproduced" if smaller and ratio >= ORDER_OF_TEN else ("partly" if smaller or ratio >= ORDER_OF_TEN else "not")
+    status = (
+        "reproduced" if smaller and ratio >= ORDER_OF_TEN else ("partly" if smaller or ratio >= ORDER_OF_TEN else "not")
+    )
     return Verdict(
         status,
         f"running / slow walking = {ratio:.2f}; walking below jogging and running: {'yes' if smaller else 'no'}",
@@ -195,7 +201,11 @@ def judge_counts(ev: Evidence) -> Verdict:
 def judge_corrected_quickly(ev: Evidence) -> Verdict:
     runs = [x for r in ev.gaits.values() if r.get("periodic") for x in r.get("recovery", [])]
     survived = [x for x in runs if not str(x["outcome"]).startswith("fell")]
-    quick = [x for x in survived if x["strides_within_10pct"] is not None and x["strides_within_10pct"] <= CORRECTED_TOL_STRIDES]
+    quick = [
+        x
+        for x in survived
+        if x["strides_within_10pct"] is not None and x["strides_within_10pct"] <= CORRECTED_TOL_STRIDES
+    ]
     frac = len(quick) / len(survived) if survived else 0.0
     status = "reproduced" if frac >= OFTEN else ("partly" if frac >= OFTEN / 2 else "not")
     return Verdict(
@@ -210,12 +220,19 @@ def judge_large_speed_perturbation(ev: Evidence) -> Verdict:
     r = ev.gaits["jogging"]
     if not r.get("periodic"):
         return Verdict("not", "jogging has no periodic gait", {})
-    speed_only = [x for x in r["recovery"] if x["perturbation"]["heading"] == 0 and x["perturbation"]["phase"] == 0 and x["perturbation"]["speed"] != 0]
+    speed_only = [
+        x
+        for x in r["recovery"]
+        if x["perturbation"]["heading"] == 0 and x["perturbation"]["phase"] == 0 and x["perturbation"]["speed"] != 0
+    ]
     size = max(abs(x["perturbation"]["speed"]) for x in speed_only) / r["mean_speed"]
     back = sum(x["outcome"] == "recovered" for x in speed_only)
     status = "reproduced" if back == len(speed_only) and size > 0.5 else ("partly" if back else "not")
-    return Verdict(status, f"jogging recovers from {back} of {len(speed_only)} speed kicks of {size:.0%} of its mean speed",
-                   {"recovered": back, "kicks": len(speed_only), "relative_size": size})
+    return Verdict(
+        status,
+        f"jogging recovers from {back} of {len(speed_only)} speed kicks of {size:.0%} of its mean speed",
+        {"recovered": back, "kicks": len(speed_only), "relative_size": size},
+    )
 
 
 # --- Sec. 3.2 -------------------------------------------------------------------------------------
@@ -226,48 +243,112 @@ def judge_nonperiodic_lo(ev: Evidence) -> Verdict:
     kind, end = a.get("kind"), a.get("end")
     status = "not" if end != "completed" else {"chaotic": "reproduced", "quasi_periodic": "partly"}.get(kind, "not")
     lyap = a.get("lyapunov")
-    text = f"{kind} after {a.get('strides')} strides ({end})" + (f", Lyapunov {lyap:.4f}/stride" if lyap is not None else "")
+    text = f"{kind} after {a.get('strides')} strides ({end})" + (
+        f", Lyapunov {lyap:.4f}/stride" if lyap is not None else ""
+    )
     if kind == "periodic":
         text += f", period {a.get('period_strides')}"
-    return Verdict(status, text, {"kind": kind, "end": end, "lyapunov": lyap, "period_strides": a.get("period_strides")})
+    return Verdict(
+        status, text, {"kind": kind, "end": end, "lyapunov": lyap, "period_strides": a.get("period_strides")}
+    )
 
 
 CLAIMS: tuple[Claim, ...] = (
-    Claim("stable_all_four", "Sec. 3.1, Fig. 10", "the model exhibits the appropriate stable dynamics at all points",
-          "each of the four gaits is a period-1 gait entrained to the clock (stride period within 1% of t_c) with max|lambda| < 1",
-          judge_stable_all),
-    Claim("speed_three_of_four", "Sec. 3.1, Fig. 10", "it also predicts average speed acceptably at three of them [the exception is the fast run]",
-          f"|model/robot - 1| <= {SPEED_ACCEPTABLE:.0%} at both walking gaits and jogging, and > {SPEED_ACCEPTABLE:.0%} at running; partly if at least one of the three",
-          judge_speed_three),
-    Claim("naive_clock_theory", "Sec. 3.1", "<v> = C/t_c with C = 0.3 does quite well overall, except for high speed running",
-          f"|0.3/t_c / robot - 1| <= {NAIVE_CLOCK_FIT:.0%} at walking and jogging, > {NAIVE_CLOCK_FIT:.0%} at running (tests Table 3's t_c)",
-          judge_naive_clock),
-    Claim("naive_geometry_symmetric", "Sec. 3.1", "theory 2 simplifies for phi_o = 0 (symmetric stance phases) to 2 zeta0 sin(phi_s/2)/t_s",
-          "with phi_o = 0 the reading's slow sweep is symmetric about vertical (start + end = 0)",
-          judge_naive_geometry_symmetric),
-    Claim("geometry_close_to_clock", "Sec. 3.1", "for a gait which exists, the actual stride/stance periods and geometry are close to those of the clock reference",
-          f"model mean speed within {GEOMETRY_CLOSE:.0%} of the clock's stance distance / t_s at each gait; partly at two or three",
-          judge_geometry_close),
-    Claim("all_eigenvalues_inside", "Fig. 11", "all the eigenvalues have magnitudes less than one",
-          "every gait periodic with all |lambda| < 1", judge_all_inside_unit_circle),
-    Claim("walking_order_of_ten", "Fig. 11", "the magnitudes for walking gaits are significantly smaller than those for jogging and running, differing by an order of ten for slow walking",
-          f"max|lambda| of both walking gaits below jogging's and running's, and running / slow walking >= {ORDER_OF_TEN:g}; partly if one holds",
-          judge_walking_order_of_ten),
-    Claim("dashed_line_monotone", "Fig. 11", "the dashed line connects maximum magnitudes, illustrating increasing stability in moving from running to walking",
-          "max|lambda| strictly decreasing running > jogging > medium walking > slow walking; partly with one pair out of order",
-          judge_dashed_line),
-    Claim("eigenvalue_counts", "Fig. 11, Sec. 3.1", "for running, the stride map has three eigenvalues; for walking, four",
-          "3 section coordinates for running and jogging, 4 (double stance at touchdown) for both walking gaits",
-          judge_counts),
-    Claim("corrected_in_1_3_strides", "Sec. 3", "substantial deviations are often corrected within 1-3 strides",
-          f"of the paper's 8 perturbations at each gait, at least {OFTEN:.0%} of the runs that do not fall are back within 10% of scale in <= {CORRECTED_TOL_STRIDES} strides; partly at half that",
-          judge_corrected_quickly),
-    Claim("large_speed_perturbations", "Sec. 3", "perturbations to apex velocity of well over 50% do not deter the system from returning to steady locomotion",
-          "jogging recovers from both +-0.4 m/s speed kicks, and 0.4 m/s exceeds 50% of its mean speed",
-          judge_large_speed_perturbation),
-    Claim("nonperiodic_under_fk_liftoff", "Sec. 3.2, Fig. 12", "with LO at f_k = 0 the jogging attractor is non-periodic, apparently chaotic, over 6000 strides",
-          "jogging under lo_rule = leg_force runs 6000 strides without falling and is classified chaotic (reproduced) or quasi-periodic (partly)",
-          judge_nonperiodic_lo),
+    Claim(
+        "stable_all_four",
+        "Sec. 3.1, Fig. 10",
+        "the model exhibits the appropriate stable dynamics at all points",
+        "each of the four gaits is a period-1 gait entrained to the clock (stride period within 1% of t_c) with "
+        "max|lambda| < 1",
+        judge_stable_all,
+    ),
+    Claim(
+        "speed_three_of_four",
+        "Sec. 3.1, Fig. 10",
+        "it also predicts average speed acceptably at three of them [the exception is the fast run]",
+        f"|model/robot - 1| <= {SPEED_ACCEPTABLE:.0%} at both walking gaits and jogging, and > "
+        f"{SPEED_ACCEPTABLE:.0%} at running; partly if at least one of the three",
+        judge_speed_three,
+    ),
+    Claim(
+        "naive_clock_theory",
+        "Sec. 3.1",
+        "<v> = C/t_c with C = 0.3 does quite well overall, except for high speed running",
+        f"|0.3/t_c / robot - 1| <= {NAIVE_CLOCK_FIT:.0%} at walking and jogging, > {NAIVE_CLOCK_FIT:.0%} at running "
+        "(tests Table 3's t_c)",
+        judge_naive_clock,
+    ),
+    Claim(
+        "naive_geometry_symmetric",
+        "Sec. 3.1",
+        "theory 2 simplifies for phi_o = 0 (symmetric stance phases) to 2 zeta0 sin(phi_s/2)/t_s",
+        "with phi_o = 0 the reading's slow sweep is symmetric about vertical (start + end = 0)",
+        judge_naive_geometry_symmetric,
+    ),
+    Claim(
+        "geometry_close_to_clock",
+        "Sec. 3.1",
+        "for a gait which exists, the actual stride/stance periods and geometry are close to those of the clock "
+        "reference",
+        f"model mean speed within {GEOMETRY_CLOSE:.0%} of the clock's stance distance / t_s at each gait; partly at "
+        "two or three",
+        judge_geometry_close,
+    ),
+    Claim(
+        "all_eigenvalues_inside",
+        "Fig. 11",
+        "all the eigenvalues have magnitudes less than one",
+        "every gait periodic with all |lambda| < 1",
+        judge_all_inside_unit_circle,
+    ),
+    Claim(
+        "walking_order_of_ten",
+        "Fig. 11",
+        "the magnitudes for walking gaits are significantly smaller than those for jogging and running, differing by "
+        "an order of ten for slow walking",
+        "max|lambda| of both walking gaits below jogging's and running's, and running / slow walking >= "
+        f"{ORDER_OF_TEN:g}; partly if one holds",
+        judge_walking_order_of_ten,
+    ),
+    Claim(
+        "dashed_line_monotone",
+        "Fig. 11",
+        "the dashed line connects maximum magnitudes, illustrating increasing stability in moving from running to "
+        "walking",
+        "max|lambda| strictly decreasing running > jogging > medium walking > slow walking; partly with one pair out "
+        "of order",
+        judge_dashed_line,
+    ),
+    Claim(
+        "eigenvalue_counts",
+        "Fig. 11, Sec. 3.1",
+        "for running, the stride map has three eigenvalues; for walking, four",
+        "3 section coordinates for running and jogging, 4 (double stance at touchdown) for both walking gaits",
+        judge_counts,
+    ),
+    Claim(
+        "corrected_in_1_3_strides",
+        "Sec. 3",
+        "substantial deviations are often corrected within 1-3 strides",
+        f"of the paper's 8 perturbations at each gait, at least {OFTEN:.0%} of the runs that do not fall are back "
+        f"within 10% of scale in <= {CORRECTED_TOL_STRIDES} strides; partly at half that",
+        judge_corrected_quickly,
+    ),
+    Claim(
+        "large_speed_perturbations",
+        "Sec. 3",
+        "perturbations to apex velocity of well over 50% do not deter the system from returning to steady locomotion",
+        "jogging recovers from both +-0.4 m/s speed kicks, and 0.4 m/s exceeds 50% of its mean speed",
+        judge_large_speed_perturbation,
+    ),
+    Claim(
+        "nonperiodic_under_fk_liftoff",
+        "Sec. 3.2, Fig. 12",
+        "with LO at f_k = 0 the jogging attractor is non-periodic, apparently chaotic, over 6000 strides",
+        "jogging under lo_rule = leg_force runs 6000 strides without falling and is classified chaotic (reproduced) "
+        "or quasi-periodic (partly)",
+        judge_nonperiodic_lo,
+    ),
 )
 
 
@@ -307,8 +388,17 @@ def judge(ev: Evidence) -> list[dict]:
     for c in CLAIMS:
         v = c.judge(ev)
         assert v.status in STATUSES, v.status
-        out.append({"id": c.id, "source": c.source, "statement": c.statement, "criterion": c.criterion,
-                    "status": v.status, "model": v.model, "values": v.values})
+        out.append(
+            {
+                "id": c.id,
+                "source": c.source,
+                "statement": c.statement,
+                "criterion": c.criterion,
+                "status": v.status,
+                "model": v.model,
+                "values": v.values,
+            }
+        )
     return out
 
 
@@ -325,8 +415,12 @@ def format_text(doc: dict) -> str:
     r = doc["reading"]
     lines = ["reading: " + ", ".join(f"{k} = {v}" for k, v in r.items()), ""]
     for c in doc["claims"]:
-        lines += [f"[{c['status']:>10}] {c['id']} ({c['source']})", f"    paper: \"{c['statement']}\"",
-                  f"    criterion: {c['criterion']}", f"    model: {c['model']}"]
+        lines += [
+            f"[{c['status']:>10}] {c['id']} ({c['source']})",
+            f'    paper: "{c["statement"]}"',
+            f"    criterion: {c['criterion']}",
+            f"    model: {c['model']}",
+        ]
     s = doc["summary"]
     lines += ["", f"{s['reproduced']} reproduced, {s['partly']} partly, {s['not']} not, of {len(doc['claims'])} claims"]
     return "\n".join(lines)

@@ -52,21 +52,33 @@ def parse_speeds(text: str) -> list[float]:
         raise _rhex.ConfigError(f"speeds {text!r} must be lo:hi:n (e.g. 0.3:1.2:19) or a list like 0.4,0.6") from None
 
 
-def library(speeds: Sequence[float], config=None, seeds: Sequence[str] = LIBRARY_SEEDS,
-            t_range: tuple[float, float] = LIBRARY_T_RANGE) -> dict:
+def library(
+    speeds: Sequence[float],
+    config=None,
+    seeds: Sequence[str] = LIBRARY_SEEDS,
+    t_range: tuple[float, float] = LIBRARY_T_RANGE,
+) -> dict:
     """Branches of period-1 gaits and the library entry at each speed (``rhex-gym library --json``)."""
-    return json.loads(_rhex.gait_library_json([float(v) for v in speeds], list(seeds), float(t_range[0]),
-                                              float(t_range[1]), config))
+    return json.loads(
+        _rhex.gait_library_json([float(v) for v in speeds], list(seeds), float(t_range[0]), float(t_range[1]), config)
+    )
 
 
-def linear_design(x: Sequence[float], gait: Sequence[float], q_scales: Sequence[float] = Q_SCALES,
-                  r_weight: float = R_WEIGHT, q_gait: float = Q_GAIT_WEIGHT, config=None) -> dict:
+def linear_design(
+    x: Sequence[float],
+    gait: Sequence[float],
+    q_scales: Sequence[float] = Q_SCALES,
+    r_weight: float = R_WEIGHT,
+    q_gait: float = Q_GAIT_WEIGHT,
+    config=None,
+) -> dict:
     """A, B_prev, B, controllability, the LQR gain K, the predicted closed loop and the basin along the
     paper's combined kick at one gait."""
     n = len(x)
     q = [1.0 / s**2 for s in q_scales[:n]] + [float(q_gait)] * 6
-    return json.loads(_rhex.linear_design_json([float(v) for v in x], [float(v) for v in gait], q,
-                                               [float(r_weight)] * 6, config))
+    return json.loads(
+        _rhex.linear_design_json([float(v) for v in x], [float(v) for v in gait], q, [float(r_weight)] * 6, config)
+    )
 
 
 class LinearStridePolicy:
@@ -82,8 +94,17 @@ class LinearStridePolicy:
 
     open_loop = False
 
-    def __init__(self, doc: dict, q_scales=Q_SCALES, r_weight: float = R_WEIGHT, q_gait: float = Q_GAIT_WEIGHT,
-                 bounds=None, config=None, name: str = "lqr", z_limit: float = Z_LIMIT):
+    def __init__(
+        self,
+        doc: dict,
+        q_scales=Q_SCALES,
+        r_weight: float = R_WEIGHT,
+        q_gait: float = Q_GAIT_WEIGHT,
+        bounds=None,
+        config=None,
+        name: str = "lqr",
+        z_limit: float = Z_LIMIT,
+    ):
         self.name = name
         self.z_limit = float(z_limit)
         self.bounds = rspaces.action_bounds(bounds)
@@ -93,9 +114,17 @@ class LinearStridePolicy:
             if not e["found"] or not p["stable"]:
                 continue
             d = linear_design(p["x"], p["gait"], q_scales, r_weight, q_gait, config)
-            self.designs.append({"speed": e["target_speed"], "x": np.array(p["x"]), "u": np.array(p["gait"]),
-                                 "K": np.array(d["K"]), "closed_loop": d["closed_loop"],
-                                 "open_loop": d["open_loop"], "branch": e["branch"]})
+            self.designs.append(
+                {
+                    "speed": e["target_speed"],
+                    "x": np.array(p["x"]),
+                    "u": np.array(p["gait"]),
+                    "K": np.array(d["K"]),
+                    "closed_loop": d["closed_loop"],
+                    "open_loop": d["open_loop"],
+                    "branch": e["branch"],
+                }
+            )
         if not self.designs:
             raise _rhex.ConfigError("LinearStridePolicy: the library has no stable gait at any of its speeds")
         self.speeds = np.array([d["speed"] for d in self.designs])

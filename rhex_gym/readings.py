@@ -33,9 +33,14 @@ class Reading:
 
 
 READINGS: tuple[Reading, ...] = (
-    Reading("default", "the defaults: phi_o > 0 moves the sweep ahead, sweep centred on phi_o, restoring PD, "
-            "vertical-force LO, jogging t_c = 0.53 s"),
-    Reading("phi_o_behind", "phi_o > 0 moves the sweep behind the hip (the earlier default)", {"phi_o_positive": "behind"}),
+    Reading(
+        "default",
+        "the defaults: phi_o > 0 moves the sweep ahead, sweep centred on phi_o, restoring PD, "
+        "vertical-force LO, jogging t_c = 0.53 s",
+    ),
+    Reading(
+        "phi_o_behind", "phi_o > 0 moves the sweep behind the hip (the earlier default)", {"phi_o_positive": "behind"}
+    ),
     Reading("start_anchor", "phi_o is the start of the slow sweep", {"sweep_anchor": "start"}),
     Reading("phi_o_behind+start_anchor", "both", {"phi_o_positive": "behind", "sweep_anchor": "start"}),
     Reading("jogging_t_c_printed", "Table 3's jogging t_c = 0.23 s as printed", jogging="jogging_table3"),
@@ -81,7 +86,9 @@ def reading_of(config: Any = None, jogging: str = "jogging") -> dict:
     return out
 
 
-def judge_all(config: Any = None, readings: tuple[Reading, ...] = READINGS, strides: int = 6000, progress=None) -> list[dict]:
+def judge_all(
+    config: Any = None, readings: tuple[Reading, ...] = READINGS, strides: int = 6000, progress=None
+) -> list[dict]:
     """``rhex_gym.claims.run`` for each reading on top of ``config``."""
     from rhex_gym import claims
 

@@ -7,7 +7,7 @@ The supported way (tested in ``tests/test_ray.py``; ``examples/rllib_ppo.py`` tr
     import rhex_gym.rllib
 
     config = (PPOConfig()
-              .environment(rhex_gym.rllib.ENV_ID, env_config={"target_speed": (0.4, 1.0)})
+              .environment(rhex_gym.rllib.ENV_ID, env_config={"target_speed": (0.3, 0.7)})
               .env_runners(num_env_runners=1, num_envs_per_env_runner=16,
                            gym_env_vectorize_mode=gym.VectorizeMode.VECTOR_ENTRY_POINT))  # one BatchSim each
 

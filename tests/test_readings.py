@@ -4,7 +4,6 @@ following the default reading."""
 
 import copy
 import json
-import math
 import pathlib
 import subprocess
 import sys
@@ -19,17 +18,31 @@ from rhex_gym import ConfigError, _rhex, analysis, claims, readings
 
 def _gait(max_abs, speed, t_c, n=3, period=1, recovery=None, sweep=(-0.3, 0.3)):
     eig = [max_abs] + [max_abs / 10] * (n - 1)
-    return {"periodic": True, "period_strides": period, "stride_period": t_c, "t_c": t_c, "duty": 0.5,
-            "phi_s": 0.6, "eigenvalues_abs": eig, "mean_speed": speed, "sweep": list(sweep),
-            "sweep_at_zero_offset": [-0.3, 0.3], "recovery": recovery or []}
+    return {
+        "periodic": True,
+        "period_strides": period,
+        "stride_period": t_c,
+        "t_c": t_c,
+        "duty": 0.5,
+        "phi_s": 0.6,
+        "eigenvalues_abs": eig,
+        "mean_speed": speed,
+        "sweep": list(sweep),
+        "sweep_at_zero_offset": [-0.3, 0.3],
+        "recovery": recovery or [],
+    }
 
 
 ROBOT = {"slow_walking": 0.34, "medium_walking": 0.36, "jogging": 0.58, "running": 1.47}
 
 
 def _rec(dv, outcome="recovered", within10=2):
-    return {"perturbation": {"speed": dv, "heading": 0.0, "phase": 0.0}, "outcome": outcome,
-            "strides_within_10pct": within10, "strides": within10}
+    return {
+        "perturbation": {"speed": dv, "heading": 0.0, "phase": 0.0},
+        "outcome": outcome,
+        "strides_within_10pct": within10,
+        "strides": within10,
+    }
 
 
 def paper_like() -> claims.Evidence:
@@ -42,8 +55,12 @@ def paper_like() -> claims.Evidence:
         "jogging": _gait(0.3, 0.56, 0.53, recovery=rec),
         "running": _gait(0.6, 0.6, 0.44, recovery=rec),
     }
-    return claims.Evidence(gaits, dict(ROBOT), {"kind": "chaotic", "end": "completed", "strides": 6000,
-                                                "lyapunov": 0.01, "period_strides": None}, leg)
+    return claims.Evidence(
+        gaits,
+        dict(ROBOT),
+        {"kind": "chaotic", "end": "completed", "strides": 6000, "lyapunov": 0.01, "period_strides": None},
+        leg,
+    )
 
 
 def verdicts(ev):
@@ -69,27 +86,54 @@ def _mutate(f):
     return verdicts(ev)
 
 
-@pytest.mark.parametrize("claim,mutation,expected", [
-    ("stable_all_four", lambda ev: ev.gaits["running"].update(period_strides=3), "partly"),
-    ("stable_all_four", lambda ev: [g.update(periodic=False) for g in ev.gaits.values()], "not"),
-    ("speed_three_of_four", lambda ev: ev.gaits["running"].update(mean_speed=1.47), "partly"),
-    ("speed_three_of_four", lambda ev: [ev.gaits[g].update(mean_speed=0.01) for g in ("slow_walking", "medium_walking", "jogging")], "not"),
-    ("naive_clock_theory", lambda ev: ev.gaits["jogging"].update(t_c=0.23), "partly"),
-    ("naive_geometry_symmetric", lambda ev: ev.gaits["jogging"].update(sweep_at_zero_offset=[0.0, 0.6]), "not"),
-    ("all_eigenvalues_inside", lambda ev: ev.gaits["running"].update(eigenvalues_abs=[1.2, 0.1, 0.1]), "partly"),
-    ("walking_order_of_ten", lambda ev: ev.gaits["running"].update(eigenvalues_abs=[0.2, 0.1, 0.1]), "partly"),
-    ("walking_order_of_ten", lambda ev: ev.gaits["slow_walking"].update(eigenvalues_abs=[0.9, 0.1, 0.1, 0.1]), "not"),
-    ("dashed_line_monotone", lambda ev: ev.gaits["jogging"].update(eigenvalues_abs=[0.7, 0.1, 0.1]), "partly"),
-    ("dashed_line_monotone", lambda ev: ev.gaits["slow_walking"].update(eigenvalues_abs=[0.9, 0.1, 0.1, 0.1]), "not"),
-    ("eigenvalue_counts", lambda ev: ev.gaits["slow_walking"].update(eigenvalues_abs=[0.05, 0.01, 0.01]), "partly"),
-    ("corrected_in_1_3_strides", lambda ev: [r.update(strides_within_10pct=7) for g in ev.gaits.values() for r in g["recovery"]], "not"),
-    ("corrected_in_1_3_strides", lambda ev: [r.update(outcome="fell (fall)") for g in ev.gaits.values() for r in g["recovery"]], "not"),
-    ("large_speed_perturbations", lambda ev: ev.gaits["jogging"]["recovery"][0].update(outcome="fell (fall)"), "partly"),
-    ("large_speed_perturbations", lambda ev: ev.gaits["jogging"].update(mean_speed=1.0), "partly"),
-    ("nonperiodic_under_fk_liftoff", lambda ev: ev.attractor.update(kind="quasi_periodic"), "partly"),
-    ("nonperiodic_under_fk_liftoff", lambda ev: ev.attractor.update(kind="periodic", period_strides=1), "not"),
-    ("nonperiodic_under_fk_liftoff", lambda ev: ev.attractor.update(end="fall"), "not"),
-])
+@pytest.mark.parametrize(
+    "claim,mutation,expected",
+    [
+        ("stable_all_four", lambda ev: ev.gaits["running"].update(period_strides=3), "partly"),
+        ("stable_all_four", lambda ev: [g.update(periodic=False) for g in ev.gaits.values()], "not"),
+        ("speed_three_of_four", lambda ev: ev.gaits["running"].update(mean_speed=1.47), "partly"),
+        (
+            "speed_three_of_four",
+            lambda ev: [ev.gaits[g].update(mean_speed=0.01) for g in ("slow_walking", "medium_walking", "jogging")],
+            "not",
+        ),
+        ("naive_clock_theory", lambda ev: ev.gaits["jogging"].update(t_c=0.23), "partly"),
+        ("naive_geometry_symmetric", lambda ev: ev.gaits["jogging"].update(sweep_at_zero_offset=[0.0, 0.6]), "not"),
+        ("all_eigenvalues_inside", lambda ev: ev.gaits["running"].update(eigenvalues_abs=[1.2, 0.1, 0.1]), "partly"),
+        ("walking_order_of_ten", lambda ev: ev.gaits["running"].update(eigenvalues_abs=[0.2, 0.1, 0.1]), "partly"),
+        (
+            "walking_order_of_ten",
+            lambda ev: ev.gaits["slow_walking"].update(eigenvalues_abs=[0.9, 0.1, 0.1, 0.1]),
+            "not",
+        ),
+        ("dashed_line_monotone", lambda ev: ev.gaits["jogging"].update(eigenvalues_abs=[0.7, 0.1, 0.1]), "partly"),
+        (
+            "dashed_line_monotone",
+            lambda ev: ev.gaits["slow_walking"].update(eigenvalues_abs=[0.9, 0.1, 0.1, 0.1]),
+            "not",
+        ),
+        ("eigenvalue_counts", lambda ev: ev.gaits["slow_walking"].update(eigenvalues_abs=[0.05, 0.01, 0.01]), "partly"),
+        (
+            "corrected_in_1_3_strides",
+            lambda ev: [r.update(strides_within_10pct=7) for g in ev.gaits.values() for r in g["recovery"]],
+            "not",
+        ),
+        (
+            "corrected_in_1_3_strides",
+            lambda ev: [r.update(outcome="fell (fall)") for g in ev.gaits.values() for r in g["recovery"]],
+            "not",
+        ),
+        (
+            "large_speed_perturbations",
+            lambda ev: ev.gaits["jogging"]["recovery"][0].update(outcome="fell (fall)"),
+            "partly",
+        ),
+        ("large_speed_perturbations", lambda ev: ev.gaits["jogging"].update(mean_speed=1.0), "partly"),
+        ("nonperiodic_under_fk_liftoff", lambda ev: ev.attractor.update(kind="quasi_periodic"), "partly"),
+        ("nonperiodic_under_fk_liftoff", lambda ev: ev.attractor.update(kind="periodic", period_strides=1), "not"),
+        ("nonperiodic_under_fk_liftoff", lambda ev: ev.attractor.update(end="fall"), "not"),
+    ],
+)
 def test_each_criterion_fails_on_a_synthetic_counterexample(claim, mutation, expected):
     assert _mutate(mutation)[claim] == expected
 

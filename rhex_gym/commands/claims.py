@@ -14,10 +14,17 @@ HELP = "the paper's checkable claims, each judged reproduced / partly / not on t
 def add_parser(sub) -> None:
     p = sub.add_parser("claims", help=HELP, description=HELP)
     p.add_argument("--config", help="plant config TOML (default: the paper's values and this project's defaults)")
-    p.add_argument("--jogging", default="jogging", choices=("jogging", "jogging_table3"),
-                   help="preset for Table 3's jogging row (default jogging, t_c = 0.53 s)")
-    p.add_argument("--readings", action="store_true",
-                   help="judge every reading of rhex_gym.readings on top of --config, and print the table")
+    p.add_argument(
+        "--jogging",
+        default="jogging",
+        choices=("jogging", "jogging_table3"),
+        help="preset for Table 3's jogging row (default jogging, t_c = 0.53 s)",
+    )
+    p.add_argument(
+        "--readings",
+        action="store_true",
+        help="judge every reading of rhex_gym.readings on top of --config, and print the table",
+    )
     p.add_argument("--strides", type=int, default=6000, help="strides of the Sec. 3.2 long run (default 6000)")
     p.add_argument("--json", action="store_true", help="print JSON (schema rhex-gym.claims/1)")
     p.add_argument("--out", help="also write the JSON to this file (atomically)")
@@ -26,8 +33,9 @@ def add_parser(sub) -> None:
 
 def main(args) -> int:
     if args.readings:
-        rows = readings.judge_all(args.config, strides=args.strides,
-                                  progress=lambda n, s: print(f"  {n}: {s}", file=sys.stderr))
+        rows = readings.judge_all(
+            args.config, strides=args.strides, progress=lambda n, s: print(f"  {n}: {s}", file=sys.stderr)
+        )
         doc = {"schema": "rhex-gym.readings/1", "readings": rows}
         text = readings.markdown_table(rows)
     else:

@@ -14,7 +14,9 @@ HELP = "gait library over speed (continuation in t_c from Table 3 seeds) with th
 def add_parser(sub) -> None:
     p = sub.add_parser("library", help=HELP, description=HELP)
     p.add_argument("--speeds", default="0.3:1.2:19", help="lo:hi:n or a list, m/s (default 0.3:1.2:19)")
-    p.add_argument("--seeds", default=",".join(control.LIBRARY_SEEDS), help="seed presets (default slow_walking,jogging)")
+    p.add_argument(
+        "--seeds", default=",".join(control.LIBRARY_SEEDS), help="seed presets (default slow_walking,jogging)"
+    )
     p.add_argument("--config", help="plant config TOML")
     p.add_argument("--no-design", action="store_true", help="skip the linear design (A, B, LQR) at each speed")
     p.add_argument("--json", action="store_true", help="print JSON")
@@ -29,7 +31,9 @@ def run(speeds, seeds, config=None, design=True) -> dict:
             if e["found"]:
                 p = e["point"]
                 d = control.linear_design(p["x"], p["gait"], config=config)
-                e["design"] = {k: d[k] for k in ("K", "closed_loop", "open_loop", "precision", "controllability", "basin")}
+                e["design"] = {
+                    k: d[k] for k in ("K", "closed_loop", "open_loop", "precision", "controllability", "basin")
+                }
     return doc
 
 
@@ -38,8 +42,10 @@ def _abs(c) -> float:
 
 
 def format_table(doc: dict) -> str:
-    head = (f"{'v*':>6} {'branch':<13}{'t_c':>7} {'x* (v, delta, tau[, p_rel])':<36}{'|lambda| open':>14}"
-            f"{'closed (LQR)':>13}{'CoT':>7}  rank")
+    head = (
+        f"{'v*':>6} {'branch':<13}{'t_c':>7} {'x* (v, delta, tau[, p_rel])':<36}{'|lambda| open':>14}"
+        f"{'closed (LQR)':>13}{'CoT':>7}  rank"
+    )
     lines = [head, "-" * len(head)]
     for e in doc["entries"]:
         if not e["found"]:
@@ -51,13 +57,17 @@ def format_table(doc: dict) -> str:
         closed = f"{_abs(d['closed_loop'][0]):.3f}" if d else "-"
         rank = f"{d['controllability']['rank']}/{d['controllability']['dimension']}" if d else "-"
         lam = p["eigenvalues_abs"][0]
-        lines.append(f"{e['target_speed']:6.3f} {e['branch']:<13}{p['t_c']:7.4f} {x:<36}{lam:14.3f}{closed:>13}"
-                     f"{p['cost_of_transport']:7.2f}  {rank}{'' if p['stable'] else '  UNSTABLE'}")
+        lines.append(
+            f"{e['target_speed']:6.3f} {e['branch']:<13}{p['t_c']:7.4f} {x:<36}{lam:14.3f}{closed:>13}"
+            f"{p['cost_of_transport']:7.2f}  {rank}{'' if p['stable'] else '  UNSTABLE'}"
+        )
     for b in doc["branches"]:
         sp = [q["speed"] for q in b["points"]]
-        lines.append(f"branch {b['seed']}: t_c {b['points'][0]['t_c']:.3f}-{b['points'][-1]['t_c']:.3f} s, "
-                     f"speed {min(sp):.3f}-{max(sp):.3f} m/s, folds at t_c {b['folds'] or 'none'}; "
-                     f"ends: {b['ends'][0]}; {b['ends'][1]}")
+        lines.append(
+            f"branch {b['seed']}: t_c {b['points'][0]['t_c']:.3f}-{b['points'][-1]['t_c']:.3f} s, "
+            f"speed {min(sp):.3f}-{max(sp):.3f} m/s, folds at t_c {b['folds'] or 'none'}; "
+            f"ends: {b['ends'][0]}; {b['ends'][1]}"
+        )
     return "\n".join(lines)
 
 
@@ -80,8 +90,13 @@ def plot(doc: dict, out: pathlib.Path) -> pathlib.Path:
     found = [e for e in doc["entries"] if e["found"]]
     ax[0].plot([e["point"]["t_c"] for e in found], [e["target_speed"] for e in found], "ko", ms=4, label="library")
     if found and "design" in found[0]:
-        ax[1].plot([e["target_speed"] for e in found], [_abs(e["design"]["closed_loop"][0]) for e in found], "ks",
-                   ms=4, label="closed loop (LQR, predicted)")
+        ax[1].plot(
+            [e["target_speed"] for e in found],
+            [_abs(e["design"]["closed_loop"][0]) for e in found],
+            "ks",
+            ms=4,
+            label="closed loop (LQR, predicted)",
+        )
     ax[1].axhline(1.0, color="r", lw=0.8)
     ax[0].set(xlabel="t_c (s)", ylabel="mean speed (m/s)", title="period-1 gaits")
     ax[1].set(xlabel="mean speed (m/s)", ylabel="max |eigenvalue|", title="stride-map stability")
