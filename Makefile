@@ -83,8 +83,8 @@ clean:
 # The README's figures and result files, regenerated from the code as it is.
 figures: setup
 	mkdir -p docs/figures
-	$(BIN)/rhex-gym gaits > docs/figures/gaits.txt
-	for r in leg_force literal_eq14 rest_length; do $(BIN)/rhex-gym gaits --lo-rule $$r; done > docs/figures/gaits_lo_rules.txt
+	$(BIN)/rhex-gym gaits --strides 300 > docs/figures/gaits.txt
+	for r in leg_force literal_eq14 rest_length; do $(BIN)/rhex-gym gaits --strides 300 --lo-rule $$r; done > docs/figures/gaits_lo_rules.txt
 	$(BIN)/rhex-gym analyze --gait all --plot docs/figures > docs/figures/analyze.txt
 	$(BIN)/rhex-gym analyze --gait all --json > docs/figures/analyze.json
 	$(BIN)/rhex-gym analyze --config configs/slip.toml > docs/figures/analyze_slip.txt

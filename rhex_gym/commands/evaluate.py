@@ -112,7 +112,15 @@ def load_model(spec: str):
     info = {"kind": "sb3", "run": str(run), "num_timesteps": rec["num_timesteps"], "seed": rec.get("seed"),
             "algo": rec.get("algo"), "env_kwargs": env_kwargs, "domain": str(run / dom) if dom else None,
             "wall_time_s": rec.get("wall_time_s")}
-    return SB3Policy(model, vecnorm, name=f"{rec.get('algo', 'ppo')}[{run.name}]"), info
+    pol = SB3Policy(model, vecnorm, name=f"{rec.get('algo', 'ppo')}[{run.name}]")
+    if cfg.residual is not None:
+        from rhex_gym.rl.policies import from_spec
+        from rhex_gym.rl.residual import ResidualPolicy
+
+        info["residual"] = cfg.residual
+        base = from_spec(cfg.residual["base"])
+        pol = ResidualPolicy(base, pol, cfg.residual["scale"], name=f"{pol.name}+{base.name}")
+    return pol, info
 
 
 def _task(env_kwargs, target):

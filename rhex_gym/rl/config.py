@@ -46,7 +46,8 @@ ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs", "env_kwargs")
 # Keys rl-zoo3 knows but this trainer does not implement: an error rather than a silent ignore.
 UNSUPPORTED_ZOO_KEYS = ("frame_stack", "env_wrapper", "callback", "vec_env_wrapper", "normalize_kwargs")
-RHEX_KEYS = ("algo", "max_episode_steps", "domain", "condition", "env_kwargs", "checkpoint_every", "num_threads")
+RHEX_KEYS = ("algo", "max_episode_steps", "domain", "condition", "env_kwargs", "checkpoint_every", "num_threads",
+             "residual")
 VECNORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
 DOMAIN_SECTIONS = ("perturbations", "strong_perturbations", "randomisation")
 PERTURBATION_KEYS = ("perturbation_probability", "perturbation_speed", "perturbation_heading", "perturbation_phase")
@@ -190,6 +191,8 @@ class TrainConfig:
     checkpoint_every: int = 100_000
     num_threads: int | None = 1
     condition: str = "perturbed_dr"
+    # PPO as a residual on a baseline controller ({"base": spec, "scale": s}, rhex_gym.rl.residual), or None.
+    residual: dict[str, Any] | None = None
     source: str = ""
     raw: dict[str, Any] = field(default_factory=dict)
 
@@ -207,6 +210,7 @@ class TrainConfig:
             "checkpoint_every": self.checkpoint_every,
             "num_threads": self.num_threads,
             "condition": self.condition,
+            "residual": self.residual,
             "source": self.source,
         }
 
@@ -231,6 +235,10 @@ def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: 
     _no_code(env_id, dict(zoo))
     cfg = TrainConfig(source=source, raw=copy.deepcopy(dict(data)))
     cfg.algo = str(rx.get("algo", "ppo")).lower()
+    if rx.get("residual") is not None:
+        from rhex_gym.rl.residual import parse as parse_residual
+
+        cfg.residual = parse_residual(rx.get("residual"))
     if cfg.algo not in ALGOS:
         raise ConfigError(f"rhex_gym.algo = {cfg.algo!r}; allowed: {', '.join(ALGOS)}")
     cfg.n_envs = _number(f"{env_id}.n_envs", zoo.get("n_envs", 1), integer=True, lo=1)  # type: ignore[assignment]

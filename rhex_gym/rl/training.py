@@ -9,7 +9,8 @@ import yaml
 
 
 def build_env(cfg, seed: int):
-    """VecNormalize(VecMonitor(RHexSLIPVecEnv)) per the config (no VecNormalize if normalize is off)."""
+    """VecNormalize(VecMonitor(RHexSLIPVecEnv)) per the config (no VecNormalize if normalize is off; with
+    ``rhex_gym.residual``, a ResidualVecEnv between RHexSLIPVecEnv and VecMonitor)."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from rhex_gym.sb3_vec_env import RHexSLIPVecEnv
@@ -18,6 +19,11 @@ def build_env(cfg, seed: int):
         num_envs=cfg.n_envs, max_episode_steps=cfg.max_episode_steps, num_threads=cfg.num_threads, **cfg.env_kwargs
     )
     venv.seed(seed)
+    if cfg.residual is not None:
+        from rhex_gym.rl.policies import from_spec
+        from rhex_gym.rl.residual import ResidualVecEnv
+
+        venv = ResidualVecEnv(venv, from_spec(cfg.residual["base"]), cfg.residual["scale"])
     env = VecMonitor(venv)
     if cfg.normalize is not None:
         kw = dict(cfg.normalize)
