@@ -5,6 +5,7 @@ needs the sb3 extra)."""
 import json
 import pathlib
 
+import numpy as np
 import pytest
 import yaml
 
@@ -263,3 +264,37 @@ def test_sac_trains_and_resumes(tmp_path):
     assert 0 < n <= 200 and "replay" in ck.read(run)["files"]
     assert main(["train", "--resume", "--out", str(run), "--no-progress"]) == 0
     assert ck.read(run)["num_timesteps"] >= 400
+
+
+def test_residual_config_is_checked():
+    from rhex_gym.rl.config import parse_residual
+
+    assert parse_residual(None) is None
+    assert parse_residual({"base": "control:lqr"}) == {"base": "control:lqr", "scale": 0.3}
+    for bad in ({"base": "pid"}, {"base": "control:lqr", "scale": 0.0}, {"scale": 0.3}, "control:lqr",
+                {"base": "control:lqr", "gain": 1}):
+        with pytest.raises(ConfigError, match="residual"):
+            parse_residual(bad)
+
+
+@pytest.mark.sb3
+def test_a_zero_residual_is_its_baseline():
+    pytest.importorskip("stable_baselines3")
+    from rhex_gym.rl.policies import ConstantGait
+    from rhex_gym.rl.residual import ResidualVecEnv
+    from rhex_gym.sb3_vec_env import RHexSLIPVecEnv
+
+    base = ConstantGait("running")
+    plain, wrapped = RHexSLIPVecEnv(num_envs=3), ResidualVecEnv(RHexSLIPVecEnv(num_envs=3), base, 0.3)
+    plain.seed(5)
+    wrapped.seed(5)
+    o1, o2 = plain.reset(), wrapped.reset()
+    for _ in range(5):
+        o1, r1, d1, _ = plain.step(base(o1))
+        o2, r2, d2, _ = wrapped.step(np.zeros((3, 6), dtype=np.float32))
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(r1, r2)
+    # A nonzero residual changes the gait.
+    o3, *_ = wrapped.step(np.ones((3, 6), dtype=np.float32))
+    o4, *_ = plain.step(base(o1))
+    assert not np.array_equal(o3, o4)

@@ -215,6 +215,25 @@ class TrainConfig:
         }
 
 
+RESIDUAL_SCALE = 0.3  # default scale of a residual's action on its baseline's (rhex_gym.rl.residual)
+
+
+def parse_residual(spec: Any) -> dict[str, Any] | None:
+    """``rhex_gym.residual`` of a training config, checked: ``{"base": str, "scale": float}`` or None."""
+    if spec is None:
+        return None
+    if not isinstance(spec, Mapping) or set(spec) - {"base", "scale"} or "base" not in spec:
+        raise ConfigError(f"rhex_gym.residual = {spec!r} must be a mapping with base (e.g. control:lqr) and "
+                          "optionally scale")
+    scale = spec.get("scale", RESIDUAL_SCALE)
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0.0 < float(scale) <= 2.0:
+        raise ConfigError(f"rhex_gym.residual.scale = {scale!r} is outside the allowed range (0, 2]")
+    base = str(spec["base"])
+    if not (base.startswith(("control:", "gait:")) or base == "lqr"):
+        raise ConfigError(f"rhex_gym.residual.base = {base!r}; allowed: control:lqr, control:library, gait:NAME")
+    return {"base": base, "scale": float(scale)}
+
+
 def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: pathlib.Path | None = None,
                        source: str = "") -> TrainConfig:
     """Parses the mapping of a training config file (already loaded); errors name the key."""
@@ -235,10 +254,7 @@ def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: 
     _no_code(env_id, dict(zoo))
     cfg = TrainConfig(source=source, raw=copy.deepcopy(dict(data)))
     cfg.algo = str(rx.get("algo", "ppo")).lower()
-    if rx.get("residual") is not None:
-        from rhex_gym.rl.residual import parse as parse_residual
-
-        cfg.residual = parse_residual(rx.get("residual"))
+    cfg.residual = parse_residual(rx.get("residual"))
     if cfg.algo not in ALGOS:
         raise ConfigError(f"rhex_gym.algo = {cfg.algo!r}; allowed: {', '.join(ALGOS)}")
     cfg.n_envs = _number(f"{env_id}.n_envs", zoo.get("n_envs", 1), integer=True, lo=1)  # type: ignore[assignment]

@@ -14,26 +14,6 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
-from rhex_gym import ConfigError
-
-DEFAULT_SCALE = 0.3
-
-
-def parse(spec: Any) -> dict[str, Any] | None:
-    """``rhex_gym.residual`` of a training config, checked: ``{"base": str, "scale": float}`` or None."""
-    if spec is None:
-        return None
-    if not isinstance(spec, dict) or set(spec) - {"base", "scale"} or "base" not in spec:
-        raise ConfigError(f"rhex_gym.residual = {spec!r} must be a mapping with base (e.g. control:lqr) and "
-                          "optionally scale")
-    scale = spec.get("scale", DEFAULT_SCALE)
-    if not isinstance(scale, (int, float)) or not 0.0 < float(scale) <= 2.0:
-        raise ConfigError(f"rhex_gym.residual.scale = {scale!r} is outside the allowed range (0, 2]")
-    base = str(spec["base"])
-    if not (base.startswith(("control:", "gait:")) or base == "lqr"):
-        raise ConfigError(f"rhex_gym.residual.base = {base!r}; allowed: control:lqr, control:library, gait:NAME")
-    return {"base": base, "scale": float(scale)}
-
 
 def combine(base_action: np.ndarray, residual: np.ndarray, scale: float) -> np.ndarray:
     return np.clip(np.asarray(base_action, dtype=np.float32) + np.float32(scale) * np.asarray(residual, np.float32),
