@@ -97,14 +97,6 @@ impl Clock {
         self.seg[0].t1.min(self.seg[1].t1)
     }
 
-    /// Time of the next stride boundary (the end of tripod 1's slow sweep), from the current plan.
-    pub fn next_boundary(&self) -> f64 {
-        match self.seg[0].kind {
-            SegmentKind::SlowSweep => self.seg[0].t1,
-            SegmentKind::Recirculation => self.seg[0].t1 + self.active[0].t_s(),
-        }
-    }
-
     /// Touchdown time relative to the start of tripod 1's nearest slow sweep (the stride map's `tau`).
     pub fn phase_1(&self, t: f64) -> f64 {
         match self.seg[0].kind {

@@ -90,8 +90,17 @@ pub fn run_strides(sim: &mut Sim, n: usize) -> (Vec<Stride>, RunEnd) {
     (out, RunEnd::Completed)
 }
 
-/// Section coordinates of a touchdown: (v, delta, tau[, p_rel]).
-pub fn section(td: &Touchdown) -> Vec<f64> {
+/// Max-norm distance of two section states; infinite when their dimensions differ (tripod 2's
+/// contact differs). The stride map's (`analysis::map`) distance too.
+pub fn distance(a: &[f64], b: &[f64]) -> f64 {
+    if a.len() != b.len() {
+        return f64::INFINITY;
+    }
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+/// The raw touchdown coordinates a run's period is detected on: (v, delta, tau[, p_rel]).
+fn touchdown_coords(td: &Touchdown) -> Vec<f64> {
     let mut v = vec![td.v, td.delta, td.tau];
     if let Some(p) = td.p_rel {
         v.push(p);
@@ -99,13 +108,8 @@ pub fn section(td: &Touchdown) -> Vec<f64> {
     v
 }
 
-/// Distance between two section states (infinite when their dimensions differ).
-pub fn section_distance(a: &Touchdown, b: &Touchdown) -> f64 {
-    let (sa, sb) = (section(a), section(b));
-    if sa.len() != sb.len() {
-        return f64::INFINITY;
-    }
-    sa.iter().zip(&sb).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+fn section_distance(a: &Touchdown, b: &Touchdown) -> f64 {
+    distance(&touchdown_coords(a), &touchdown_coords(b))
 }
 
 /// What a run of strides says about a gait.

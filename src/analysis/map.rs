@@ -102,10 +102,4 @@ impl MapSetup {
     }
 }
 
-/// Max-norm distance of two section states; infinite when tripod 2's contact differs.
-pub fn distance(a: &[f64], b: &[f64]) -> f64 {
-    if a.len() != b.len() {
-        return f64::INFINITY;
-    }
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
-}
+pub use crate::stride::distance;
