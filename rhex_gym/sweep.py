@@ -261,8 +261,6 @@ def _stage(run: pathlib.Path, rec: dict[str, Any], dest: pathlib.Path) -> bool:
 
 def fingerprint(run: str | pathlib.Path) -> str:
     """SHA-256 of a run's final policy parameters and VecNormalize statistics (equal iff bit-identical)."""
-    import pickle
-
     import numpy as np
     from stable_baselines3.common.save_util import load_from_zip_file
 
@@ -276,9 +274,9 @@ def fingerprint(run: str | pathlib.Path) -> str:
     for name, t in sorted(params["policy"].items()):
         h.update(name.encode())
         h.update(t.detach().cpu().numpy().tobytes())
-    vn = pickle.loads(data["state"])["vecnorm"]
+    vn = ck.load_state(data["state"])["vecnorm"]  # plain JSON since checkpoint format 2, never a pickle
     if vn is not None:
-        for arr in (vn.obs_rms.mean, vn.obs_rms.var, vn.ret_rms.mean, vn.ret_rms.var):
+        for arr in (vn["obs_rms"]["mean"], vn["obs_rms"]["var"], vn["ret_rms"]["mean"], vn["ret_rms"]["var"]):
             h.update(np.asarray(arr, dtype=np.float64).tobytes())
     return h.hexdigest()
 

@@ -321,7 +321,9 @@ def test_remote_config_error_arrives_as_rhex_gym_config_error(cluster):
 
 SWEEP = {
     "train": str(ROOT / "configs" / "ppo.yaml"),
-    "timesteps": 2048,
+    # Long enough that a kill or an interrupt after the first checkpoints lands before the trial ends: with the
+    # error-controlled stepper a trial of 2048 strides ran out within the test's polling interval.
+    "timesteps": 4096,
     "checkpoint_every": 512,
     "seeds": [0, 1],
     "search": {"learning_rate": {"grid": [1.0e-4, 3.0e-4]}},
@@ -394,7 +396,7 @@ def test_sweep_runs_every_trial_on_both_nodes(straight, cluster):
     _, exp, stdout = straight
     res = _results(exp)
     assert len(res["trials"]) == 4 and all(t["status"] == "done" for t in res["trials"])
-    assert all(t["num_timesteps"] == 2048 and t["policy_sha256"] for t in res["trials"])
+    assert all(t["num_timesteps"] == 4096 and t["policy_sha256"] for t in res["trials"])
     nodes = {n for t in res["trials"] for n in t["nodes"]}
     assert nodes == {n["NodeID"] for n in ray.nodes() if n["Alive"]} and len(nodes) == 2
     # different points and seeds train different policies
@@ -403,7 +405,7 @@ def test_sweep_runs_every_trial_on_both_nodes(straight, cluster):
     assert "best (mean_episode_return" in stdout and "learning_rate" in stdout
     assert (exp / "curves.png").stat().st_size > 10_000 and (exp / "sweep_results.csv").exists()
     for c in res["curves"].values():
-        assert c["num_timesteps"] == [512, 1024, 1536, 2048]
+        assert c["num_timesteps"] == [512 * i for i in range(1, 9)]
         assert all(v is not None and np.isfinite(v) for v in c["mean_episode_return"])  # VecMonitor statistics
 
 
@@ -438,7 +440,7 @@ def test_an_interrupted_driver_resumes_bit_identical(straight, cluster):
     exp = tmp / "interrupted"
 
     def interrupt(lines, driver):
-        if any(512 <= r["num_timesteps"] < 2048 for r in lines):
+        if any(512 <= r["num_timesteps"] < 4096 for r in lines):
             driver.send_signal(signal.SIGINT)  # Ctrl-C
             return True
         return False
@@ -539,7 +541,7 @@ def test_rllib_same_step_autoreset_is_a_clear_error(cluster):
 def test_atlas_on_ray_equals_the_local_atlas_and_resumes(cluster, tmp_path):
     from rhex_gym.analysis import Axis
     from rhex_gym.atlas_ray import run as run_ray
-    from rhex_gym.commands.atlas import run as run_local
+    from rhex_gym.analysis import atlas as run_local
 
     x, y = Axis.parse("t_c:0.45:0.6:3"), Axis.parse("phi_s:0.6:0.8:4")
     local = run_local(x, y, "jogging", None, str(ROOT / "configs" / "default.toml"), 1, None, progress=False)
