@@ -540,8 +540,8 @@ def test_rllib_same_step_autoreset_is_a_clear_error(cluster):
 @pytest.mark.ray
 def test_atlas_on_ray_equals_the_local_atlas_and_resumes(cluster, tmp_path):
     from rhex_gym.analysis import Axis
-    from rhex_gym.atlas_ray import run as run_ray
     from rhex_gym.analysis import atlas as run_local
+    from rhex_gym.atlas_ray import run as run_ray
 
     x, y = Axis.parse("t_c:0.45:0.6:3"), Axis.parse("phi_s:0.6:0.8:4")
     local = run_local(x, y, "jogging", None, str(ROOT / "configs" / "default.toml"), 1, None, progress=False)
