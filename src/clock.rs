@@ -1,8 +1,8 @@
 //! The clock of Sec. 2.1 (Fig. 4): a piecewise-linear, monotone reference angle for each tripod.
 //!
 //! Each tripod's reference is a sequence of linear segments: a recirculation sweep followed by a slow
-//! (stance) sweep of `phi_s` in `t_s` placed by `phi_o` as `SweepConvention` reads it (centred on `-phi_o` by default). Angles are unwrapped (they grow by 2 pi per
-//! cycle). A tripod takes the most recently commanded parameters at the start of its recirculation, and
+//! (stance) sweep of `phi_s` in `t_s`, placed by `phi_o` as `SweepConvention` reads it (centred on
+//! `-phi_o` by default). Angles are unwrapped (they grow by 2 pi per cycle). A tripod takes the most recently commanded parameters at the start of its recirculation, and
 //! the recirculation runs from where the last slow sweep ended to the new slow sweep's start angle: the
 //! reference stays continuous and every slow sweep is exactly as commanded. The start of tripod 1's
 //! recirculation is the stride boundary.
