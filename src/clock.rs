@@ -2,9 +2,10 @@
 //!
 //! Each tripod's reference is a sequence of linear segments: a recirculation sweep followed by a slow
 //! (stance) sweep of `phi_s` in `t_s`, placed by `phi_o` as `SweepConvention` reads it (centred on
-//! `-phi_o` by default). Angles are unwrapped (they grow by 2 pi per cycle). A tripod takes the most recently commanded parameters at the start of its recirculation, and
-//! the recirculation runs from where the last slow sweep ended to the new slow sweep's start angle: the
-//! reference stays continuous and every slow sweep is exactly as commanded. The start of tripod 1's
+//! `-phi_o` by default). Angles are unwrapped (they grow by 2 pi per cycle). A tripod takes the most
+//! recently commanded parameters at the start of its recirculation, and the recirculation runs from
+//! where the last slow sweep ended to the new slow sweep's start angle: the reference stays continuous
+//! and every slow sweep is exactly as commanded. The start of tripod 1's
 //! recirculation is the stride boundary.
 
 use std::f64::consts::{PI, TAU};
