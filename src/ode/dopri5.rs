@@ -2,18 +2,29 @@
 //! new evaluations a step (first same as last), dense output at no extra cost.
 
 use super::{controlled, Control, Controller, DenseStep, Method, Stats, System, Tolerances, NORM_DIM};
-use crate::integrator::{State, DIM};
+use crate::integrator::{State, DIM, DP_A, DP_B, DP_C};
 
-const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
-const A: [[f64; 6]; 7] = [
-    [0.0; 6],
-    [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
-    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
-];
+/// The tableau of `integrator`'s fixed-step DP5 with the seventh (first-same-as-last) stage: node 1,
+/// coefficients the fifth-order weights.
+const C: [f64; 7] = {
+    let mut c = [1.0; 7];
+    let mut i = 0;
+    while i < 6 {
+        c[i] = DP_C[i];
+        i += 1;
+    }
+    c
+};
+const A: [[f64; 6]; 7] = {
+    let mut a = [[0.0; 6]; 7];
+    let mut i = 0;
+    while i < 6 {
+        a[i] = DP_A[i];
+        i += 1;
+    }
+    a[6] = DP_B;
+    a
+};
 /// Fifth-order minus embedded fourth-order weights.
 const E: [f64; 7] =
     [71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0];
