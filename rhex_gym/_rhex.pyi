@@ -178,7 +178,9 @@ def gait_library_json(
 ) -> str:
     """Period-1 gait branches over t_c from each seed preset and the library entry at each speed, as JSON."""
 
-def linear_design_json(x: list[float], gait: list[float], q: list[float], r: list[float], config: Any = None) -> str:
+def linear_design_json(
+    x: list[float], gait: list[float], q: list[float], r: list[float], config: Any = None, basin: bool = True
+) -> str:
     """A, B_prev, B, controllability, the LQR gain and the predicted closed loop at a gait, as JSON."""
 
 def control_constants() -> dict[str, Any]:

@@ -71,13 +71,16 @@ def linear_design(
     r_weight: float = R_WEIGHT,
     q_gait: float = Q_GAIT_WEIGHT,
     config=None,
+    basin: bool = True,
 ) -> dict:
-    """A, B_prev, B, controllability, the LQR gain K, the predicted closed loop and the basin along the
-    paper's combined kick at one gait."""
+    """A, B_prev, B, controllability, the LQR gain K, the predicted closed loop and (with ``basin``) the
+    basins along the paper's combined kick at one gait."""
     n = len(x)
     q = [1.0 / s**2 for s in q_scales[:n]] + [float(q_gait)] * 6
     return json.loads(
-        _rhex.linear_design_json([float(v) for v in x], [float(v) for v in gait], q, [float(r_weight)] * 6, config)
+        _rhex.linear_design_json(
+            [float(v) for v in x], [float(v) for v in gait], q, [float(r_weight)] * 6, config, bool(basin)
+        )
     )
 
 
@@ -113,7 +116,8 @@ class LinearStridePolicy:
             p = e.get("point")
             if not e["found"] or not p["stable"]:
                 continue
-            d = linear_design(p["x"], p["gait"], q_scales, r_weight, q_gait, config)
+            # The policy needs the gain only: no basins (they cost a few hundred strides a speed).
+            d = linear_design(p["x"], p["gait"], q_scales, r_weight, q_gait, config, basin=False)
             self.designs.append(
                 {
                     "speed": e["target_speed"],

@@ -59,9 +59,10 @@ pub fn gait_library_json(
 /// precision, controllability, and with diagonal weights `q` (one per section coordinate, then
 /// optionally one per field of the gait in force, in `GAIT_SCALE` units) and `r` (one per gait field,
 /// in `GAIT_SCALE` units) the LQR gain K of the augmented state
-/// (x - x*, u_prev - u*) and the closed-loop eigenvalues it predicts.
+/// (x - x*, u_prev - u*) and the closed-loop eigenvalues it predicts. With `basin`, also the basins of
+/// the open and the closed loop along the paper's combined kick (a few hundred strides more).
 #[pyfunction]
-#[pyo3(signature = (x, gait, q, r, config=None))]
+#[pyo3(signature = (x, gait, q, r, config=None, basin=true))]
 pub fn linear_design_json(
     py: Python<'_>,
     x: Vec<f64>,
@@ -69,6 +70,7 @@ pub fn linear_design_json(
     q: Vec<f64>,
     r: Vec<f64>,
     config: Option<&Bound<'_, PyAny>>,
+    basin: bool,
 ) -> PyResult<String> {
     let cfg = config_from(config)?;
     let u = Gait::from_array(gait);
@@ -107,20 +109,24 @@ pub fn linear_design_json(
         let k = dlqr(&a, &b, &qm, &rm)?;
         // Basin along the paper's combined kick (0.4 m/s, 0.4 rad, 0.04 s) of both signs, in multiples
         // of it, for the open and the closed loop (bisection to 0.01, up to 3).
-        let basin: Vec<serde_json::Value> = [-1.0, 1.0]
-            .iter()
-            .map(|sign| {
-                let mut d = vec![0.4 * sign, 0.4 * sign, 0.04 * sign];
-                d.resize(n, 0.0);
-                serde_json::json!({
-                    "direction": d,
-                    "open_loop": basin_along(&setup, &x, None, &d, 3.0, 0.01),
-                    "closed_loop": basin_along(&setup, &x, Some(&k), &d, 3.0, 0.01),
+        let basins: Vec<serde_json::Value> = if !basin {
+            Vec::new()
+        } else {
+            [-1.0, 1.0]
+                .iter()
+                .map(|sign| {
+                    let mut d = vec![0.4 * sign, 0.4 * sign, 0.04 * sign];
+                    d.resize(n, 0.0);
+                    serde_json::json!({
+                        "direction": d,
+                        "open_loop": basin_along(&setup, &x, None, &d, 3.0, 0.01),
+                        "closed_loop": basin_along(&setup, &x, Some(&k), &d, 3.0, 0.01),
+                    })
                 })
-            })
-            .collect();
+                .collect()
+        };
         Ok(serde_json::json!({
-            "basin": basin,
+            "basin": basins,
             "labels": labels,
             "x": x,
             "gait": gait,
