@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from rhex_gym import _rhex, analysis
+from rhex_gym.readings import config_dict, reading_of, resolved
 
 SCHEMA = "rhex-gym.claims/1"
 STATUSES = ("reproduced", "partly", "not")
@@ -356,31 +357,18 @@ def collect(config: Any = None, jogging: str = "jogging", strides: int = 6000) -
     """Runs the analysis the claims need; ``jogging`` is the preset used for Table 3's jogging row
     (``jogging`` with t_c = 0.53 s, or ``jogging_table3`` as printed)."""
     presets = {p["name"]: p for p in _rhex.presets()}
+    base = config_dict(config)  # read once; each gait's phi_o = 0 variant is a copy of it
     gaits, robot = {}, {}
     for name in analysis.PAPER_GAITS:
         preset = jogging if name == "jogging" else name
         r = analysis.analyze(preset, config=config)
         p = presets[preset]
         r.update(t_c=p["t_c"], duty=p["duty"], phi_s=p["phi_s"], sweep=list(_rhex.slow_sweep(config, preset)))
-        r["sweep_at_zero_offset"] = list(_zero_offset_sweep(config, preset))
+        r["sweep_at_zero_offset"] = list(_rhex.slow_sweep({**base, "gait": {"preset": preset, "phi_o": 0.0}}, None))
         gaits[name], robot[name] = r, p["robot_speed"]
     attractor = analysis.attractor(jogging, lo_rule="leg_force", strides=strides, config=config)
-    from rhex_gym.readings import resolved
-
     leg = float(resolved(config)["robot"]["leg_length"])
     return Evidence(gaits, robot, attractor, leg)
-
-
-def _plant(config: Any) -> dict:
-    from rhex_gym.readings import config_dict
-
-    return config_dict(config)
-
-
-def _zero_offset_sweep(config: Any, preset: str) -> tuple[float, float]:
-    cfg = _plant(config)
-    cfg["gait"] = {"preset": preset, "phi_o": 0.0}
-    return _rhex.slow_sweep(cfg, None)
 
 
 def judge(ev: Evidence) -> list[dict]:
@@ -404,8 +392,6 @@ def judge(ev: Evidence) -> list[dict]:
 
 def run(config: Any = None, jogging: str = "jogging", strides: int = 6000) -> dict:
     """Every claim judged on the model as ``config`` sets it up; the ``rhex-gym claims --json`` document."""
-    from rhex_gym.readings import reading_of
-
     claims = judge(collect(config, jogging, strides))
     summary = {s: sum(c["status"] == s for c in claims) for s in STATUSES}
     return {"schema": SCHEMA, "reading": reading_of(config, jogging), "claims": claims, "summary": summary}
