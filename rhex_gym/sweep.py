@@ -238,6 +238,49 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child between 
     ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
+# Fault injection for the recovery tests, set in the driver's environment to a stride count. Every trial's first
+# attempt, once it has reported a checkpoint at that count or later (and the driver has recorded it), either kills
+# its own Ray worker (KILL_AFTER) or stops its train process and waits to be stopped (HOLD_AFTER, for a test that
+# interrupts the driver). The failure thus lands at a known checkpoint whatever the machine's speed: tests that
+# acted from outside raced the trials, which on a fast machine ran out before the test could act.
+KILL_AFTER_ENV = "RHEX_GYM_SWEEP_KILL_AFTER"
+HOLD_AFTER_ENV = "RHEX_GYM_SWEEP_HOLD_AFTER"
+
+
+def _fault_spec() -> dict[str, int]:
+    return {"kill_after": int(os.environ.get(KILL_AFTER_ENV) or 0),
+            "hold_after": int(os.environ.get(HOLD_AFTER_ENV) or 0)}
+
+
+def _inject_fault(spec: dict[str, Any], trial_dir: pathlib.Path, num_timesteps: int,
+                  proc: subprocess.Popen) -> None:
+    kill, hold = spec.get("kill_after", 0), spec.get("hold_after", 0)
+    if not ((kill and num_timesteps >= kill) or (hold and num_timesteps >= hold)):
+        return
+    deadline = time.monotonic() + 60.0  # the driver records the checkpoint, so a retry has one to resume
+    while time.monotonic() < deadline:
+        results = trial_dir / "result.json"
+        if results.exists() and num_timesteps in _reported_timesteps(results.read_text()):
+            break
+        time.sleep(0.1)
+    if kill and num_timesteps >= kill:
+        os.kill(os.getpid(), signal.SIGKILL)  # the train process follows by PDEATHSIG
+    proc.send_signal(signal.SIGSTOP)
+    while True:  # until the driver stops this trial
+        time.sleep(1.0)
+
+
+def _reported_timesteps(text: str) -> set[int]:
+    """The strides of the complete lines of a result.json that the driver may still be writing."""
+    out = set()
+    for line in text.splitlines():
+        try:
+            out.add(int(json.loads(line)["num_timesteps"]))
+        except (ValueError, KeyError, TypeError):
+            pass  # a partly written last line, or a line without the metric
+    return out
+
+
 def _stage(run: pathlib.Path, rec: dict[str, Any], dest: pathlib.Path) -> bool:
     """Copies a complete checkpoint of ``run`` (the files ``rec`` names, verified, plus the config, the
     domain file and the log) into ``dest``; False if ``train`` replaced it meanwhile (try again)."""
@@ -341,6 +384,8 @@ def run_trial(config: dict[str, Any], spec: dict[str, Any]) -> None:
                                 last = rec["num_timesteps"]
                                 extra = {"policy_sha256": fingerprint(stage) if final else "", **info}
                                 tune.report(_metrics(rec, **extra), checkpoint=tune.Checkpoint.from_directory(stage))
+                                if resumed_from is None:
+                                    _inject_fault(spec, trial_dir, last, proc)
                                 continue
                 if rc is not None:
                     break
@@ -379,7 +424,7 @@ def run_sweep(cfg: SweepConfig, out: str | pathlib.Path | None = None, address: 
     connect(address)
     trainable = tune.with_resources(
         tune.with_parameters(run_trial, spec={"base": cfg.base, "domain": cfg.domain, "cpus": cfg.cpus,
-                                              "timesteps": cfg.timesteps}),
+                                              "timesteps": cfg.timesteps, **_fault_spec()}),
         {"cpu": cfg.cpus},
     )
     if resume:

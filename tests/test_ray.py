@@ -321,8 +321,8 @@ def test_remote_config_error_arrives_as_rhex_gym_config_error(cluster):
 
 SWEEP = {
     "train": str(ROOT / "configs" / "ppo.yaml"),
-    # Long enough that a kill or an interrupt after the first checkpoints lands before the trial ends: with the
-    # error-controlled stepper a trial of 2048 strides ran out within the test's polling interval.
+    # The kill and interrupt tests inject their fault at the 1024-stride checkpoint (RHEX_GYM_SWEEP_*_AFTER), so
+    # the length no longer has to outlast the tests' polling.
     "timesteps": 4096,
     "checkpoint_every": 512,
     "seeds": [0, 1],
@@ -355,15 +355,18 @@ def _result_lines(exp: pathlib.Path) -> list[dict]:
     out = []
     for f in exp.glob("*/result.json"):
         for line in f.read_text().splitlines():
-            if line.strip():
+            try:
                 out.append(json.loads(line))
+            except ValueError:
+                pass  # blank, or a last line the driver is still writing
     return out
 
 
-def _drive(tmp: pathlib.Path, name: str, cluster: Cluster, act):
-    """Runs a sweep driver, calls ``act(result lines, driver)`` until it returns True (within 240 s), then waits for
-    the driver to end; returns ``(driver, output)``. The driver is killed if the test fails meanwhile."""
-    driver = subprocess.Popen(_sweep_cmd(tmp, name, cluster), env=cluster.env, stdout=subprocess.PIPE,
+def _drive(tmp: pathlib.Path, name: str, cluster: Cluster, act, env: dict[str, str]):
+    """Runs a sweep driver (with ``env`` added to its environment), calls ``act(result lines, driver)`` until it
+    returns True (within 240 s), then waits for the driver to end; returns ``(driver, output)``. The driver is
+    killed if the test fails meanwhile."""
+    driver = subprocess.Popen(_sweep_cmd(tmp, name, cluster), env=dict(cluster.env, **env), stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT, text=True, cwd=tmp)
     try:
         deadline = time.monotonic() + 240
@@ -411,20 +414,22 @@ def test_sweep_runs_every_trial_on_both_nodes(straight, cluster):
 
 @pytest.mark.ray
 def test_a_killed_trial_worker_is_retried_from_its_checkpoint(straight, cluster):
+    """Every trial's first attempt kills its own Ray worker after its 1024-stride checkpoint (the sweep's fault
+    injection, so the failure lands at a known point whatever the machine's speed); each is retried from that
+    checkpoint and trains the same policy as the uninterrupted sweep."""
     tmp, ref, _ = straight
     exp = tmp / "killed"
-    def kill_one(lines, driver):  # a trial's first attempt, at least 1024 strides from its end: kill its Ray worker
-        first = [r for r in lines if r.get("resumed_from") == -1 and 512 <= r["num_timesteps"] <= 1024]
-        if first:
-            os.kill(int(first[0]["pid"]), signal.SIGKILL)
-        return bool(first)
-
-    driver, out = _drive(tmp, "killed", cluster, kill_one)
-    assert driver.returncode == 0, out[-3000:]
+    env = dict(cluster.env, RHEX_GYM_SWEEP_KILL_AFTER="1024")
+    out = subprocess.run(_sweep_cmd(tmp, "killed", cluster), env=env, capture_output=True, text=True,
+                         timeout=600, cwd=tmp)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     res = _results(exp)
-    retried = [r for r in _result_lines(exp) if r.get("resumed_from", -1) > 0]
-    assert retried, "no trial was resumed from a checkpoint"
-    assert max(t["attempts"] for t in res["trials"]) >= 2
+    lines = _result_lines(exp)
+    first = [r for r in lines if r.get("resumed_from") == -1]
+    retried = [r for r in lines if r.get("resumed_from", -1) > 0]
+    assert first and max(r["num_timesteps"] for r in first) < 4096, "a first attempt ran to the end"
+    assert retried and min(r["resumed_from"] for r in retried) >= 1024, "no trial was resumed from its checkpoint"
+    assert all(t["attempts"] == 2 for t in res["trials"]), [t["attempts"] for t in res["trials"]]
     a, b = _by_point(_results(ref)), _by_point(res)
     assert a.keys() == b.keys()
     for k in a:
@@ -439,13 +444,15 @@ def test_an_interrupted_driver_resumes_bit_identical(straight, cluster):
     tmp, ref, _ = straight
     exp = tmp / "interrupted"
 
+    # Each trial's first attempt holds after its 1024-stride checkpoint (the sweep's fault injection), so a held
+    # trial cannot finish before the Ctrl-C, however fast the machine.
     def interrupt(lines, driver):
-        if any(512 <= r["num_timesteps"] < 4096 for r in lines):
+        if any(r.get("resumed_from") == -1 and r["num_timesteps"] >= 1024 for r in lines):
             driver.send_signal(signal.SIGINT)  # Ctrl-C
             return True
         return False
 
-    driver, out = _drive(tmp, "interrupted", cluster, interrupt)
+    driver, out = _drive(tmp, "interrupted", cluster, interrupt, env={"RHEX_GYM_SWEEP_HOLD_AFTER": "1024"})
     assert driver.returncode != 0, "the interrupted sweep claims to have finished"
     unfinished = [t for t in _results(exp)["trials"] if t["status"] != "done"]
     assert unfinished, out[-2000:]
