@@ -518,7 +518,7 @@ pub struct Dop853;
 impl Method for Dop853 {
     type Step = Step;
 
-    fn step<S: System + ?Sized>(
+    fn step<S: System + ?Sized, K: Fn(&Step) -> Option<f64>>(
         sys: &S,
         ctl: &mut Controller,
         tol: &Tolerances,
@@ -526,12 +526,21 @@ impl Method for Dop853 {
         x: &State,
         k1: &State,
         h_max: f64,
+        kink: K,
     ) -> (Step, Stats) {
-        controlled(&CONTROL, ctl, tol, h_max, STAGES as u64, |hs| {
-            let (k, x1) = stages(sys, t, x, k1, hs);
-            let err = error_norm(x, &x1, &k, hs, tol);
-            (finish(t, x, x1, k, hs), err)
-        })
+        controlled(
+            &CONTROL,
+            ctl,
+            tol,
+            h_max,
+            STAGES as u64,
+            |hs| {
+                let (k, x1) = stages(sys, t, x, k1, hs);
+                let err = error_norm(x, &x1, &k, hs, tol);
+                (finish(t, x, x1, k, hs), err)
+            },
+            kink,
+        )
     }
 
     fn step_exact<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> (Step, Stats) {

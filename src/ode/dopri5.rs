@@ -141,7 +141,7 @@ pub struct Dopri5;
 impl Method for Dopri5 {
     type Step = Step;
 
-    fn step<S: System + ?Sized>(
+    fn step<S: System + ?Sized, K: Fn(&Step) -> Option<f64>>(
         sys: &S,
         ctl: &mut Controller,
         tol: &Tolerances,
@@ -149,12 +149,21 @@ impl Method for Dopri5 {
         x: &State,
         k1: &State,
         h_max: f64,
+        kink: K,
     ) -> (Step, Stats) {
-        controlled(&CONTROL, ctl, tol, h_max, 6, |hs| {
-            let (k, x1) = stages(sys, t, x, k1, hs);
-            let err = error_norm(x, &x1, &k, hs, tol);
-            (finish(t, x, x1, &k, hs), err)
-        })
+        controlled(
+            &CONTROL,
+            ctl,
+            tol,
+            h_max,
+            6,
+            |hs| {
+                let (k, x1) = stages(sys, t, x, k1, hs);
+                let err = error_norm(x, &x1, &k, hs, tol);
+                (finish(t, x, x1, &k, hs), err)
+            },
+            kink,
+        )
     }
 
     fn step_exact<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> (Step, Stats) {
@@ -188,7 +197,7 @@ mod tests {
         let mut evals = 1;
         let mut dense_err: f64 = 0.0;
         while t < 3.0 {
-            let (mut s, st) = M::step(&Osc, &mut ctl, &tol, t, &x, &k1, 3.0 - t);
+            let (mut s, st) = M::step(&Osc, &mut ctl, &tol, t, &x, &k1, 3.0 - t, |_| None);
             evals += st.evals + s.prepare(&Osc);
             let tm = s.t0() + 0.37 * s.h();
             let xm = s.at(tm);

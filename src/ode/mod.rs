@@ -85,8 +85,10 @@ pub trait DenseStep: Copy {
 /// An embedded pair: one accepted step under the controller, or one step of a given size.
 pub trait Method {
     type Step: DenseStep;
-    /// One accepted step from `(t, x)` (with `k1 = f(t, x)`) of at most `h_max`.
-    fn step<S: System + ?Sized>(
+    /// One accepted step from `(t, x)` (with `k1 = f(t, x)`) of at most `h_max`. `kink(step)` says where
+    /// inside a rejected attempt the right-hand side changed branch, if it did (see `controlled`).
+    #[allow(clippy::too_many_arguments)]
+    fn step<S: System + ?Sized, K: Fn(&Self::Step) -> Option<f64>>(
         sys: &S,
         ctl: &mut Controller,
         tol: &Tolerances,
@@ -94,6 +96,7 @@ pub trait Method {
         x: &State,
         k1: &State,
         h_max: f64,
+        kink: K,
     ) -> (Self::Step, Stats);
     /// One step of exactly `h` without error control (a re-step to a point inside an accepted step).
     fn step_exact<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> (Self::Step, Stats);
@@ -151,6 +154,11 @@ impl Control {
 
 /// The accept/reject loop the pairs share: `attempt(hs)` takes one step of `hs` (costing `evals`
 /// evaluations) and returns it with its error norm.
+///
+/// A rejected attempt across a kink of the right-hand side (`kink` gives its estimated offset in the
+/// step) is retried up to the kink rather than shrunk by the error: the error estimate of a step over a
+/// kink says nothing about the step size the smooth branches allow, and shrinking by it took a cascade
+/// of rejections down to a step of 1e-5 s after each clock corner (eq. 9's saturation, issue 12).
 pub(crate) fn controlled<St>(
     control: &Control,
     ctl: &mut Controller,
@@ -158,8 +166,11 @@ pub(crate) fn controlled<St>(
     h_max: f64,
     evals: u64,
     mut attempt: impl FnMut(f64) -> (St, f64),
+    kink: impl Fn(&St) -> Option<f64>,
 ) -> (St, Stats) {
     let mut stats = Stats::default();
+    // The cap takes part in `fit`'s halving like a constraint does: smooth steps settle near
+    // `tol.h_max / 2` (see `sim::adaptive::H_MAX`).
     let limit = h_max.min(tol.h_max);
     let mut h = ctl.h.min(tol.h_max);
     let mut rejected = false;
@@ -173,7 +184,10 @@ pub(crate) fn controlled<St>(
         }
         stats.rejected += 1;
         rejected = true;
-        h = control.reject(hs, err);
+        h = match kink(&st) {
+            Some(s) if s > 0.0 && s < hs => s,
+            _ => control.reject(hs, err),
+        };
     }
     // Tolerance unattainable (a non-finite state): the caller's state checks end the run.
     let (st, _) = attempt(Control::fit(h, limit));

@@ -19,6 +19,10 @@ use crate::params::{Integrator, PdMode, TouchdownRule};
 
 /// Longest `dopri5` step, s. It keeps a step short against the stance dynamics (the leg's spring
 /// period is 0.1-0.3 s), so that a liftoff guard cannot cross zero and return inside one step unseen.
+/// `Control::fit` halves a proposal between `H_MAX / 2` and `H_MAX`, so smooth stance steps settle near
+/// 0.01 s. Measured (issue 12): a plain cap at 0.02 s saves 14% of the evaluations at jogging but moves the
+/// map error at rtol 1e-10 from 2e-12 to 4e-10, and the finite-difference Jacobians of the analysis
+/// (tests/control.rs, 1e-6 on the eigenvalues) see that noise; the halving stays.
 const H_MAX: f64 = 0.02;
 /// Re-steps allowed to converge on one saturation kink.
 const KINK_ITER: usize = 8;
@@ -138,6 +142,17 @@ impl Sim {
         }
     }
 
+    /// Where inside a (rejected) step eq. (9)'s saturation margin changed sign: the secant estimate from the
+    /// margins at its ends. The step is retried up to it; the accepted step's dense output then locates it.
+    fn kink_estimate<S: DenseStep>(&self, st: &S) -> Option<f64> {
+        (2..NG)
+            .filter_map(|k| {
+                let (g0, g1) = (self.guard[k], self.switching_value(k, st.t1(), st.x1()));
+                ((g0 > 0.0) != (g1 > 0.0)).then(|| st.h() * g0 / (g0 - g1))
+            })
+            .reduce(f64::min)
+    }
+
     /// Tripod `j`'s contact root inside the step, if any (the dense output is built only when the
     /// guard's end values and curvature bound leave room for one).
     fn contact_root<S: DenseStep>(&mut self, j: usize, st: &mut S, g_end: f64) -> Option<Root> {
@@ -193,7 +208,7 @@ impl Sim {
         };
         let tol = self.tolerances();
         let mut ctl = self.ctl;
-        let (mut st, stats) = M::step(&*self, &mut ctl, &tol, t0, &x0, &k1, target - t0);
+        let (mut st, stats) = M::step(&*self, &mut ctl, &tol, t0, &x0, &k1, target - t0, |st| self.kink_estimate(st));
         self.ctl = ctl;
         self.counters.rhs_evals += stats.evals;
         self.counters.rejected_steps += stats.rejected;
