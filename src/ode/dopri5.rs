@@ -230,3 +230,61 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod kink_tests {
+    use super::*;
+    use crate::ode::dop853::Dop853;
+
+    /// A mass pushed by a force that saturates: `z'' = min(t, T_SAT)`, a kink in the right-hand side at
+    /// `t = T_SAT`, where the switching function `T_SAT - t` changes sign.
+    const T_SAT: f64 = 0.3;
+    struct Saturating;
+    impl System for Saturating {
+        fn rhs(&self, t: f64, x: &State, d: &mut State) {
+            *d = [0.0; DIM];
+            d[1] = x[3];
+            d[3] = t.min(T_SAT);
+        }
+    }
+
+    /// Rejections over `[0, 1]`, the end of the first step, and the error of `z(1)` (exact:
+    /// `1 + T^3/6 + (T^2/2)(1 - T) + T(1 - T)^2/2` for `T = T_SAT`).
+    fn over_kink<M: Method>(hint: bool) -> (u64, f64, f64) {
+        let tol = Tolerances { rtol: 1e-10, atol: 1e-12, h_max: 1.0 };
+        let mut ctl = Controller { h: 1.0, err_old: 1e-4 };
+        let (mut t, mut x) = (0.0, [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let (mut rejected, mut first) = (0, None);
+        while t < 1.0 {
+            let mut k1 = [0.0; DIM];
+            Saturating.rhs(t, &x, &mut k1);
+            let secant = |st: &M::Step| {
+                let (g0, g1) = (T_SAT - st.t0(), T_SAT - st.t1());
+                (hint && g0 > 0.0 && g1 < 0.0).then(|| st.h() * g0 / (g0 - g1))
+            };
+            let (st, stats) = M::step(&Saturating, &mut ctl, &tol, t, &x, &k1, 1.0 - t, secant);
+            rejected += stats.rejected;
+            first.get_or_insert(st.t1());
+            (t, x) = (st.t1(), *st.x1());
+        }
+        let c = T_SAT;
+        let exact = 1.0 + c.powi(3) / 6.0 + 0.5 * c * c * (1.0 - c) + 0.5 * c * (1.0 - c).powi(2);
+        (rejected, first.unwrap(), (x[1] - exact).abs())
+    }
+
+    #[test]
+    fn a_rejected_step_over_a_kink_is_retried_up_to_the_kink_not_shrunk_by_its_error() {
+        for (hinted, plain) in [
+            (over_kink::<Dopri5>(true), over_kink::<Dopri5>(false)),
+            (over_kink::<Dop853>(true), over_kink::<Dop853>(false)),
+        ] {
+            // With the hint the first retry lands on the kink (the switching function is linear here),
+            // and the rest is smooth; without, the error-driven shrink stops short of the kink and the
+            // steps that cross it later are rejected again.
+            assert_eq!(hinted.0, 1, "{hinted:?}");
+            assert!((hinted.1 - T_SAT).abs() < 1e-12, "{hinted:?}");
+            assert!(plain.0 > hinted.0 && plain.1 < T_SAT - 1e-3, "{plain:?} vs {hinted:?}");
+            assert!(hinted.2 < 1e-12 && plain.2 < 1e-8, "{hinted:?} {plain:?}");
+        }
+    }
+}
