@@ -101,11 +101,11 @@ fn bench_batch(c: &mut Criterion) {
 /// Snapshots of a settled jogging robot at every control tick of one stride.
 fn stride_snapshots() -> Vec<Sim> {
     let mut sim = settled("jogging", Integrator::Rk4);
-    let t_end = sim.t + sim.clock.active[0].t_c;
+    let t_end = sim.t() + sim.clock().active[0].t_c;
     let mut out = Vec::new();
-    while sim.t < t_end && sim.status.is_none() {
+    while sim.t() < t_end && sim.status().is_none() {
         out.push(sim.clone());
-        let t = sim.t + sim.dt();
+        let t = sim.t() + sim.dt();
         sim.advance(t, StopAt::default());
     }
     out
@@ -114,7 +114,7 @@ fn stride_snapshots() -> Vec<Sim> {
 fn bench_rhs(c: &mut Criterion) {
     let snaps = stride_snapshots();
     let n = snaps.len() as u64;
-    let stance = |k: usize| snaps.iter().filter(|s| s.contact.iter().filter(|c| c.in_stance()).count() == k).count();
+    let stance = |k: usize| snaps.iter().filter(|s| s.contact().iter().filter(|c| c.in_stance()).count() == k).count();
     eprintln!(
         "rhs: {} states of a jogging stride ({} flight, {} single, {} double stance)",
         n,
@@ -130,7 +130,7 @@ fn bench_rhs(c: &mut Criterion) {
             let mut d = [0.0; 7];
             let mut acc = 0.0;
             for s in &snaps {
-                s.rhs(black_box(s.t), black_box(&s.x), &mut d);
+                s.rhs(black_box(s.t()), black_box(s.state()), &mut d);
                 acc += d[2];
             }
             black_box(acc)
@@ -144,7 +144,7 @@ fn bench_rhs(c: &mut Criterion) {
                 let mut acc = 0.0;
                 for s in &snaps {
                     let mut f = |t: f64, x: &State, d: &mut State| s.rhs(t, x, d);
-                    let x = integrator::step(m, &mut f, s.t, black_box(&s.x), s.dt(), None);
+                    let x = integrator::step(m, &mut f, s.t(), black_box(s.state()), s.dt(), None);
                     acc += x[0];
                 }
                 black_box(acc)

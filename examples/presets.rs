@@ -34,9 +34,9 @@ fn main() {
     let n_rhs = 2_000_000;
     let t = Instant::now();
     for i in 0..n_rhs {
-        let mut x = sim.x;
+        let mut x = *sim.state();
         x[0] += i as f64 * 1e-12;
-        sim.rhs(sim.t, black_box(&x), &mut d);
+        sim.rhs(sim.t(), black_box(&x), &mut d);
         black_box(&d);
     }
     let rhs_ns = t.elapsed().as_secs_f64() / n_rhs as f64 * 1e9;

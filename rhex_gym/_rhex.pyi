@@ -13,6 +13,7 @@ __all__ = [
     "config_json",
     "task_defaults_json",
     "limits",
+    "observation_bounds",
     "gait_table_json",
     "analyze_json",
     "attractor_json",
@@ -22,6 +23,7 @@ __all__ = [
     "gait_library_json",
     "linear_design_json",
     "control_constants",
+    "stride_feedback",
     "RhexError",
     "ConfigError",
     "ActionError",
@@ -92,6 +94,9 @@ class BatchSim:
     def config_json(self) -> str:
         """The plant config shared by the envs, as JSON."""
     @property
+    def leg_length(self) -> float:
+        """``robot.leg_length`` of the plant config, m."""
+    @property
     def task_json(self) -> str:
         """The task spec, as JSON."""
     def reset(
@@ -133,6 +138,10 @@ def presets() -> list[dict[str, Any]]:
 def limits() -> dict[str, Any]:
     """The core's limits: ``gait``, ``domain``, ``task`` ({name: (lo, hi)}), ``max_stride_periods`` and
     ``clock_jitter_clamp``."""
+
+def observation_bounds(low: Any, high: Any, leg_length: float) -> dict[str, tuple[float, float]]:
+    """``{name: (lo, hi)}`` of every observation entry, in observation order, for physical action bounds
+    ``low``, ``high`` (six values each) and rest leg length ``leg_length`` (m)."""
 
 def load_config(config: Any = None) -> str:
     """Validates a config and returns it as TOML with every default filled in."""
@@ -185,3 +194,7 @@ def linear_design_json(
 
 def control_constants() -> dict[str, Any]:
     """The stride controller's ``state_scale``, ``gait_scale`` and ``z_limit``."""
+
+def stride_feedback(u_star: Any, k: Any, z: Any) -> list[float]:
+    """The stride controller's law: the gait ``u* - K sat(z)`` (``z``: 9 or 10 entries, ``K``: 6 rows of
+    ``len(z)``), each entry of ``z`` saturated at ``z_limit`` of its scale, clipped to the gait bounds."""

@@ -32,6 +32,12 @@ def config_value(config, table: str, key: str):
     return json.loads(_rhex.config_json(config))[table][key]
 
 
+def gait_table(config=None, strides: int = 100, lo_rule: str | None = None) -> list[dict]:
+    """Every preset gait simulated from a nearby start for ``strides`` strides (``rhex-gym gaits
+    --json``): a dict per gait."""
+    return json.loads(_rhex.gait_table_json(config, strides, lo_rule))
+
+
 def analyze(gait: str | None = None, lo_rule: str | None = None, config=None) -> dict:
     """Periodic gait (settle, then Newton to 1e-9), eigenvalues of DP, recovery from the paper's
     perturbations. Keys as ``rhex-gym analyze --json``."""

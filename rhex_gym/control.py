@@ -87,8 +87,9 @@ def linear_design(
 class LinearStridePolicy:
     """u_k = u*(v) - K(v) sat(z_k), z_k = [x_k - x*(v); u_{k-1} - u*(v)], with (x*, u*, K) scheduled over the
     library by the episode's target speed (the nearest library speed), each entry of z clipped to
-    ``Z_LIMIT`` of its scale (linear within it; ``src/analysis/control.rs::feedback`` is the same law)
-    and u clipped to the action bounds.
+    ``Z_LIMIT`` of its scale (linear within it) and u clipped to the action bounds: the core's law
+    (``src/analysis/control.rs::feedback``, through ``_rhex.stride_feedback``), which its closed-loop
+    and basin analysis apply too.
 
     ``x_k`` is the touchdown state of the observation (``td_speed``, ``td_heading``, ``td_phase`` and, for
     a gait with tripod 2 in stance at touchdown, ``td_other_foot``); ``u_{k-1}`` is the gait in force.
@@ -106,10 +107,8 @@ class LinearStridePolicy:
         bounds=None,
         config=None,
         name: str = "lqr",
-        z_limit: float = Z_LIMIT,
     ):
         self.name = name
-        self.z_limit = float(z_limit)
         self.bounds = rspaces.action_bounds(bounds)
         self.designs = []
         for e in doc["entries"]:
@@ -123,7 +122,7 @@ class LinearStridePolicy:
                     "speed": e["target_speed"],
                     "x": np.array(p["x"]),
                     "u": np.array(p["gait"]),
-                    "K": np.array(d["K"]),
+                    "K": d["K"],
                     "closed_loop": d["closed_loop"],
                     "open_loop": d["open_loop"],
                     "branch": e["branch"],
@@ -153,9 +152,7 @@ class LinearStridePolicy:
                 out[i] = d["u"]
                 continue
             z = np.concatenate([o[_X_COLS[:n]] - d["x"], o[_U_COLS] - d["u"]])
-            scale = np.concatenate([STATE_SCALE[:n], GAIT_SCALE])
-            z = np.clip(z, -self.z_limit * scale, self.z_limit * scale)
-            out[i] = d["u"] - d["K"] @ z
+            out[i] = _rhex.stride_feedback(d["u"].tolist(), d["K"], z.tolist())
         return np.clip(out, self.bounds[0], self.bounds[1])
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:

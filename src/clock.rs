@@ -12,6 +12,7 @@ use std::f64::consts::{PI, TAU};
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::{Result, SimError};
 use crate::params::{Gait, SweepConvention};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -114,6 +115,49 @@ impl Clock {
             s.t1 += dt;
         }
         self.sweep_start_1 += dt;
+    }
+
+    /// The clock's invariants at time `t` (for a state restored from bytes): every gait inside the
+    /// gait limits, each segment one of its gait's (a slow sweep lasts `t_s` and sweeps `phi_s`), and
+    /// every segment and tripod 1's sweep start within `reach` seconds of `t`. Errors name the field
+    /// under `path` (`sim.clock`).
+    pub fn check_invariants(&self, path: &str, t: f64, reach: f64) -> Result<()> {
+        let invalid = |m: String| Err(SimError::Config(m));
+        self.commanded.validate(&format!("{path}.commanded"))?;
+        for j in 0..2 {
+            let g = self.active[j];
+            g.validate(&format!("{path}.active[{j}]"))?;
+            let s = self.seg[j];
+            let f = format!("{path}.seg[{j}]");
+            let finite = [s.t0, s.t1, s.a0, s.a1].iter().all(|v| v.is_finite());
+            if !(finite && s.t1 > s.t0 && s.a1 >= s.a0) {
+                return invalid(format!("{f} = {s:?} must run forward in time and angle"));
+            }
+            let (dt, da) = (s.t1 - s.t0, s.a1 - s.a0);
+            let ok = match s.kind {
+                SegmentKind::SlowSweep => {
+                    (dt - g.t_s()).abs() <= 1e-9 * (1.0 + s.t0.abs())
+                        && (da - g.phi_s).abs() <= 1e-9 * (1.0 + s.a0.abs())
+                }
+                // A recirculation runs to the first copy of the next sweep's start angle above its own.
+                SegmentKind::Recirculation => dt <= reach && da <= TAU * (1.0 + 1e-12),
+            };
+            if !ok {
+                return invalid(format!(
+                    "{f} = {s:?} is not a segment of {path}.active[{j}] (a slow sweep lasts t_s and sweeps phi_s)"
+                ));
+            }
+            if s.t1 < t - reach || s.t0 > t + reach {
+                return invalid(format!("{f} = {s:?} is more than {reach} s from sim.t = {t}"));
+            }
+        }
+        if (self.sweep_start_1 - t).abs() > reach {
+            return invalid(format!(
+                "{path}.sweep_start_1 = {} is more than {reach} s from sim.t = {t}",
+                self.sweep_start_1
+            ));
+        }
+        Ok(())
     }
 
     /// Moves on every segment that ends at or before `t` (called exactly at corners).

@@ -31,37 +31,6 @@ pub const OBS_LIMIT: f64 = 1e6;
 /// touchdown-to-touchdown timeout is `stride::MAX_STRIDE_PERIODS`).
 pub const ENV_STRIDE_TIMEOUT_PERIODS: f64 = 10.0;
 
-/// Why an episode ended (0 = it did not).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Reason {
-    None = 0,
-    Fall = 1,
-    LegGeometry = 2,
-    NonFinite = 3,
-    EventStorm = 4,
-    TimeLimit = 5,
-    /// A bug caught at the boundary (a Rust panic inside this env's step); the env is ended alone.
-    Internal = 6,
-}
-
-pub const REASON_NAMES: [&str; 7] =
-    ["none", "fall", "leg_geometry", "non_finite", "event_storm", "time_limit", "internal"];
-
-impl Reason {
-    fn from_termination(t: Termination) -> Reason {
-        match t {
-            Termination::Fall => Reason::Fall,
-            Termination::LegGeometry => Reason::LegGeometry,
-            Termination::NonFinite => Reason::NonFinite,
-            Termination::EventStorm => Reason::EventStorm,
-        }
-    }
-    /// Terminated (an absorbing failure) rather than truncated.
-    pub fn is_terminal(self) -> bool {
-        matches!(self, Reason::Fall | Reason::LegGeometry | Reason::NonFinite | Reason::Internal)
-    }
-}
-
 /// Plant parameters in force for the episode.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DomainParams {
@@ -414,14 +383,16 @@ impl RobotEnv {
             }
         };
         self.strides += 1;
-        let reason = match stop {
-            Stop::Terminated(t) => Reason::from_termination(t),
-            Stop::StrideBoundary if self.strides >= self.task.max_strides => Reason::TimeLimit,
-            Stop::StrideBoundary => Reason::None,
+        let end = match stop {
+            Stop::Terminated(t) => Some(t),
+            Stop::StrideBoundary => None,
             // The boundary always comes within 10 periods unless the plant terminated.
-            _ => Reason::EventStorm,
+            _ => Some(Termination::EventStorm),
         };
-        self.finish(t0, y0, e0, c0, td_pre, pert, reason)
+        // Gymnasium's TimeLimit rule: truncated at the limit, also when the episode terminates there;
+        // the warm-up stride of a reset does not count.
+        let at_limit = gait.is_some() && self.strides >= self.task.max_strides;
+        self.finish(t0, y0, e0, c0, td_pre, pert, end, at_limit)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -433,7 +404,8 @@ impl RobotEnv {
         c0: crate::sim::Counters,
         td_pre: Option<Touchdown>,
         pert: [f64; 4],
-        reason: Reason,
+        end: Option<Termination>,
+        at_limit: bool,
     ) -> StepResult {
         let sim = &self.sim;
         let dur = (sim.t - t0).max(0.0);
@@ -458,7 +430,7 @@ impl RobotEnv {
             _ => 1.0,
         };
         self.prev_td = sim.last_touchdown;
-        let terminal = reason.is_terminal();
+        let terminal = end.is_some_and(Termination::is_terminal);
         let t = &self.task;
         let rewards = Rewards {
             reward_speed: -t.speed_weight * (speed - self.target_speed).abs(),
@@ -491,7 +463,7 @@ impl RobotEnv {
             supply_voltage: self.domain.supply_voltage,
             lo_rule: self.domain.lo_rule.index() as f64,
             clock_jitter: self.domain.clock_jitter,
-            reason: reason as u8 as f64,
+            reason: Termination::code(end),
             strides: self.strides as f64,
             liftoff_below_ground: (c.liftoff_below_ground - c0.liftoff_below_ground) as f64,
             time: sim.t,
@@ -501,7 +473,8 @@ impl RobotEnv {
         // the reward or the diagnostics; finite values are untouched.
         let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
         let (rewards, diag) = (rewards.map(finite), diag.map(finite));
-        let r = StepResult { obs, rewards, terminated: terminal, truncated: reason != Reason::None && !terminal, diag };
+        let truncated = at_limit || (end.is_some() && !terminal);
+        let r = StepResult { obs, rewards, terminated: terminal, truncated, diag };
         self.done = r.terminated || r.truncated;
         self.last = r;
         r
@@ -561,7 +534,7 @@ impl RobotEnv {
         r.terminated = true;
         r.truncated = false;
         r.rewards = Rewards::default();
-        r.diag.reason = Reason::Internal as u8 as f64;
+        r.diag.reason = Termination::code(Some(Termination::Internal));
         self.done = true;
         self.last = r;
         r

@@ -22,6 +22,7 @@ pub mod env;
 pub mod gaits;
 pub mod records;
 pub mod restore;
+pub mod spaces;
 pub mod task;
 
 #[cfg(feature = "alloc-count")]

@@ -141,7 +141,8 @@ record! {
         /// Index of the liftoff rule in `LiftoffRule::ALL`.
         lo_rule,
         clock_jitter,
-        /// Why the episode ended, `Reason as u8` (0: it did not).
+        /// Why the episode ended, `sim::Termination` as its code (0: it did not; a time limit is `truncated`
+        /// alone, as under Gymnasium's TimeLimit).
         reason,
         /// Strides of the episode so far.
         strides,

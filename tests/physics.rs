@@ -33,20 +33,24 @@ fn conservative_limit_conserves_energy_through_stance_flight_and_events() {
             c.plant.substeps = 4;
             c.plant.integrator = Integrator::Rk5;
             let mut sim = Sim::new(&c).unwrap();
-            sim.record = Some(Vec::new());
+            sim.start_recording();
             let e0 = sim.mechanical_energy();
             let (strides, end) = run_strides(&mut sim, 6);
             // The conservative SLIP is unstable and may fall: what counts is that it ran through
             // several touchdowns and liftoffs first.
             let _ = end;
-            assert!(sim.counters.touchdowns >= 3 && sim.counters.liftoffs >= 3, "{td:?} {rule:?}: {:?}", sim.counters);
+            assert!(
+                sim.counters().touchdowns >= 3 && sim.counters().liftoffs >= 3,
+                "{td:?} {rule:?}: {:?}",
+                sim.counters()
+            );
             let mut worst: f64 = 0.0;
             for s in &strides {
                 worst = worst.max(s.energy_change.abs() / e0);
             }
             // Every control-rate sample, in flight and in stance.
             let m = c.robot.mass;
-            for s in sim.record.as_ref().unwrap() {
+            for s in sim.record().unwrap() {
                 let mut e = 0.5 * m * (s.vy * s.vy + s.vz * s.vz) + m * c.robot.gravity * s.z;
                 for j in 0..2 {
                     if s.stance[j] {
@@ -56,7 +60,7 @@ fn conservative_limit_conserves_energy_through_stance_flight_and_events() {
                 worst = worst.max((e - e0).abs() / e0);
             }
             assert!(worst < 1e-8, "{td:?} {rule:?}: relative energy drift {worst:e}");
-            assert!(sim.counters.liftoff_spring_loss.abs() < 1e-9 * e0, "liftoff at rest length loses nothing");
+            assert!(sim.counters().liftoff_spring_loss.abs() < 1e-9 * e0, "liftoff at rest length loses nothing");
         }
     }
 }
@@ -64,17 +68,18 @@ fn conservative_limit_conserves_energy_through_stance_flight_and_events() {
 #[test]
 fn flight_is_the_exact_parabola() {
     let mut sim = Sim::new(&slip_config(TouchdownRule::Clock)).unwrap();
-    sim.contact = [Contact::Flight { armed: false }, Contact::Flight { armed: false }];
-    sim.x[1] = 2.0;
-    let (t0, y0, z0, vy, vz) = (sim.t, sim.x[0], sim.x[1], sim.x[2], 0.8);
-    sim.x[3] = vz;
+    let vz = 0.8;
+    sim.launch(2.0, vz);
+    let x = *sim.state();
+    let (t0, y0, z0, vy) = (sim.t(), x[0], x[1], x[2]);
     let stop = sim.advance(t0 + 0.3, StopAt::default());
     assert_eq!(stop, Stop::Time);
-    let t = sim.t - t0;
+    let t = sim.t() - t0;
     let g = 9.8;
-    assert!((sim.x[0] - (y0 + vy * t)).abs() < 1e-12);
-    assert!((sim.x[1] - (z0 + vz * t - 0.5 * g * t * t)).abs() < 1e-12);
-    assert!((sim.x[3] - (vz - g * t)).abs() < 1e-12);
+    let x = sim.state();
+    assert!((x[0] - (y0 + vy * t)).abs() < 1e-12);
+    assert!((x[1] - (z0 + vz * t - 0.5 * g * t * t)).abs() < 1e-12);
+    assert!((x[3] - (vz - g * t)).abs() < 1e-12);
 }
 
 #[test]
@@ -83,25 +88,21 @@ fn flight_touchdown_lands_where_the_parabola_meets_the_foot_height() {
     let mut c = slip_config(TouchdownRule::FixedAngle);
     c.plant.touchdown_angle = -0.2;
     let mut sim = Sim::new(&c).unwrap();
-    sim.contact = [Contact::Flight { armed: true }, Contact::Flight { armed: true }];
     let z0 = 0.25;
-    sim.x[1] = z0;
-    sim.x[3] = 0.0;
-    let t0 = sim.t;
+    sim.launch(z0, 0.0);
+    let t0 = sim.t();
     // Tripod 2 is next in turn after the initial tripod-1 touchdown, so it is the one that lands.
     let h = z0 - 0.17 * (0.2f64).cos();
     let t_td = (2.0 * h / 9.8).sqrt();
     let stop = sim.advance(t0 + t_td + 0.01, StopAt::default());
     assert_eq!(stop, Stop::Time);
-    assert_eq!(sim.counters.touchdowns, 1);
+    assert_eq!(sim.counters().touchdowns, 1);
     let mut sim2 = Sim::new(&c).unwrap();
-    sim2.contact = [Contact::Flight { armed: true }, Contact::Flight { armed: true }];
-    sim2.x[1] = z0;
-    sim2.x[3] = 0.0;
+    sim2.launch(z0, 0.0);
     sim2.advance(t0 + t_td - 1e-9, StopAt::default());
-    assert!(!sim2.contact[1].in_stance(), "no touchdown before the analytic time");
+    assert!(!sim2.contact()[1].in_stance(), "no touchdown before the analytic time");
     sim2.advance(t0 + t_td + 1e-9, StopAt::default());
-    assert!(sim2.contact[1].in_stance(), "touchdown by the analytic time (to 1e-9 s)");
+    assert!(sim2.contact()[1].in_stance(), "touchdown by the analytic time (to 1e-9 s)");
 }
 
 #[test]
@@ -113,8 +114,8 @@ fn work_energy_balance_with_motor_and_damper() {
         let e0 = sim.mechanical_energy();
         let (strides, end) = run_strides(&mut sim, 10);
         assert_eq!(end, RunEnd::Completed, "{name}");
-        let [.., w_motor, e_damper, _] = sim.x;
-        let loss = sim.counters.liftoff_spring_loss;
+        let [.., w_motor, e_damper, _] = *sim.state();
+        let loss = sim.counters().liftoff_spring_loss;
         let de = sim.mechanical_energy() - e0;
         let balance = de - (w_motor - e_damper - loss);
         let scale = w_motor.abs() + e_damper + loss;
@@ -175,21 +176,19 @@ fn stride_results_change_by_at_most_1e6_when_the_tick_is_halved() {
 /// the flight time and the landed foot's position, both fixed at the touchdown instant.
 fn flight_to_touchdown(c: &Config, z0: f64, vz0: f64) -> (f64, f64) {
     let mut sim = Sim::new(c).unwrap();
-    sim.contact = [Contact::Flight { armed: true }, Contact::Flight { armed: true }];
-    sim.x[1] = z0;
-    sim.x[3] = vz0;
+    sim.launch(z0, vz0);
     for _ in 0..1000 {
-        if sim.counters.touchdowns > 0 {
+        if sim.counters().touchdowns > 0 {
             break;
         }
-        sim.advance(sim.t + 1e-3, StopAt::default());
+        sim.advance(sim.t() + 1e-3, StopAt::default());
     }
-    assert_eq!(sim.counters.touchdowns, 1);
-    let foot = sim.contact.iter().find_map(|c| match c {
-        Contact::Stance { foot_y, .. } => Some(*foot_y),
+    assert_eq!(sim.counters().touchdowns, 1);
+    let foot = sim.contact().into_iter().find_map(|c| match c {
+        Contact::Stance { foot_y, .. } => Some(foot_y),
         Contact::Flight { .. } => None,
     });
-    (sim.counters.mode_time[0], foot.unwrap())
+    (sim.counters().mode_time[0], foot.unwrap())
 }
 
 #[test]
@@ -246,10 +245,10 @@ fn dense_output_samples_match_fixed_tick_samples_to_1e8() {
             c.plant.integrator = integ;
             c.plant.substeps = substeps;
             let mut sim = Sim::new(&c).unwrap();
-            sim.record = Some(Vec::new());
+            sim.start_recording();
             let (_, end) = run_strides(&mut sim, 3);
             assert_eq!(end, RunEnd::Completed);
-            sim.record.unwrap()
+            sim.record().unwrap().to_vec()
         };
         let dense = record(Integrator::Dop853, 1);
         let fixed = record(Integrator::Rk4, 8);
@@ -303,12 +302,12 @@ fn restoring_pd_sign_tracks_the_clock_and_the_printed_sign_does_not() {
         let mut sim = Sim::new(&c).unwrap();
         let mut worst: f64 = 0.0;
         for _ in 0..3000 {
-            if let Stop::Terminated(_) = sim.advance(sim.t + 1e-3, StopAt::default()) {
+            if let Stop::Terminated(_) = sim.advance(sim.t() + 1e-3, StopAt::default()) {
                 return f64::INFINITY;
             }
             for j in 0..2 {
-                if let Some(leg) = sim.stance_leg(j, sim.t, &sim.x) {
-                    let err = _rhex::clock::wrap_angle(sim.clock.angle(j, sim.t) - leg.phi);
+                if let Some(leg) = sim.stance_leg(j, sim.t(), sim.state()) {
+                    let err = _rhex::clock::wrap_angle(sim.clock().angle(j, sim.t()) - leg.phi);
                     worst = worst.max(err.abs());
                 }
             }

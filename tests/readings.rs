@@ -80,8 +80,8 @@ fn the_clock_touchdown_angle_follows_the_reading() {
 }
 
 fn sim_foot(sim: &Sim) -> f64 {
-    match sim.contact[0] {
-        _rhex::sim::Contact::Stance { foot_y, .. } => foot_y - sim.x[0],
+    match sim.contact()[0] {
+        _rhex::sim::Contact::Stance { foot_y, .. } => foot_y - sim.state()[0],
         _ => panic!("tripod 1 starts in stance"),
     }
 }

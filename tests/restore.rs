@@ -140,15 +140,15 @@ fn the_clock_kick_records_the_phase_the_simulator_has() {
     for stride in 0..5 {
         let r = kicked.step(jog);
         let c = calm.step(jog);
-        let td = kicked.sim.last_touchdown.unwrap();
+        let td = kicked.sim.last_touchdown().unwrap();
         // The stride ends at the end of the slow sweep that follows the touchdown: that sweep started
         // t_s before the boundary, on the kicked clock.
-        let simulated = td.t - (kicked.sim.t - jog.t_s());
+        let simulated = td.t - (kicked.sim.t() - jog.t_s());
         assert!((td.tau - simulated).abs() < 1e-9, "stride {stride}: recorded {} vs simulated {simulated}", td.tau);
         assert!((r.obs.td_phase - simulated).abs() < 1e-9, "the observation carries the simulated phase");
         if stride == 0 {
             // The same touchdown as the unkicked robot's (the kick comes at it), dt earlier in the sweep.
-            let calm_td = calm.sim.last_touchdown.unwrap();
+            let calm_td = calm.sim.last_touchdown().unwrap();
             assert!((td.t - calm_td.t).abs() < 1e-12);
             assert!((td.tau - (c.obs.td_phase - kick)).abs() < 1e-9, "{} vs {}", td.tau, c.obs.td_phase);
         }

@@ -81,13 +81,15 @@ fn arbitrary_parameters_and_states_never_panic_or_hide_a_nan() {
             rejected += 1;
         }
         ran += 1;
-        let t_end = sim.t + 2.0;
+        let t_end = sim.t() + 2.0;
         match sim.advance(t_end, StopAt::default()) {
             Stop::Terminated(_) => terminated += 1,
-            Stop::Time => assert!(sim.x.iter().all(|x| x.is_finite()), "case {case}: non-finite state not reported"),
+            Stop::Time => {
+                assert!(sim.state().iter().all(|x| x.is_finite()), "case {case}: non-finite state not reported")
+            }
             other => panic!("case {case}: unexpected stop {other:?}"),
         }
-        assert!(sim.events_in_stride <= sim.plant.max_events_per_stride + 2, "case {case}: unbounded events");
+        assert!(sim.events_in_stride() <= sim.plant().max_events_per_stride + 2, "case {case}: unbounded events");
     }
     eprintln!("fuzz: {cases} cases, {ran} ran ({terminated} terminated), {rejected} rejected with an error");
     assert!(ran > cases / 10 && rejected > cases / 10, "the generator must exercise both paths");
@@ -110,12 +112,12 @@ fn a_zeno_bounce_ends_in_a_bounded_number_of_events() {
     assert!(strides.len() < 1000, "a Zeno cascade cannot go on for 1000 strides: {end:?}");
     match end {
         RunEnd::Terminated(Termination::EventStorm) => {
-            assert!(sim.events_in_stride <= c.plant.max_events_per_stride + 2)
+            assert!(sim.events_in_stride() <= c.plant.max_events_per_stride + 2)
         }
         RunEnd::Terminated(_) | RunEnd::NoTouchdown => {}
         RunEnd::Completed => unreachable!(),
     }
-    assert!(sim.counters.events < 100_000);
+    assert!(sim.counters().events < 100_000);
 }
 
 /// Every leaf of a JSON value, as a path of keys and indices.

@@ -8,8 +8,7 @@ import re
 import numpy as np
 import pytest
 
-from rhex_gym import ActionError, BatchSim, ConfigError, RhexError, presets
-from rhex_gym.commands import gaits
+from rhex_gym import ActionError, BatchSim, ConfigError, RhexError, analysis, presets
 
 JOG = np.array([0.53, 0.32, 0.70, 0.22, 34.2, 1.19])
 LOW = np.array([0.3, 0.25, 0.4, -0.3, 10.0, 0.2])
@@ -68,7 +67,7 @@ def test_jogging_through_batchsim_matches_the_gait_table():
     for _ in range(80):
         _, _, term, trunc, info = sim.step(JOG[None, :])
         assert not (term[0] or trunc[0])
-    row = {r["gait"]: r for r in gaits.rows(strides=100)}["jogging"]
+    row = {r["gait"]: r for r in analysis.gait_table(strides=100)}["jogging"]
     assert abs(info["x_velocity"][0] - row["mean_speed"]) < 1e-6
     assert abs(info["stride_duration"][0] - row["stride_period"]) < 1e-9
 

@@ -4,8 +4,6 @@ the bench itself, never asserted here: only that every number is there, finite a
 import json
 import math
 import pathlib
-import subprocess
-import sys
 
 import pytest
 
@@ -24,15 +22,8 @@ TARGETS = {
 
 
 @pytest.fixture(scope="module")
-def report():
-    exe = pathlib.Path(sys.executable).parent / "rhex-gym"
-    out = subprocess.run(
-        [str(exe), "perf", "--quick", "--json", "--benchmarks", str(ROOT / "benchmarks")],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=300,
-    )
+def report(cli):
+    out = cli("perf", "--quick", "--json", "--benchmarks", str(ROOT / "benchmarks"), timeout=300)
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)
 
@@ -94,7 +85,6 @@ def test_accuracy_sweep_and_scipy_agreement(report):
         assert positive(r["us_per_stride"]) and r["map_error"] >= 0
 
 
-def test_bench_is_an_alias_of_perf():
-    exe = pathlib.Path(sys.executable).parent / "rhex-gym"
-    out = subprocess.run([str(exe), "bench", "--help"], capture_output=True, text=True, check=False, timeout=60)
+def test_bench_is_an_alias_of_perf(cli):
+    out = cli("bench", "--help", timeout=60)
     assert out.returncode == 0 and "--quick" in out.stdout

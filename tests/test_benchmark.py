@@ -69,9 +69,7 @@ def test_benchmark_end_to_end(tmp_path, capsys):
     assert by[("jogging", "nominal")]["falls"] == 0
     assert by[("random", "nominal")]["falls"] == 4
     # The env's jogging runs at the gait table's speed (an independent path through the core).
-    from rhex_gym.commands import gaits as gait_table
-
-    table = {r["gait"]: r for r in gait_table.rows(strides=100)}
+    table = {r["gait"]: r for r in analysis.gait_table(strides=100)}
     assert abs(by[("jogging", "nominal")]["mean_speed"] - table["jogging"]["mean_speed"]) < 0.01
     speeds = res["schedule"]["gaits"]
     by_target = res["schedule"]["by_target"]

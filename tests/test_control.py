@@ -3,9 +3,6 @@
 against the linearisation's prediction."""
 
 import json
-import pathlib
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -16,13 +13,8 @@ from rhex_gym.rl.eigen import closed_loop_eigenvalues
 from rhex_gym.rl.policies import from_spec
 
 
-def run_cli(*args):
-    exe = pathlib.Path(sys.executable).parent / "rhex-gym"
-    return subprocess.run([str(exe), "library", *args], capture_output=True, text=True, check=False)
-
-
-def test_library_json_schema_and_speeds():
-    out = run_cli("--speeds", "0.45,0.55", "--json")
+def test_library_json_schema_and_speeds(cli):
+    out = cli("library", "--speeds", "0.45,0.55", "--json")
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
     assert {"branches", "entries"} <= set(doc)
@@ -39,12 +31,12 @@ def test_library_json_schema_and_speeds():
         assert len(b["points"]) > 3 and len(b["ends"]) == 2
 
 
-def test_bad_speeds_are_named_errors():
+def test_bad_speeds_are_named_errors(cli):
     with pytest.raises(ConfigError, match="speeds"):
         control.library([-1.0])
     with pytest.raises(ConfigError, match="lo:hi:n"):
         control.parse_speeds("fast")
-    out = run_cli("--speeds", "0.5,nan")
+    out = cli("library", "--speeds", "0.5,nan")
     assert out.returncode == 2 and "speeds" in out.stderr
 
 

@@ -1,26 +1,16 @@
 """``rhex-gym gaits``: the documented keys, the options, and agreement with the SciPy reference model."""
 
 import json
-import pathlib
-import subprocess
-import sys
 
 import pytest
 
-from rhex_gym import ConfigError
-from rhex_gym.commands import gaits as gait_table
+from rhex_gym import ConfigError, analysis
 
 KEYS = {"gait", "periodic", "period_strides", "mean_speed", "robot_speed", "stride_period", "fractions"}
 
 
-def run_cli(*args):
-    """The installed console script, as a user runs it."""
-    exe = pathlib.Path(sys.executable).parent / "rhex-gym"
-    return subprocess.run([str(exe), "gaits", *args], capture_output=True, text=True, check=False)
-
-
-def test_json_has_every_preset_and_the_documented_keys():
-    out = run_cli("--json", "--strides", "30")
+def test_json_has_every_preset_and_the_documented_keys(cli):
+    out = cli("gaits", "--json", "--strides", "30")
     assert out.returncode == 0, out.stderr
     rows = json.loads(out.stdout)
     names = {r["gait"] for r in rows}
@@ -32,35 +22,35 @@ def test_json_has_every_preset_and_the_documented_keys():
             assert abs(sum(r["fractions"].values()) - 1.0) < 1e-9
 
 
-def test_table_output_and_lo_rule_option():
-    out = run_cli("--strides", "20", "--lo-rule", "leg_force")
+def test_table_output_and_lo_rule_option(cli):
+    out = cli("gaits", "--strides", "20", "--lo-rule", "leg_force")
     assert out.returncode == 0, out.stderr
     assert "leg_force" in out.stdout and "jogging" in out.stdout
 
 
-def test_bad_options_give_named_errors(tmp_path):
-    out = run_cli("--lo-rule", "sticky")
+def test_bad_options_give_named_errors(tmp_path, cli):
+    out = cli("gaits", "--lo-rule", "sticky")
     assert out.returncode == 2 and "lo_rule" in out.stderr and "vertical_force" in out.stderr
     bad = tmp_path / "bad.toml"
     bad.write_text("[robot]\nmass = -3.0\n")
-    out = run_cli("--config", str(bad))
+    out = cli("gaits", "--config", str(bad))
     assert out.returncode == 2 and "robot.mass" in out.stderr and "-3" in out.stderr
     with pytest.raises(ConfigError, match="strides"):
-        gait_table.rows(strides=0)
+        analysis.gait_table(strides=0)
 
 
 def test_config_file_changes_the_plant(tmp_path):
     cfg = tmp_path / "heavy.toml"
     cfg.write_text("[robot]\nmass = 9.0\n")
-    base = {r["gait"]: r for r in gait_table.rows(strides=30)}
-    heavy = {r["gait"]: r for r in gait_table.rows(str(cfg), strides=30)}
+    base = {r["gait"]: r for r in analysis.gait_table(strides=30)}
+    heavy = {r["gait"]: r for r in analysis.gait_table(str(cfg), strides=30)}
     assert heavy["jogging"]["mean_speed"] != base["jogging"]["mean_speed"]
 
 
 def test_jogging_speed_matches_the_independent_scipy_model(scipy_model):
     fp = scipy_model.fixed_point("jogging")
     assert fp["converged"]
-    rows = {r["gait"]: r for r in gait_table.rows(strides=100)}
+    rows = {r["gait"]: r for r in analysis.gait_table(strides=100)}
     assert rows["jogging"]["periodic"]
     assert abs(rows["jogging"]["mean_speed"] - fp["mean_speed"]) < 1e-5
     assert abs(rows["jogging"]["stride_period"] - fp["period"]) < 1e-9

@@ -4,9 +4,6 @@ following the default reading."""
 
 import copy
 import json
-import pathlib
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -157,13 +154,8 @@ def test_naive_geometry_general_reduces_to_the_papers_formula_at_zero_offset():
 # --- the command --------------------------------------------------------------------------------
 
 
-def run_cli(*args):
-    exe = pathlib.Path(sys.executable).parent / "rhex-gym"
-    return subprocess.run([str(exe), "claims", *args], capture_output=True, text=True, check=False)
-
-
-def test_claims_json_schema_is_stable():
-    out = run_cli("--json", "--strides", "300")
+def test_claims_json_schema_is_stable(cli):
+    out = cli("claims", "--json", "--strides", "300")
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
     assert doc["schema"] == "rhex-gym.claims/1"
@@ -176,19 +168,19 @@ def test_claims_json_schema_is_stable():
     assert sum(doc["summary"].values()) == len(doc["claims"])
 
 
-def test_claims_follow_the_config(tmp_path):
+def test_claims_follow_the_config(tmp_path, cli):
     cfg = tmp_path / "printed_pd.toml"
     cfg.write_text('[plant]\npd_sign = "as_printed"\n')
-    doc = json.loads(run_cli("--json", "--strides", "300", "--config", str(cfg)).stdout)
+    doc = json.loads(cli("claims", "--json", "--strides", "300", "--config", str(cfg)).stdout)
     assert doc["reading"]["pd_sign"] == "as_printed"
     status = {c["id"]: c["status"] for c in doc["claims"]}
     assert status["stable_all_four"] == "not", "with eq. (8)'s printed sign every gait falls"
 
 
-def test_bad_config_is_a_named_error(tmp_path):
+def test_bad_config_is_a_named_error(tmp_path, cli):
     cfg = tmp_path / "bad.toml"
     cfg.write_text('[plant]\nphi_o_positive = "sideways"\n')
-    out = run_cli("--config", str(cfg))
+    out = cli("claims", "--config", str(cfg))
     assert out.returncode == 2 and "phi_o_positive" in out.stderr
 
 

@@ -97,6 +97,29 @@ def test_equals_single_envs_step_for_step(mode):
     sync.close()
 
 
+def test_the_cores_time_limit_is_gymnasiums_time_limit():
+    # The core truncates the vector env's episodes (task.max_strides) by TimeLimit's rule, which
+    # truncates the single env's: at the limit, also where the episode terminates there, reason 0 for
+    # a time limit. A one-stride limit also checks that the reset's warm-up stride does not count.
+    weak = np.array([1.0, 0.8, 1.2, 0.4, 5.0, 0.1])  # falls within a stride
+    for limit in (1, 2):
+        native = gym.make_vec(ENV, num_envs=2, max_episode_steps=limit, autoreset_mode=AutoresetMode.DISABLED)
+        singles = [gym.make(ENV, max_episode_steps=limit) for _ in range(2)]
+        native.reset(seed=3)
+        for i, e in enumerate(singles):
+            e.reset(seed=3 + i)
+        jog = native.unwrapped.physical_to_action("jogging")
+        for t in range(limit):
+            # Env 1 runs on the weak gait in the last stride only, so that it falls exactly at the limit.
+            acts = np.stack([jog, native.unwrapped.physical_to_action(weak) if t == limit - 1 else jog])
+            _, reward, term, trunc, info = native.step(acts)
+            for i, e in enumerate(singles):
+                _, r, te, tr, inf = e.step(acts[i])
+                assert (r, te, tr, inf["reason"]) == (reward[i], term[i], trunc[i], info["reason"][i]), (limit, t, i)
+        assert trunc.all() and list(term) == [False, True] and list(info["reason"]) == [0.0, 1.0]
+        assert reward[0] != 0.0 and info["strides"][0] == limit
+
+
 def test_next_step_autoreset_semantics():
     env = gym.make_vec(ENV, num_envs=2, max_episode_steps=3)
     obs, _ = env.reset(seed=0)

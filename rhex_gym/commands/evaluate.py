@@ -8,17 +8,13 @@ as an open-loop policy (whose eigenvalues then match ``rhex-gym analyze --gait N
 
 from __future__ import annotations
 
-import math
 import pathlib
-import sys
 import time
 
-from rhex_gym import ConfigError
 from rhex_gym.io import write_json
+from rhex_gym.rl.config import CONDITIONS
 
 HELP = "a trained policy vs the best open-loop gait (same seeds, conditions) and closed-loop eigenvalues"
-CONDITIONS = ("nominal", "perturbed", "perturbed_dr", "strong")
-METRICS = ("mean_speed", "speed_error", "return", "fall_rate", "recovery_strides", "cot")
 
 
 def add_parser(sub) -> None:
@@ -69,80 +65,6 @@ def plot(summary, conditions, out) -> pathlib.Path:
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend(fontsize=8)
     return _save(fig, out)
-
-
-def load_model(spec: str):
-    """``(policy, info)`` for a MODEL argument."""
-    from rhex_gym.rl.policies import ConstantGait
-
-    if spec.startswith("gait:"):
-        pol = ConstantGait(spec[5:])
-        return pol, {"kind": "open_loop", "gait": spec[5:], "env_kwargs": {}, "domain": None}
-    if spec.startswith("control:") or spec == "lqr":
-        from rhex_gym.rl.policies import from_spec
-
-        pol = from_spec(spec)
-        return pol, {"kind": "linear" if not pol.open_loop else "open_loop", "spec": spec, "env_kwargs": {},
-                     "domain": None}
-    run = pathlib.Path(spec)
-    if (run / "rllib_run.json").exists():  # an RLlib checkpoint (examples/rllib_ppo.py)
-        from rhex_gym.rllib import load_run
-
-        return load_run(run)
-    if not (run / "checkpoint.json").exists():
-        raise ConfigError(f"{spec}: neither gait:NAME nor a run directory with checkpoint.json")
-    try:
-        import torch
-    except ImportError:
-        raise ConfigError("evaluating a trained model needs the sb3 extra: pip install 'rhex-gym[sb3]'") from None
-    import yaml
-
-    from rhex_gym.rl import checkpoint as ck
-    from rhex_gym.rl.config import CONDITIONS as ALL_CONDITIONS
-    from rhex_gym.rl.config import DOMAIN_KEYS, PERTURBATION_KEYS, parse_train_config
-    from rhex_gym.rl.policies import SB3Policy
-
-    torch.set_num_threads(1)
-    model, vecnorm, rec = ck.load_policy(run)
-    cfg = parse_train_config(yaml.safe_load((run / "config.yaml").read_text()), base_dir=run)
-    # The task of training without its condition: evaluation sets the condition.
-    env_kwargs = {k: v for k, v in cfg.env_kwargs.items() if k not in DOMAIN_KEYS and k not in PERTURBATION_KEYS}
-    dom = (cfg.raw.get("rhex_gym") or {}).get("domain")
-    assert cfg.condition in ALL_CONDITIONS
-    info = {"kind": "sb3", "run": str(run), "num_timesteps": rec["num_timesteps"], "seed": rec.get("seed"),
-            "algo": rec.get("algo"), "env_kwargs": env_kwargs, "domain": str(run / dom) if dom else None,
-            "wall_time_s": rec.get("wall_time_s")}
-    pol = SB3Policy(model, vecnorm, name=f"{rec.get('algo', 'ppo')}[{run.name}]")
-    if cfg.residual is not None:
-        from rhex_gym.rl.policies import from_spec
-        from rhex_gym.rl.residual import ResidualPolicy
-
-        info["residual"] = cfg.residual
-        base = from_spec(cfg.residual["base"])
-        pol = ResidualPolicy(base, pol, cfg.residual["scale"], name=f"{pol.name}+{base.name}")
-    return pol, info
-
-
-def _task(env_kwargs, target):
-    """Task kwargs of the comparison: the run's (reward weights, ...) with the target range."""
-    kw = {k: v for k, v in env_kwargs.items() if k != "target_speed"}
-    kw["target_speed"] = target
-    return kw
-
-
-def mean_spread(values):
-    xs = [v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
-    if not xs:
-        return None, None
-    m = sum(xs) / len(xs)
-    sd = math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1)) if len(xs) > 1 else 0.0
-    return m, sd
-
-
-def _paired(a, b):
-    """Fraction of the episodes in which ``b`` fell that ``a`` survived (None if ``b`` never fell)."""
-    idx = [i for i, f in enumerate(b["fell_by_episode"]) if f]
-    return sum(not a["fell_by_episode"][i] for i in idx) / len(idx) if idx else None
 
 
 def _fmt(v, spec):
@@ -206,88 +128,36 @@ def format_eigen(eig) -> str:
 
 
 def main(args) -> int:
-    from tqdm import tqdm
+    from rhex_gym.rl.baselines import domain_path, parse_range
+    from rhex_gym.rl.compare import check_conditions, compare, eigen_comparison, load_models
+    from rhex_gym.rl.config import load_domain
 
-    from rhex_gym import analysis
-    from rhex_gym.rl import eval as E
-    from rhex_gym.rl.baselines import best_schedule, domain_path, measure_gait_speeds, parse_range
-    from rhex_gym.rl.config import condition_kwargs, load_domain
-    from rhex_gym.rl.eigen import closed_loop_eigenvalues
-    from rhex_gym.rl.policies import TABLE3_GAITS, ConstantGait
-
-    conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
-    bad = [c for c in conditions if c not in CONDITIONS]
-    if bad:
-        raise ConfigError(f"unknown conditions {bad}; allowed: {', '.join(CONDITIONS)}")
+    conditions = check_conditions([c.strip() for c in args.conditions.split(",") if c.strip()])
     t0 = time.monotonic()
-    models = [load_model(s) for s in args.models]
-    info0 = models[0][1]
+    models = load_models(args.models)
+    info0 = models[0][2]
     if args.target_speed:
         target = parse_range(args.target_speed)
     else:
         ts = info0["env_kwargs"].get("target_speed", (0.3, 0.7))
         target = (float(ts), float(ts)) if isinstance(ts, (int, float)) else tuple(float(x) for x in ts)
     domain = load_domain(args.domain or info0["domain"] or domain_path(None))
-    task = _task(info0["env_kwargs"], target)
-    nominal = measure_gait_speeds(TABLE3_GAITS, args.episodes, args.strides, args.seed, target, args.threads)
-    schedule = best_schedule(nominal)
-    bar = tqdm(total=len(conditions) * (len(models) + 1), desc="evaluate", unit="run", file=sys.stderr,
-               disable=args.no_progress, dynamic_ncols=True)
-    rows = []
-    for c in conditions:
-        kw = {**task, **condition_kwargs(domain, c)}
-        s, ep = E.evaluate(schedule, kw, args.episodes, args.seed, args.strides, args.threads)
-        rows.append({"policy": "best_gait", "condition": c, **s, "fell_by_episode": [e["fell"] for e in ep]})
-        bar.update()
-        for spec, (pol, _inf) in zip(args.models, models):
-            s, ep = E.evaluate(pol, {**kw, **getattr(pol, "start_kwargs", {})}, args.episodes, args.seed,
-                               args.strides, args.threads)
-            rows.append({"policy": pol.name, "condition": c, "model": spec, **s,
-                         "fell_by_episode": [e["fell"] for e in ep]})
-            bar.update()
-    bar.close()
-    summary = {}
-    for c in conditions:
-        pol_rows = [r for r in rows if r["condition"] == c and r["policy"] != "best_gait"]
-        gait_row = next(r for r in rows if r["condition"] == c and r["policy"] == "best_gait")
-        summary[c] = {
-            "policy": {m: mean_spread([r[m] for r in pol_rows]) for m in METRICS},
-            "best_gait": {m: (gait_row[m], 0.0) for m in METRICS},
-            "per_model": {r["model"]: {m: r[m] for m in METRICS} for r in pol_rows},
-            # Paired on the same seeds: of the episodes in which the best gait fell, the fraction the policy
-            # survived (and the reverse), per model.
-            "survived_where_gait_fell": mean_spread([_paired(r, gait_row) for r in pol_rows]),
-            "fell_where_gait_survived": mean_spread([_paired(gait_row, r) for r in pol_rows]),
-        }
+    schedule, rows, summary = compare(models, conditions, target, domain, args.episodes, args.strides, args.seed,
+                                      args.threads, progress=not args.no_progress)
     print(format_table(rows, conditions))
     if len(models) > 1:
         print(f"across {len(models)} models (sd: sample standard deviation across models; the best gait is one "
               "deterministic schedule, evaluated once on the same seeds):")
         print(format_summary(summary, conditions))
-    eig = []
     targets = [float(t) for t in args.eigen_targets.split(",") if t.strip()] if args.eigen_targets else []
-    for t in targets:
-        gait = schedule.gait_for(t)
-        gp = ConstantGait(gait)
-        ol = closed_loop_eigenvalues(gp, {**_task(info0["env_kwargs"], t), **gp.start_kwargs}, num_threads=args.threads)
-        an = analysis.analyze(gait)["eigenvalues_abs"]
-        for pol, _inf in models:
-            cl = closed_loop_eigenvalues(pol, {**_task(_inf["env_kwargs"], t), **getattr(pol, "start_kwargs", {})},
-                                         num_threads=args.threads)
-            e = {"target": t, "policy": pol.name, "gait": gait, "closed_loop": cl, "open_loop": ol, "analyze_abs": an}
-            if hasattr(pol, "design_for") and not pol.open_loop:
-                # The linear design's prediction, eig(A - B K) of the augmented map at the scheduled gait.
-                d = pol.design_for(t)
-                e["predicted_abs"] = sorted((math.hypot(*c) for c in d["closed_loop"]), reverse=True)
-                e["design_speed"] = d["speed"]
-            eig.append(e)
+    eig = eigen_comparison(models, schedule, targets, args.threads)
     if eig:
         print("closed-loop stride-map eigenvalues (finite differences at the periodic gait; nominal plant, no "
               "perturbations):")
         print(format_eigen(eig))
     out = pathlib.Path(args.out)
     write_json(out / "evaluate.json", {
-        "models": [inf for _, inf in models], "conditions": conditions, "episodes": args.episodes,
+        "models": [inf for _, _, inf in models], "conditions": conditions, "episodes": args.episodes,
         "strides": args.strides, "seed": args.seed, "target_speed": list(target),
         "schedule": {"gaits": dict(zip(schedule.names, schedule.speeds.tolist()))},
         "rows": rows, "summary": summary, "eigen": eig, "elapsed_s": round(time.monotonic() - t0, 1),

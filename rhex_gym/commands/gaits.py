@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from rhex_gym import _rhex
+from rhex_gym.analysis import gait_table
 from rhex_gym.commands import add_plant_options
 
 HELP = "simulate every preset gait (Table 3) from a nearby start and report what it is"
@@ -16,11 +16,6 @@ def add_parser(sub) -> None:
     p.add_argument("--strides", type=int, default=100, help="strides per gait (default 100)")
     p.add_argument("--json", action="store_true", help="print a JSON list instead of a table")
     p.set_defaults(run=main)
-
-
-def rows(config: str | None = None, strides: int = 100, lo_rule: str | None = None) -> list[dict]:
-    """The gait table as a list of dicts (keys as in ``rhex-gym gaits --json``)."""
-    return json.loads(_rhex.gait_table_json(config, strides, lo_rule))
 
 
 def format_table(table: list[dict]) -> str:
@@ -43,6 +38,6 @@ def format_table(table: list[dict]) -> str:
 
 
 def main(args) -> int:
-    table = rows(args.config, args.strides, args.lo_rule)
+    table = gait_table(args.config, args.strides, args.lo_rule)
     print(json.dumps(table, indent=2) if args.json else format_table(table))
     return 0

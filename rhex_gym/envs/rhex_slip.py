@@ -133,9 +133,11 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     length: 2), the state diverges (3) or the core caught an internal error (6). Stepping an ended episode
     repeats its last result until reset.
     ### Truncation
-    Through `gymnasium.make`, after `max_episode_steps` strides (default 200), by Gymnasium's TimeLimit:
-    the env gives the core a stride limit of 10^9, so it never cuts an episode first, and
-    `info["reason"]` stays 0. The core truncates a stride with more than `plant.max_events_per_stride`
+    Through `gymnasium.make`, after `max_episode_steps` strides (default 200), by Gymnasium's TimeLimit
+    (which `gymnasium.make` always adds, with its own `max_episode_steps`): the env gives the core a
+    stride limit of 10^9, so it never cuts an episode first, and `info["reason"]` stays 0. The vector
+    envs' core truncates by the same rule (`task.max_strides`), so they report a time limit exactly as
+    this env does. The core also truncates a stride with more than `plant.max_events_per_stride`
     contact events (4, event_storm).
 
     ## Arguments

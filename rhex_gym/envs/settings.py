@@ -3,14 +3,15 @@ into the core's task dict, and the BatchSim built from them."""
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from typing import Any
 
 from rhex_gym._rhex import BatchSim, ConfigError
 
-# The single env leaves truncation to Gymnasium's TimeLimit (max_episode_steps); the core's own stride
-# limit is set to its maximum so that it never cuts an episode first.
+# The single env leaves truncation to Gymnasium's TimeLimit, which gymnasium.make adds with its own
+# max_episode_steps (an env cannot see it); its core's stride limit is set to the maximum so that it
+# never cuts an episode first. The vector envs give the core their max_episode_steps, and the core
+# truncates by TimeLimit's rule.
 CORE_MAX_STRIDES = 10**9
 
 # Keyword arguments that make up the core's task (the others are the plant, the action map and rendering).
@@ -96,7 +97,7 @@ def task_dict(settings: Mapping[str, Any], max_strides: int = CORE_MAX_STRIDES) 
 
 def leg_length(sim: BatchSim) -> float:
     """``robot.leg_length`` of the core's config."""
-    return float(json.loads(sim.config_json)["robot"]["leg_length"])
+    return sim.leg_length
 
 
 def build_sim(

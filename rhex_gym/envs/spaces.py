@@ -15,6 +15,7 @@ import numpy as np
 from gymnasium import spaces
 
 from rhex_gym._rhex import ActionError, BatchSim, ConfigError, limits, presets, task_defaults_json
+from rhex_gym._rhex import observation_bounds as core_observation_bounds
 
 #: The six action fields, in action order (the core's gait order).
 ACTION_NAMES: tuple[str, ...] = ("t_c", "duty", "phi_s", "phi_o", "k_p", "k_d")
@@ -39,29 +40,13 @@ DEFAULT_ACTION_BOUNDS: dict[str, tuple[float, float]] = {
     "k_d": (0.1, 2.5),
 }
 
-# What the core accepts, read from it (src/params.rs GAIT_BOUNDS, src/task.rs): the observation
-# bounds must hold for whatever task or reset options the env is later given.
+# What the core accepts, read from it (src/params.rs GAIT_BOUNDS, src/task.rs).
 _LIMITS = limits()
 #: The core's task spec with every default (src/task.rs `TaskSpec::default`).
 TASK_DEFAULTS: dict[str, Any] = json.loads(task_defaults_json())
 #: Strides before an episode is truncated, by default: the core's `task.max_strides`.
 MAX_EPISODE_STEPS: int = TASK_DEFAULTS["max_strides"]
 _CORE_GAIT_LIMITS: dict[str, tuple[float, float]] = {k: (lo, hi) for k, (lo, hi) in _LIMITS["gait"].items()}
-_CORE_CLOCK_JITTER_MAX = _LIMITS["domain"]["clock_jitter"][1]
-_CORE_JITTER_CLAMP = _LIMITS["clock_jitter_clamp"]  # the core clamps the N(0, 1) draw to +-this
-_CORE_PERTURB_HEADING_MAX = _LIMITS["task"]["perturbation.heading"][1]  # rad
-_CORE_PERTURB_PHASE_MAX = _LIMITS["task"]["perturbation.phase"][1]  # s
-_CORE_TARGET_SPEED_MAX = _LIMITS["task"]["target_speed"][1]  # m/s
-_STRIDE_TIMEOUT_PERIODS = _LIMITS["max_stride_periods"]  # a stride is cut after this many clock periods
-_ROUNDING = 1e-6  # relative slack where a bound is a product computed differently in the core
-
-# Bounds of the kinematic entries, which no construction bounds. They sit far outside RHex's physics
-# (its fastest gait runs 1.5 m/s; the core starts no state faster than 10 + 5 m/s; the default motor
-# cannot swing a stance leg faster than V_s/K_s = 40 rad/s, 6.8 m/s at the foot), and the envs clip to
-# them, so only a diverging state can reach one.
-SPEED_LIMIT = 20.0  # m/s, any COM velocity component or mean speed
-HEIGHT_LIMIT = 25.0  # m, above the ballistic apex at SPEED_LIMIT (20.4 m)
-FOOT_LIMIT = 3.0  # leg lengths, foot minus COM (a stance leg lifts off near its rest length)
 
 #: Positions of the gait in force (the six action fields) in the observation, by name.
 GAIT_IN_OBS: list[int] = [BatchSim.obs_names.index(name) for name in ACTION_NAMES]
@@ -168,57 +153,17 @@ def action_space() -> spaces.Box:
 
 
 def observation_bounds(low: np.ndarray, high: np.ndarray, leg_length: float) -> dict[str, tuple[float, float]]:
-    """Bounds of each observation entry, by name, for action bounds ``(low, high)`` and rest leg length.
-
-    Flags, angles, phases, the touchdown height, the stride duration, the gait in force and the target
-    speed are bounded by construction, for any task and reset options the core accepts (so the space
-    never changes after construction). Speeds, heights and foot offsets get the generous physical limits
-    above, to which the envs clip.
-    """
-    table = np.array([[p[k] for k in ACTION_NAMES] for p in presets()])
-    # The gait in force is the last action or, after reset, a preset (the warm-up gait).
-    g_lo = np.minimum(low, table.min(axis=0))
-    g_hi = np.maximum(high, table.max(axis=0))
-    # Clock jitter scales t_c by (1 + j xi), |xi| <= the core's clamp, and is clamped to its t_c range.
-    j = _CORE_JITTER_CLAMP * _CORE_CLOCK_JITTER_MAX
-    tc_lo, tc_hi = _CORE_GAIT_LIMITS["t_c"]
-    g_lo[0] = max(tc_lo, g_lo[0] * (1.0 - j) * (1.0 - _ROUNDING))
-    g_hi[0] = min(tc_hi, g_hi[0] * (1.0 + j) * (1.0 + _ROUNDING))
-    t_max = float(g_hi[0])
-    v, foot = SPEED_LIMIT, FOOT_LIMIT * leg_length
-    heading = math.pi + _CORE_PERTURB_HEADING_MAX
-    phase = t_max + _CORE_PERTURB_PHASE_MAX
-    b: dict[str, tuple[float, float]] = {
-        "td_speed": (0.0, v),
-        "td_heading": (-heading, heading),
-        "td_phase": (-phase, phase),
-        "td_height": (0.0, leg_length),
-        "td_other_foot": (-foot, foot),
-        "td_double_stance": (0.0, 1.0),
-        "vy": (-v, v),
-        "vz": (-v, v),
-        # A fall is detected within a control tick of crossing fall_height, so z stays above -zeta_0.
-        "z": (-leg_length, HEIGHT_LIMIT),
-        "stance_1": (0.0, 1.0),
-        "stance_2": (0.0, 1.0),
-        "foot_1": (-foot, foot),
-        "foot_2": (-foot, foot),
-        "stride_mean_speed": (-v, v),
-        "stride_duration": (0.0, _STRIDE_TIMEOUT_PERIODS * t_max),
-        "target_speed": (0.0, _CORE_TARGET_SPEED_MAX),
-    }
-    for i, name in enumerate(ACTION_NAMES):
-        b[name] = (float(g_lo[i]), float(g_hi[i]))
-    return b
+    """Bounds of each observation entry, by name, for action bounds ``(low, high)`` and rest leg length:
+    the core's (``src/spaces.rs``), which hold for any task and reset options the core accepts (so the
+    space never changes after construction). Speeds, heights and foot offsets get generous physical
+    limits, to which the envs clip."""
+    return dict(core_observation_bounds(low.tolist(), high.tolist(), float(leg_length)))
 
 
 def observation_space(low: np.ndarray, high: np.ndarray, leg_length: float) -> spaces.Box:
     """The float32 observation Box in the core's order (``BatchSim.obs_names``)."""
     b = observation_bounds(low, high, leg_length)
     names = BatchSim.obs_names
-    missing = [n for n in names if n not in b]
-    if missing:  # the core's layout changed: its new entries need documented bounds here
-        raise RuntimeError(f"observation entries without bounds: {missing}")
     lo = np.array([b[n][0] for n in names], dtype=np.float32)
     hi = np.array([b[n][1] for n in names], dtype=np.float32)
     return spaces.Box(lo, hi, dtype=np.float32)

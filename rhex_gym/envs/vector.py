@@ -21,8 +21,6 @@ from rhex_gym.envs.rhex_slip import (
     leg_length,
 )
 
-_TIME_LIMIT = 5.0  # info["reason"] of the core's stride limit
-
 
 def _episode_limit(value: int | None) -> int | None:
     if value is None:
@@ -38,9 +36,10 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
     ``gymnasium.make_vec("RHexSLIP-v0", num_envs=N, **kwargs)`` builds it. Every kwarg of
     :class:`RHexSLIPEnv` is accepted with the same meaning and default, plus:
 
-    - ``max_episode_steps`` (default 200; None for no limit): strides before an episode is truncated,
-      exactly as Gymnasium's TimeLimit does for the single env (``truncated`` is set at that stride even
-      if the episode also terminated there, and ``info["reason"]`` stays 0 for a time limit).
+    - ``max_episode_steps`` (default 200; None for no limit): strides before an episode is truncated.
+      The core decides it (``task.max_strides``) by Gymnasium's TimeLimit rule, which truncates the
+      single env: ``truncated`` at that stride even if the episode also terminated there, and
+      ``info["reason"]`` 0 for a time limit; this env passes the core's flags on unchanged.
     - ``autoreset_mode``: ``AutoresetMode.NEXT_STEP`` (default: an env that ended is reset by the next
       ``step``, whose action for it is ignored and which returns its reset observation with reward 0),
       ``SAME_STEP`` (reset within the step that ended it; the last observation and info are in
@@ -76,7 +75,6 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
             check_autoreset(mode)  # RLlib needs NEXT_STEP: an error there, not corrupted episode ends
         self.num_envs = int(num_envs)
         self._max_episode_steps = _episode_limit(max_episode_steps)
-        self._limit = self._max_episode_steps  # the limit of the BatchSim in use
         self.autoreset_mode = mode
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         self.render_mode = self._settings["render_mode"]
@@ -154,11 +152,6 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
         gaits = rspaces.action_to_physical(a, (self._low, self._high))
         obs, reward, terminated, truncated, info = self._sim.step(gaits)
         self._clip(obs)
-        if self._limit is not None:
-            # The core's stride limit stands in for TimeLimit: report it as the single env does.
-            at_limit = info["strides"] >= self._limit
-            truncated |= at_limit
-            info["reason"][at_limit & (info["reason"] == _TIME_LIMIT)] = 0.0
         self._collect_strides()
         done = terminated | truncated
         extra: dict[str, Any] = {}
@@ -216,7 +209,6 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
             "pending_task": self._pending_task,
             "domain_override": list(self._domain_override),
             "max_episode_steps": self._max_episode_steps,
-            "limit": self._limit,
             "autoreset": self._autoreset.copy(),
             "core_seeded": self._core_seeded.copy(),
             "np_random": None if rng is None else rng.bit_generator.state,
@@ -245,7 +237,6 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
         self._pending_task = state["pending_task"]
         self._domain_override = list(state["domain_override"])
         self._max_episode_steps = _episode_limit(state["max_episode_steps"])
-        self._limit = _episode_limit(state["limit"])
         self._autoreset = state["autoreset"].copy()
         self._core_seeded = state["core_seeded"].copy()
         self._np_random = rng
@@ -260,7 +251,6 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
         self._settings = {**self._settings, **self._pending_task}
         self._pending_task = None
         self._sim = self._build(self._settings)
-        self._limit = self._max_episode_steps
         self._core_seeded[:] = False
         for i, params in enumerate(self._domain_override):
             if params is not None:

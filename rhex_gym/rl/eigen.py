@@ -85,7 +85,7 @@ def _jacobian(policy, env_kwargs, settle, max_period, h, seed, num_threads):
     n = 1 + 2 * m
     env = RHexSLIPVectorEnv(num_envs=n, max_episode_steps=None, autoreset_mode=AutoresetMode.DISABLED,
                             num_threads=num_threads, **env_kwargs)
-    low, high = env._low, env._high
+    low, high = rspaces.action_bounds(env.action_bounds)
     obs, info = env.reset(seed=[seed] * n)
     hist = []
     for _ in range(settle):

@@ -8,6 +8,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from rhex_gym._rhex import ConfigError
 from rhex_gym.envs import spaces as rspaces
 
 TABLE3_GAITS = ("slow_walking", "medium_walking", "jogging", "running")
@@ -43,7 +44,7 @@ class GaitSchedule:
 
     def __init__(self, speeds: Mapping[str, float], bounds=None, name: str = "best_gait"):
         if not speeds:
-            raise ValueError("GaitSchedule needs at least one gait with a measured speed")
+            raise ConfigError("GaitSchedule needs at least one gait with a measured speed")
         self.name = name
         self.names = list(speeds)
         self.speeds = np.array([float(speeds[n]) for n in self.names])

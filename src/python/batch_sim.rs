@@ -417,6 +417,13 @@ impl PyBatchSim {
         self.lock(py).envs.first().and_then(|e| serde_json::to_string(&e.base).ok()).unwrap_or_default()
     }
 
+    /// `robot.leg_length` of the plant config, m (the rest leg length the observation bounds and the
+    /// renderer scale with).
+    #[getter]
+    fn leg_length(&self, py: Python<'_>) -> f64 {
+        self.lock(py).envs.first().map_or(0.0, |e| e.base.robot.leg_length)
+    }
+
     /// The task spec, as JSON.
     #[getter]
     fn task_json(&self, py: Python<'_>) -> String {

@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use super::convert::config_from;
 use super::errors::{to_py, ConfigError};
 use crate::analysis::control::{
-    basin_along, closed_loop, controllability, dlqr, linearise, GAIT_SCALE, STATE_SCALE, Z_LIMIT,
+    basin_along, closed_loop, controllability, dlqr, feedback, linearise, GAIT_SCALE, STATE_SCALE, Z_LIMIT,
 };
 use crate::analysis::library::{entry, trace_branch};
 use crate::analysis::MapSetup;
@@ -152,4 +152,25 @@ pub fn control_constants(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDi
     d.set_item("gait_scale", GAIT_SCALE.to_vec())?;
     d.set_item("z_limit", Z_LIMIT)?;
     Ok(d)
+}
+
+/// The stride controller's law (`control::feedback`): the gait `u* - K sat(z)` for the augmented
+/// deviation `z` (section state minus x*, then gait in force minus u*; 3 or 4 + 6 entries) and the gain
+/// `K` (6 rows of `len(z)`), each entry of z saturated at `Z_LIMIT` of its scale, the gait clipped to
+/// the gait bounds.
+#[pyfunction]
+pub fn stride_feedback(u_star: [f64; 6], k: Vec<Vec<f64>>, z: Vec<f64>) -> PyResult<[f64; 6]> {
+    let m = z.len();
+    if !(m == 9 || m == 10) || k.len() != 6 || k.iter().any(|row| row.len() != m) {
+        return Err(ConfigError::new_err(format!(
+            "stride_feedback: z has {m} entries (allowed: 9 or 10) and K must be 6 rows of {m}; got {} rows of {:?}",
+            k.len(),
+            k.iter().map(Vec::len).collect::<Vec<_>>()
+        )));
+    }
+    if let Some(v) = u_star.iter().chain(k.iter().flatten()).chain(&z).find(|v| !v.is_finite()) {
+        return Err(ConfigError::new_err(format!("stride_feedback: every value must be finite, got {v}")));
+    }
+    let km = DMatrix::from_fn(6, m, |r, c| k[r][c]);
+    Ok(feedback(&Gait::from_array(u_star), &km, &DVector::from_vec(z)).to_array())
 }

@@ -7,6 +7,7 @@ use super::convert::config_from;
 use super::errors::{to_py, ConfigError};
 use crate::gaits::gait_table;
 use crate::params::{Config, LiftoffRule, PRESETS};
+use crate::records::Observation;
 
 /// The preset gaits (Table 3): a list of dicts with `name`, the six parameters, `robot_speed`, `note`.
 #[pyfunction]
@@ -93,6 +94,23 @@ pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     }
     d.set_item("max_stride_periods", crate::env::ENV_STRIDE_TIMEOUT_PERIODS)?;
     d.set_item("clock_jitter_clamp", crate::env::JITTER_CLAMP)?;
+    Ok(d)
+}
+
+/// The observation bounds (`crate::spaces::observation_bounds`) for physical action bounds `low`,
+/// `high` (six values each) and rest leg length: `{name: (lo, hi)}` in observation order.
+#[pyfunction]
+pub fn observation_bounds<'py>(
+    py: Python<'py>,
+    low: [f64; 6],
+    high: [f64; 6],
+    leg_length: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (lo, hi) = crate::spaces::observation_bounds(low, high, leg_length).map_err(to_py)?;
+    let d = PyDict::new(py);
+    for (name, (a, b)) in Observation::NAMES.iter().zip(lo.to_array().into_iter().zip(hi.to_array())) {
+        d.set_item(*name, (a, b))?;
+    }
     Ok(d)
 }
 

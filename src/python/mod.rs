@@ -20,6 +20,7 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     #[cfg(feature = "alloc-count")]
     m.add_function(wrap_pyfunction!(functions::alloc_stats, m)?)?;
     m.add_function(wrap_pyfunction!(functions::limits, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::observation_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(functions::gait_table_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::analyze_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::attractor_json, m)?)?;
@@ -29,6 +30,7 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(control::gait_library_json, m)?)?;
     m.add_function(wrap_pyfunction!(control::linear_design_json, m)?)?;
     m.add_function(wrap_pyfunction!(control::control_constants, m)?)?;
+    m.add_function(wrap_pyfunction!(control::stride_feedback, m)?)?;
     m.add("RhexError", py.get_type::<errors::RhexError>())?;
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
     m.add("ActionError", py.get_type::<errors::ActionError>())?;

@@ -21,7 +21,10 @@ mod adaptive;
 mod dynamics;
 mod events;
 mod flight;
+mod invariants;
 mod stepping;
+
+pub use invariants::MAX_STANCE_LEG;
 
 /// Contact state of one tripod. `armed`: the tripod's guard has been positive since the last switch,
 /// so a crossing to `<= 0` is an event (a direction filter that also stops chattering at a touch).
@@ -47,7 +50,8 @@ impl Contact {
     }
 }
 
-/// Why a robot stopped for good.
+/// Why a robot's episode ended for good: its code is `info["reason"]` (0: it has not ended). The
+/// plant sets the first four; `Internal` is set by the env, never by the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Termination {
     /// The COM fell below `plant.min_height`.
@@ -56,8 +60,11 @@ pub enum Termination {
     LegGeometry = 2,
     /// The state became non-finite.
     NonFinite = 3,
-    /// More than `plant.max_events_per_stride` events in one stride.
+    /// More than `plant.max_events_per_stride` events in one stride (a truncation, not a failure).
     EventStorm = 4,
+    /// A bug caught at the boundary (a Rust panic inside one env's step); the env is ended alone.
+    /// (Code 5 was a time limit, which `truncated` alone now reports, as Gymnasium's TimeLimit does.)
+    Internal = 6,
 }
 
 impl Termination {
@@ -67,7 +74,18 @@ impl Termination {
             Termination::LegGeometry => "leg_geometry",
             Termination::NonFinite => "non_finite",
             Termination::EventStorm => "event_storm",
+            Termination::Internal => "internal",
         }
+    }
+
+    /// An absorbing failure (`terminated`) rather than a cut episode (`truncated`).
+    pub fn is_terminal(self) -> bool {
+        !matches!(self, Termination::EventStorm)
+    }
+
+    /// The code of an episode's end in `info["reason"]`: 0 while it runs.
+    pub fn code(end: Option<Termination>) -> f64 {
+        end.map_or(0.0, |t| t as u8 as f64)
     }
 }
 
@@ -161,13 +179,13 @@ const ROOT_MAX_ITER: usize = 100;
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Sim {
-    pub robot: Robot,
-    pub motor: Motor,
-    pub plant: Plant,
-    pub t: f64,
-    pub x: State,
-    pub contact: [Contact; 2],
-    pub clock: Clock,
+    pub(crate) robot: Robot,
+    pub(crate) motor: Motor,
+    pub(crate) plant: Plant,
+    pub(crate) t: f64,
+    pub(crate) x: State,
+    pub(crate) contact: [Contact; 2],
+    pub(crate) clock: Clock,
     /// Switching values at `t` (right limit): per tripod its contact guard, then per tripod its
     /// saturation margin (a kink of eq. 9 that steps are split at to keep the integrator's order).
     guard: [f64; NG],
@@ -179,13 +197,13 @@ pub struct Sim {
     held_voltage: [f64; 2],
     /// `fixed_angle` touchdown: the tripod allowed to touch down next.
     td_turn: usize,
-    pub counters: Counters,
-    pub status: Option<Termination>,
-    pub events_in_stride: u32,
-    pub last_touchdown: Option<Touchdown>,
-    pub record: Option<Vec<Sample>>,
+    pub(crate) counters: Counters,
+    pub(crate) status: Option<Termination>,
+    pub(crate) events_in_stride: u32,
+    pub(crate) last_touchdown: Option<Touchdown>,
+    pub(crate) record: Option<Vec<Sample>>,
     /// Stopped exactly at a stride boundary, before the clock rolled over it.
-    pub paused_at_boundary: bool,
+    pub(crate) paused_at_boundary: bool,
     /// `dopri5`: the step-size controller's state.
     #[serde(default)]
     ctl: Controller,
@@ -272,6 +290,61 @@ impl Sim {
 
     pub fn dt(&self) -> f64 {
         1.0 / self.plant.control_rate
+    }
+
+    // Read access for users outside the crate; the simulator alone writes its state.
+
+    /// Simulated time, s.
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+    /// The state `[y, z, vy, vz, motor work, damper energy, electrical energy]`.
+    pub fn state(&self) -> &State {
+        &self.x
+    }
+    pub fn contact(&self) -> [Contact; 2] {
+        self.contact
+    }
+    pub fn clock(&self) -> &Clock {
+        &self.clock
+    }
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+    /// Why the robot stopped for good, if it did.
+    pub fn status(&self) -> Option<Termination> {
+        self.status
+    }
+    pub fn events_in_stride(&self) -> u32 {
+        self.events_in_stride
+    }
+    /// Tripod 1's last touchdown (the stride map's section).
+    pub fn last_touchdown(&self) -> Option<Touchdown> {
+        self.last_touchdown
+    }
+    /// Starts recording a trajectory sample at every control tick (and at every event).
+    pub fn start_recording(&mut self) {
+        self.record = Some(Vec::new());
+    }
+    /// The samples recorded so far, if recording.
+    pub fn record(&self) -> Option<&[Sample]> {
+        self.record.as_deref()
+    }
+
+    /// Puts both tripods in flight with the COM at height `z` (m) and vertical velocity `vz` (m/s), the
+    /// rest of the state unchanged (a test's starting point: an apex or a launch). The switching values
+    /// are recomputed there, so a guard clear of the ground is armed at once.
+    pub fn launch(&mut self, z: f64, vz: f64) {
+        self.contact = [Contact::Flight { armed: false }; 2];
+        self.x[1] = z;
+        self.x[3] = vz;
+        self.refresh_guards();
     }
 
     /// Commands the clock and gains that each tripod takes at the start of its next recirculation.
