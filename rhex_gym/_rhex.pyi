@@ -119,6 +119,10 @@ class BatchSim:
     def set_domain(self, index: int, params: dict[str, Any] | None = None) -> None:
         """Fixes domain parameters of env ``index`` for its next episodes, field by field (a value of
         None clears that field's override); ``params=None`` clears all."""
+    def check_task(self, task: dict[str, Any]) -> None:
+        """Checks a task spec against this batch's config, as construction does, without applying it."""
+    def set_task(self, task: dict[str, Any]) -> None:
+        """Gives every env this task spec, at once (the envs' next reset draws from it)."""
     def get_params(self, index: int) -> dict[str, Any]:
         """The first name of :meth:`get_domain`."""
     def set_params(self, index: int, params: dict[str, Any] | None = None) -> None:

@@ -393,8 +393,10 @@ def criterion_rhs(folder: pathlib.Path) -> dict[str, Any] | None:
 
 
 def find_benchmarks(arg: str | None) -> pathlib.Path | None:
+    """The folder with the SciPy reference (``scipy_model.py``, ``scipy_bench.py``): ``arg``, else
+    ``$RHEX_GYM_BENCHMARKS``, else ``./benchmarks`` (the repository's, from its root); the package never
+    looks for the repository by its own install path."""
     cands = [arg, os.environ.get("RHEX_GYM_BENCHMARKS"), "benchmarks"]
-    cands.append(str(pathlib.Path(rhex_gym.__file__).resolve().parents[1] / "benchmarks"))
     for c in cands:
         if c and (pathlib.Path(c) / "scipy_bench.py").is_file() and (pathlib.Path(c) / "scipy_model.py").is_file():
             return pathlib.Path(c).resolve()

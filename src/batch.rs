@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crate::env::{ResetOptions, RobotEnv, StepResult};
+use crate::env::{check_inputs, ResetOptions, RobotEnv, StepResult};
 use crate::error::{Result, SimError};
 use crate::params::{Config, Gait, GAIT_BOUNDS, GAIT_FIELDS};
 use crate::task::TaskSpec;
@@ -111,6 +111,24 @@ impl Batch {
             }
         }
         Ok(Batch { envs, pool: build_pool(threads)?, threads })
+    }
+
+    /// Checks `task` as construction checks it, against the batch's plant config.
+    pub fn check_task(&self, task: &TaskSpec) -> Result<()> {
+        match self.envs.first() {
+            Some(env) => check_inputs(&env.base, task),
+            None => task.validate(),
+        }
+    }
+
+    /// Gives every env `task` (checked first). It takes effect at once, so a caller that changes the
+    /// task between episodes resets the envs next, as the Python envs' `set_task` does.
+    pub fn set_task(&mut self, task: &TaskSpec) -> Result<()> {
+        self.check_task(task)?;
+        for env in &mut self.envs {
+            env.task = task.clone();
+        }
+        Ok(())
     }
 
     pub fn threads(&self) -> usize {

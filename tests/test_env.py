@@ -2,6 +2,7 @@
 rewards and info, seeding, options, task and domain methods, rendering and pickling."""
 
 import copy
+import json
 import pickle
 import warnings
 
@@ -273,6 +274,26 @@ def test_set_task_applies_from_the_next_reset():
         env.set_task(render_mode="rgb_array")
     with pytest.raises(ConfigError):
         env.set_task(fall_height=1.0)
+
+
+def test_set_task_keeps_the_core_and_equals_a_fresh_env():
+    # The core takes the new task (BatchSim.set_task) instead of being rebuilt, and the episode that
+    # follows is the one a fresh env with those kwargs gives, draw for draw.
+    kw = dict(target_speed=(0.8, 1.0), perturbation_probability=0.7, mass=(6.0, 8.0), clock_jitter=0.05)
+    env = gym.make(ENV).unwrapped
+    env.reset(seed=0)
+    core = env.sim
+    env.set_task(**kw)
+    fresh = gym.make(ENV, **kw).unwrapped
+    runs = []
+    for e in (env, fresh):
+        obs, info = e.reset(seed=5)
+        steps = [e.step(jog(e)) for _ in range(8)]
+        runs.append([obs, [s[0] for s in steps], [s[1] for s in steps], [s[4]["perturbed"] for s in steps]])
+    assert env.sim is core and json.loads(core.task_json)["perturbation"]["probability"] == 0.7
+    for a, b in zip(*runs):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert sum(runs[0][3]) > 0
 
 
 def _robot_pixels(frame):

@@ -1,7 +1,7 @@
 """What the single env and the vector env share: the physical action map, the task kwargs in force and
 their deferred change, and the warning of a render call without a render mode. Both hold their
-settings in ``self._settings``, their action bounds in ``self._low``/``self._high`` and build their
-BatchSim with ``self._build``."""
+settings in ``self._settings``, their action bounds in ``self._low``/``self._high`` and give the core
+its stride limit through ``self._max_strides()``."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 
 from rhex_gym.envs import spaces as rspaces
-from rhex_gym.envs.settings import TASK_KWARGS, check_task_changes
+from rhex_gym.envs.settings import TASK_KWARGS, check_task_changes, task_dict
 
 
 class EnvFront:
@@ -21,13 +21,24 @@ class EnvFront:
     _low: np.ndarray
     _high: np.ndarray
 
-    def _build(self, settings: dict[str, Any]) -> Any:  # pragma: no cover - each env defines it
+    def _max_strides(self) -> int:  # pragma: no cover - each env defines it
         raise NotImplementedError
+
+    def _core_task(self, settings: dict[str, Any]) -> dict[str, Any]:
+        """The core's task dict for these settings and this env's stride limit."""
+        return task_dict(settings, self._max_strides())
+
+    def _apply_task(self) -> None:
+        """Hands the pending task changes to the core (before a reset of every env); the core's seeds
+        are then drawn from ``np_random`` again, and domain parameters fixed by ``set_domain`` stay."""
+        self._settings = {**self._settings, **(self._pending_task or {})}
+        self._pending_task = None
+        self._sim.set_task(self._core_task(self._settings))
 
     @property
     def sim(self) -> Any:
         """The :class:`rhex_gym.BatchSim` underneath (for its state accessors: ``get_state``,
-        ``set_state``, ``trajectory``); rebuilt when a pending task change applies."""
+        ``set_state``, ``trajectory``)."""
         return self._sim
 
     @property
@@ -53,11 +64,11 @@ class EnvFront:
     def set_task(self, **changes: Any) -> None:
         """Changes task kwargs (those of the constructor from ``target_speed`` to ``initial_phase``) from
         the next reset on (of the whole batch, for the vector env: one BatchSim shares one task). The
-        core is rebuilt then, so a reset without a seed draws the core's new seed from ``np_random``;
-        domain parameters fixed by ``set_domain`` stay fixed."""
+        core takes the new task then (``BatchSim.set_task``), and a reset without a seed draws the
+        core's new seed from ``np_random``; domain parameters fixed by ``set_domain`` stay fixed."""
         check_task_changes(changes)
         pending = {**(self._pending_task or {}), **changes}
-        self._build({**self._settings, **pending})  # raises now on a bad task, not at the next reset
+        self._sim.check_task(self._core_task({**self._settings, **pending}))  # raises now, not at the reset
         self._pending_task = pending
 
     def _warn_no_render_mode(self, maker: str) -> None:

@@ -239,7 +239,7 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         self._settings = settings
         self.render_mode = render_mode
         self._low, self._high = rspaces.action_bounds(action_bounds)
-        self._sim = self._build(settings)
+        self._sim = build_sim(settings, 1, 1, self._max_strides())
         self._leg_length = leg_length(self._sim)
         self.action_space = rspaces.action_space()
         obs_space = rspaces.observation_space(self._low, self._high, self._leg_length)
@@ -259,12 +259,8 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         if self._pending_task is not None:
-            self._settings = {**self._settings, **self._pending_task}
-            self._sim = self._build(self._settings)
-            self._pending_task = None
+            self._apply_task()
             self._core_seeded = False
-            if self._domain_override is not None:
-                self._sim.set_domain(0, self._domain_override)
         if seed is not None:
             core_seed: int | None = seed % 2**64
         elif not self._core_seeded:
@@ -310,8 +306,8 @@ class RHexSLIPEnv(EnvFront, gym.Env):
 
     # -- Domain ----------------------------------------------------------------------------------------
 
-    def _build(self, settings: dict[str, Any]) -> BatchSim:
-        return build_sim(settings, 1, 1)
+    def _max_strides(self) -> int:
+        return CORE_MAX_STRIDES  # TimeLimit truncates this env (see Truncation)
 
     def get_domain(self) -> dict[str, Any]:
         """The domain parameters in force this episode: ``c``, ``k``, ``mass``, ``supply_voltage``,

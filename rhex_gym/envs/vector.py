@@ -82,7 +82,7 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
             raise ConfigError(f"render_mode = {self.render_mode!r}; allowed: {self.metadata['render_modes']}")
         self._num_threads = num_threads
         self._low, self._high = rspaces.action_bounds(self._settings["action_bounds"])
-        self._sim = self._build(self._settings)
+        self._sim = build_sim(self._settings, self.num_envs, self._num_threads, self._max_strides())
         self._leg_length = leg_length(self._sim)
         self.single_action_space = rspaces.action_space()
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -101,11 +101,10 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
             renderer = RobotRenderer(self._settings["width"], self._settings["height"], self._leg_length)
             self._frames = [Frames(renderer, self.metadata["render_fps"]) for _ in range(n)]
 
-    def _build(self, settings: dict[str, Any]) -> BatchSim:
+    def _max_strides(self) -> int:
         # The core cuts episodes at the time limit itself, so that an env that ended stays where it
         # ended until it is reset (a finished core env does not move), as Gymnasium's TimeLimit has it.
-        limit = CORE_MAX_STRIDES if self._max_episode_steps is None else self._max_episode_steps
-        return build_sim(settings, self.num_envs, self._num_threads, limit)
+        return CORE_MAX_STRIDES if self._max_episode_steps is None else self._max_episode_steps
 
     @property
     def max_episode_steps(self) -> int | None:
@@ -248,13 +247,8 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
         """Applies the task changes of :meth:`set_task` now (a reset of the whole batch does it)."""
         if self._pending_task is None:
             return
-        self._settings = {**self._settings, **self._pending_task}
-        self._pending_task = None
-        self._sim = self._build(self._settings)
+        self._apply_task()
         self._core_seeded[:] = False
-        for i, params in enumerate(self._domain_override):
-            if params is not None:
-                self._sim.set_domain(i, params)
 
     def _reset_envs(self, seeds: list[int | None], mask: np.ndarray | None, options: dict[str, Any]):
         """Resets the envs of ``mask`` (all if None) with per-env seeds; returns the core's (obs, info)."""

@@ -347,6 +347,19 @@ impl PyBatchSim {
         batch.envs[i].set_com(&values).map_err(to_py)
     }
 
+    /// Checks a task spec (as `BatchSim(task=...)` takes it) against this batch's config, as
+    /// construction does, without applying it.
+    fn check_task(&self, py: Python<'_>, task: &Bound<'_, PyAny>) -> PyResult<()> {
+        let task = task_from(Some(task))?;
+        self.lock(py).check_task(&task).map_err(to_py)
+    }
+
+    /// Gives every env this task spec, at once (the envs' next reset draws from it).
+    fn set_task(&self, py: Python<'_>, task: &Bound<'_, PyAny>) -> PyResult<()> {
+        let task = task_from(Some(task))?;
+        self.lock(py).set_task(&task).map_err(to_py)
+    }
+
     /// The domain parameters in force in env `index` (`get_params` is the same).
     fn get_domain<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
         let batch = self.lock(py);
