@@ -4,7 +4,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::convert::{config_from, samples_dict};
-use super::errors::{to_py, ConfigError};
+use super::errors::{internal, to_py, ConfigError};
 use super::functions::with_rule;
 use crate::analysis::{atlas, attractor, MapSetup};
 use crate::params::{Config, GaitSpec};
@@ -26,7 +26,7 @@ fn resolve(config: Option<&Bound<'_, PyAny>>, gait: Option<&str>, lo_rule: Optio
 }
 
 fn json<T: serde::Serialize>(v: &T) -> PyResult<String> {
-    serde_json::to_string(v).map_err(|e| ConfigError::new_err(e.to_string()))
+    serde_json::to_string(v).map_err(internal)
 }
 
 /// Periodic gait, eigenvalues and perturbation recovery of one configuration, as JSON.

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
 use super::convert::{config_from, samples_dict, task_from};
-use super::errors::{to_py, ActionError, ConfigError};
+use super::errors::{internal, to_py, ActionError, ConfigError};
 use crate::batch::{check_sizes, env_seed, Batch};
 use crate::env::{DomainOverride, DomainParams, DomainValue, ResetOptions, RobotEnv, StepResult};
 use crate::params::LiftoffRule;
@@ -37,10 +37,7 @@ fn seeds_arg(seed: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Option<Vec<O
         return Ok(Some((0..n).map(|i| Some(env_seed(v, i))).collect()));
     }
     if let Ok(list) = s.extract::<Vec<Option<u64>>>() {
-        if list.len() != n {
-            return Err(ConfigError::new_err(format!("seed: a list of {} seeds for num_envs = {n}", list.len())));
-        }
-        return Ok(Some(list));
+        return Ok(Some(list)); // its length is the core's to check (`Batch::new`, `Batch::reset_with`)
     }
     Err(ConfigError::new_err(format!(
         "seed = {} must be None, a non-negative int, or a list of {n} ints or None",
@@ -445,7 +442,7 @@ impl PyBatchSim {
 
     fn __getstate__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
         let batch = self.lock(py);
-        let s = serde_json::to_vec(&(&batch.envs, batch.threads())).map_err(|e| ConfigError::new_err(e.to_string()))?;
+        let s = serde_json::to_vec(&(&batch.envs, batch.threads())).map_err(internal)?;
         Ok(PyBytes::new(py, &s))
     }
 

@@ -5,16 +5,17 @@ use nalgebra::{DMatrix, DVector};
 use pyo3::prelude::*;
 
 use super::convert::config_from;
-use super::errors::{to_py, ConfigError};
+use super::errors::{internal, to_py, ConfigError};
 use crate::analysis::control::{
     basin_along, closed_loop, controllability, dlqr, feedback, linearise, GAIT_SCALE, STATE_SCALE, Z_LIMIT,
 };
 use crate::analysis::library::{entry, trace_branch};
 use crate::analysis::MapSetup;
+use crate::error::SimError;
 use crate::params::Gait;
 
 fn json<T: serde::Serialize>(v: &T) -> PyResult<String> {
-    serde_json::to_string(v).map_err(|e| ConfigError::new_err(e.to_string()))
+    serde_json::to_string(v).map_err(internal)
 }
 
 fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
@@ -93,8 +94,10 @@ pub fn linear_design_json(
         return Err(ConfigError::new_err("r: every input weight must be > 0".to_string()));
     }
     let setup = MapSetup { cfg, gait: u };
-    let out = py.detach(|| -> Result<serde_json::Value, String> {
-        let lin = linearise(&setup, &x).map_err(|e| format!("a perturbed stride failed ({})", e.name()))?;
+    let out = py.detach(|| -> Result<serde_json::Value, SimError> {
+        // A stride that fails is the integration's failure; a gain that cannot be designed is the inputs'.
+        let lin = linearise(&setup, &x)
+            .map_err(|e| SimError::Integration(format!("a perturbed stride failed ({})", e.name())))?;
         let labels = setup.labels(x.len());
         let ctrl = controllability(&lin, &labels);
         let (a, b) = lin.augmented();
@@ -106,7 +109,7 @@ pub fn linear_design_json(
         }
         let rm =
             DMatrix::from_diagonal(&DVector::from_iterator(6, (0..6).map(|i| r[i] / (GAIT_SCALE[i] * GAIT_SCALE[i]))));
-        let k = dlqr(&a, &b, &qm, &rm)?;
+        let k = dlqr(&a, &b, &qm, &rm).map_err(SimError::Config)?;
         // Basin along the paper's combined kick (0.4 m/s, 0.4 rad, 0.04 s) of both signs, in multiples
         // of it, for the open and the closed loop (bisection to 0.01, up to 3).
         let basins: Vec<serde_json::Value> = if !basin {
@@ -140,7 +143,7 @@ pub fn linear_design_json(
             "open_loop": crate::analysis::eigen::eigenvalues(&a),
         }))
     });
-    json(&out.map_err(ConfigError::new_err)?)
+    json(&out.map_err(to_py)?)
 }
 
 /// The controller's constants: `state_scale` (v, delta, tau, p_rel), `gait_scale` (the six fields) and

@@ -3,7 +3,7 @@
 //! raised in a Ray worker arrives as the same `rhex_gym.ConfigError` class.
 
 use pyo3::create_exception;
-use pyo3::exceptions::PyException;
+use pyo3::exceptions::{PyException, PyRuntimeError};
 use pyo3::PyErr;
 
 use crate::error::SimError;
@@ -24,4 +24,10 @@ pub fn to_py(e: SimError) -> PyErr {
         SimError::Action(m) => ActionError::new_err(m),
         SimError::Integration(m) => IntegrationError::new_err(m),
     }
+}
+
+/// A failure inside the binding that no input causes (a value that does not serialise): a
+/// `RuntimeError`, not one of the tree's user errors.
+pub fn internal(e: impl std::fmt::Display) -> PyErr {
+    PyRuntimeError::new_err(format!("rhex_gym internal error: {e}"))
 }

@@ -4,7 +4,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::convert::config_from;
-use super::errors::{to_py, ConfigError};
+use super::errors::{internal, to_py, ConfigError};
 use crate::gaits::gait_table;
 use crate::params::{Config, LiftoffRule, PRESETS};
 use crate::records::Observation;
@@ -40,14 +40,14 @@ pub fn load_config(config: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
 #[pyfunction]
 #[pyo3(signature = (config=None))]
 pub fn config_json(config: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
-    serde_json::to_string(&config_from(config)?).map_err(|e| ConfigError::new_err(e.to_string()))
+    serde_json::to_string(&config_from(config)?).map_err(internal)
 }
 
 /// The task spec's defaults as JSON (`BatchSim(task=...)`'s schema with every default): the Python
 /// fronts build their defaults from it, and a test compares the env's kwargs with it.
 #[pyfunction]
 pub fn task_defaults_json() -> PyResult<String> {
-    serde_json::to_string(&crate::task::TaskSpec::default()).map_err(|e| ConfigError::new_err(e.to_string()))
+    serde_json::to_string(&crate::task::TaskSpec::default()).map_err(internal)
 }
 
 pub fn with_rule(mut cfg: Config, lo_rule: Option<&str>) -> PyResult<Config> {
@@ -71,7 +71,7 @@ pub fn gait_table_json(
     }
     let cfg = with_rule(config_from(config)?, lo_rule)?;
     let rows = py.detach(|| gait_table(&cfg, strides as usize)).map_err(to_py)?;
-    serde_json::to_string(&rows).map_err(|e| ConfigError::new_err(e.to_string()))
+    serde_json::to_string(&rows).map_err(internal)
 }
 
 /// The core's limits: `gait` {field: (lo, hi)} (closed ranges of the six action fields), `domain`
