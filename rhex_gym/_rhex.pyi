@@ -140,8 +140,8 @@ def presets() -> list[dict[str, Any]]:
     """The preset gaits of Table 3 (plus ``jogging_table3``, t_c as printed)."""
 
 def limits() -> dict[str, Any]:
-    """The core's limits: ``gait``, ``domain``, ``task`` ({name: (lo, hi)}), ``max_stride_periods`` and
-    ``clock_jitter_clamp``."""
+    """The core's limits: ``gait``, ``domain``, ``task`` ({name: (lo, hi)}), ``domain_keys`` (the domain
+    parameters), ``max_stride_periods`` and ``clock_jitter_clamp``."""
 
 def observation_bounds(low: Any, high: Any, leg_length: float) -> dict[str, tuple[float, float]]:
     """``{name: (lo, hi)}`` of every observation entry, in observation order, for physical action bounds

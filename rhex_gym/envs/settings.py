@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from rhex_gym._rhex import BatchSim, ConfigError
+from rhex_gym._rhex import BatchSim, ConfigError, limits
 
 # The single env leaves truncation to Gymnasium's TimeLimit, which gymnasium.make adds with its own
 # max_episode_steps (an env cannot see it); its core's stride limit is set to the maximum so that it
@@ -37,7 +37,8 @@ TASK_KWARGS = (
     "initial_heading",
     "initial_phase",
 )
-DOMAIN_KEYS = ("c", "k", "mass", "supply_voltage", "lo_rule", "clock_jitter")
+#: The domain parameters (`set_domain`, `get_domain`), the core's (`DomainOverride::KEYS`).
+DOMAIN_KEYS: tuple[str, ...] = tuple(limits()["domain_keys"])
 
 
 def _range(name: str, value: Any, symmetric: bool = False) -> list[float]:
@@ -124,8 +125,6 @@ def check_task_changes(changes: Mapping[str, Any]) -> None:
 
 
 def domain_override(current: Mapping[str, Any], params: Mapping[str, Any]) -> dict[str, Any]:
-    """All six domain parameters for a persistent override: ``params`` over the ``current`` ones."""
-    unknown = [k for k in params if k not in DOMAIN_KEYS]
-    if unknown:
-        raise ConfigError(f"set_domain: unknown parameters {unknown}; allowed: {', '.join(DOMAIN_KEYS)}")
+    """All six domain parameters for a persistent override: ``params`` over the ``current`` ones (the
+    core names an unknown one)."""
     return {**{k: current[k] for k in DOMAIN_KEYS}, **params}

@@ -75,7 +75,8 @@ pub fn gait_table_json(
 }
 
 /// The core's limits: `gait` {field: (lo, hi)} (closed ranges of the six action fields), `domain`
-/// {name: (lo, hi)}, `task` {name: (lo, hi)}, `max_stride_periods` (a stride longer than this many
+/// {name: (lo, hi)}, `task` {name: (lo, hi)}, `domain_keys` (the domain parameters, in order: those of
+/// `set_domain`), `max_stride_periods` (a stride longer than this many
 /// clock periods is cut) and `clock_jitter_clamp` (the jitter's normal draw is clamped to +-this).
 #[pyfunction]
 pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -92,6 +93,7 @@ pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         }
         d.set_item(key, t)?;
     }
+    d.set_item("domain_keys", crate::env::DomainOverride::KEYS.to_vec())?;
     d.set_item("max_stride_periods", crate::env::ENV_STRIDE_TIMEOUT_PERIODS)?;
     d.set_item("clock_jitter_clamp", crate::env::JITTER_CLAMP)?;
     Ok(d)
