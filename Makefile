@@ -58,7 +58,7 @@ lint:
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo clippy --features python -- -D warnings
-	$(BIN)/ruff check rhex_gym tests benchmarks examples
+	$(BIN)/ruff check rhex_gym tests reference scripts examples
 	cd /tmp && $(abspath $(PY)) -m mypy.stubtest rhex_gym._rhex
 
 test-rust:

@@ -392,11 +392,12 @@ def criterion_rhs(folder: pathlib.Path) -> dict[str, Any] | None:
 # -- SciPy -------------------------------------------------------------------------------------------
 
 
-def find_benchmarks(arg: str | None) -> pathlib.Path | None:
+def find_reference(arg: str | None) -> pathlib.Path | None:
     """The folder with the SciPy reference (``scipy_model.py``, ``scipy_bench.py``): ``arg``, else
-    ``$RHEX_GYM_BENCHMARKS``, else ``./benchmarks`` (the repository's, from its root); the package never
-    looks for the repository by its own install path."""
-    cands = [arg, os.environ.get("RHEX_GYM_BENCHMARKS"), "benchmarks"]
+    ``$RHEX_GYM_REFERENCE`` (its first name ``$RHEX_GYM_BENCHMARKS``), else ``./reference`` (the
+    repository's, from its root); the package never looks for the repository by its own install path."""
+    env = os.environ.get("RHEX_GYM_REFERENCE") or os.environ.get("RHEX_GYM_BENCHMARKS")
+    cands = [arg, env, "reference"]
     for c in cands:
         if c and (pathlib.Path(c) / "scipy_bench.py").is_file() and (pathlib.Path(c) / "scipy_model.py").is_file():
             return pathlib.Path(c).resolve()
@@ -459,7 +460,7 @@ def rust_fixed_point() -> np.ndarray:
 # -- the run -----------------------------------------------------------------------------------------
 
 
-def run(quick: bool = False, benchmarks: str | None = None, criterion: str | None = None, log=None) -> dict:
+def run(quick: bool = False, reference: str | None = None, criterion: str | None = None, log=None) -> dict:
     def say(msg: str) -> None:
         if log is not None:
             print(msg, file=log, flush=True)
@@ -544,13 +545,13 @@ def run(quick: bool = False, benchmarks: str | None = None, criterion: str | Non
     }
 
     # 3. SciPy: agreement on the fixed point, then accuracy and speed per tolerance.
-    folder = find_benchmarks(benchmarks)
+    folder = find_reference(reference)
     scipy: dict[str, Any] = {"available": False}
     try:
         import scipy as _  # noqa: F401
 
         if folder is None:
-            raise ImportError("benchmarks/scipy_model.py not found: run from the repository root or pass --benchmarks")
+            raise ImportError("reference/scipy_model.py not found: run from the repository root or pass --reference")
         sbm = load_scipy_bench(folder)
         say("scipy: fixed point (Newton, DOP853 rtol 1e-10)")
         sb = sbm.ScipyBench("jogging")

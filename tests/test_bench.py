@@ -23,7 +23,7 @@ TARGETS = {
 
 @pytest.fixture(scope="module")
 def report(cli):
-    out = cli("perf", "--quick", "--json", "--benchmarks", str(ROOT / "benchmarks"), timeout=300)
+    out = cli("perf", "--quick", "--json", "--reference", str(ROOT / "reference"), timeout=300)
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)
 

@@ -15,9 +15,11 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the results as JSON (keys in docs/BENCHMARKS.md)")
     p.add_argument("--quick", action="store_true", help="a short run (well under a minute): fewer rounds and settings")
     p.add_argument(
-        "--benchmarks",
+        "--reference",
+        "--benchmarks",  # its first name
+        dest="reference",
         metavar="DIR",
-        help="folder with scipy_model.py and scipy_bench.py (default: $RHEX_GYM_BENCHMARKS or ./benchmarks)",
+        help="folder with scipy_model.py and scipy_bench.py (default: $RHEX_GYM_REFERENCE or ./reference)",
     )
     p.add_argument(
         "--criterion",
@@ -30,6 +32,6 @@ def add_parser(sub) -> None:
 def main(args) -> int:
     from rhex_gym import perf
 
-    r = perf.run(quick=args.quick, benchmarks=args.benchmarks, criterion=args.criterion, log=sys.stderr)
+    r = perf.run(quick=args.quick, reference=args.reference, criterion=args.criterion, log=sys.stderr)
     print(json.dumps(r, indent=2) if args.json else perf.format_report(r))
     return 0

@@ -2,8 +2,8 @@
 rhex-gym (``scipy_model.py``: ``solve_ivp`` with terminal events, one call per continuous mode and clock
 segment), timed and measured for accuracy so that it is compared with the Rust core at matched accuracy.
 
-Not part of the package: ``rhex-gym bench`` loads this file by path when it finds ``benchmarks/``.
-``python benchmarks/scipy_bench.py`` prints the SciPy accuracy/speed table on its own.
+Not part of the package: ``rhex-gym perf`` loads this file by path when it finds ``reference/``.
+``python reference/scipy_bench.py`` prints the SciPy accuracy/speed table on its own.
 
 Everything here measures one stride-map evaluation P(x): from a tripod-1 touchdown with section
 coordinates x = (v, delta, tau) to the next one. The accuracy of a solver setting is

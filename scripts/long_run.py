@@ -1,6 +1,6 @@
 """Long run: 10^6 strides or more through the native vector env, with memory and determinism checked.
 
-    python benchmarks/long_run.py [--envs 1024] [--steps 1000] [--out long_run.json]
+    python scripts/long_run.py [--envs 1024] [--steps 1000] [--out long_run.json]
 
 Random actions, random touchdown perturbations and domain randomisation, autoreset. Every few steps it
 records three memory figures: the resident set size (RSS: everything, allocator caches included), the
