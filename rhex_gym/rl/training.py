@@ -1,9 +1,13 @@
-"""The training env stack and the run directory's config, shared by ``rhex-gym train`` (building and
-resuming) and the checkpoint loader (evaluation). Needs the ``sb3`` extra."""
+"""Training: the env stack, the run directory and its config, and the training loop with its checkpoints
+(``train``), as ``rhex-gym train`` runs it; the checkpoint loader (evaluation) shares the env stack.
+Needs the ``sb3`` extra."""
 
 from __future__ import annotations
 
 import pathlib
+import signal
+import sys
+import time
 
 import yaml
 
@@ -38,6 +42,162 @@ def run_config(run_dir: str | pathlib.Path):
 
     path = pathlib.Path(run_dir) / "config.yaml"
     return parse_train_config(yaml.safe_load(path.read_text()), base_dir=run_dir, source=str(path))
+
+
+def new_run(config: str, seed: int, out: str | None = None):
+    """``(cfg, run_dir)`` of a new run: the config loaded and written into the run directory as given,
+    with a domain file it names copied beside it (so the directory is self-contained). A directory
+    that already has a checkpoint is refused."""
+    from rhex_gym import ConfigError
+    from rhex_gym.io import write_atomic
+    from rhex_gym.rl import checkpoint as ck
+    from rhex_gym.rl.config import load_train_config
+
+    cfg = load_train_config(config)
+    run_dir = pathlib.Path(out or f"runs/{pathlib.Path(config).stem}-seed{seed}")
+    if (run_dir / ck.CHECKPOINT).exists():
+        raise ConfigError(f"{run_dir} already has a checkpoint: use --resume, or another --out")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    raw = dict(cfg.raw)
+    rx = dict(raw.get("rhex_gym") or {})
+    if rx.get("domain"):
+        src = pathlib.Path(rx["domain"])
+        if not src.is_absolute():
+            src = pathlib.Path(config).parent / src
+        write_atomic(run_dir / src.name, src.read_bytes())
+        rx["domain"] = src.name
+    raw["rhex_gym"] = rx
+    write_atomic(run_dir / "config.yaml", yaml.safe_dump(raw, sort_keys=False))
+    return cfg, run_dir
+
+
+def existing_run(run_dir: str | pathlib.Path):
+    """``(cfg, rec)`` of a run directory to resume: its config and its last checkpoint's record."""
+    from rhex_gym.rl import checkpoint as ck
+
+    rec = ck.read(pathlib.Path(run_dir))
+    return run_config(run_dir), rec
+
+
+def train(cfg, run_dir, seed: int, rec=None, tensorboard: str | None = None, progress: bool = True,
+          interrupt_at: int | None = None, log=None) -> dict:
+    """Trains (or, with the record ``rec`` of a checkpoint, resumes) SB3 PPO or SAC per ``cfg`` to
+    ``cfg.n_timesteps``, checkpointing into ``run_dir`` every ``cfg.checkpoint_every`` timesteps and on
+    an interrupt (Ctrl-C or SIGTERM). Returns ``interrupted``, ``record`` (the last checkpoint's),
+    ``num_timesteps``, ``resumed_from`` and ``elapsed_s``."""
+    from stable_baselines3 import PPO, SAC
+
+    from rhex_gym.rl import checkpoint as ck
+    from rhex_gym.rl.config import sb3_policy_kwargs
+
+    log = log or sys.stderr
+    run_dir = pathlib.Path(run_dir)
+    algo_cls = PPO if cfg.algo == "ppo" else SAC
+    meta = {"algo": cfg.algo, "seed": seed, "config": cfg.source, "n_timesteps_target": cfg.n_timesteps}
+    if rec is not None:
+        model, rec = ck.restore(run_dir, algo_cls, build_env(cfg, seed), tensorboard_log=tensorboard)
+        meta["wall_time_prev_s"] = float(rec.get("wall_time_s", 0.0))
+        meta["resumed_from"] = int(rec["num_timesteps"])
+        print(f"resuming {run_dir} at {model.num_timesteps} timesteps", file=log)
+    else:
+        env = build_env(cfg, seed)
+        model = algo_cls(
+            cfg.policy,
+            env,
+            seed=seed,
+            device="cpu",
+            verbose=0,
+            tensorboard_log=tensorboard,
+            policy_kwargs=sb3_policy_kwargs(cfg),
+            **cfg.algo_kwargs,
+        )
+    remaining = cfg.n_timesteps - model.num_timesteps
+    t0 = time.monotonic()
+    cb = checkpointer(run_dir, cfg, meta, cfg.n_timesteps, progress, interrupt_at, t0)
+    interrupted = False
+
+    def _term(signum, frame):  # SIGTERM (a scheduler's stop) is handled like Ctrl-C: checkpoint, then exit
+        raise KeyboardInterrupt
+
+    old_term = signal.signal(signal.SIGTERM, _term)
+    try:
+        if remaining > 0:
+            model.learn(total_timesteps=remaining, callback=cb, reset_num_timesteps=False,
+                        tb_log_name=f"{cfg.algo}-seed{seed}")
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+        cb.close()
+    if interrupted:
+        rec = cb.save()
+    else:
+        rec = cb.save(ck.snapshot(model, raw_env(model), vecnorm(model)))
+    return {"interrupted": interrupted, "record": rec, "num_timesteps": model.num_timesteps,
+            "resumed_from": meta.get("resumed_from", 0), "elapsed_s": time.monotonic() - t0}
+
+
+def checkpointer(run_dir, cfg, meta, total, progress, interrupt_at, t0):
+    """The SB3 callback that snapshots and writes the checkpoints (and drives the progress bar)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from rhex_gym.rl import checkpoint as ck
+
+    class Checkpointer(BaseCallback):
+        """Snapshots at every rollout start (a consistent point: the last update is done, no partial
+        rollout); writes one every ``checkpoint_every`` timesteps; the trainer writes the last one on
+        interrupt. Also drives the progress bar and the test hook ``--interrupt-at``."""
+
+        def __init__(self):
+            super().__init__()
+            self.last = None
+            self.next_at = None
+            self.bar = None
+
+        def _on_training_start(self):
+            n = self.model.num_timesteps
+            self.next_at = (n // cfg.checkpoint_every + 1) * cfg.checkpoint_every
+            if progress:
+                from tqdm import tqdm
+
+                self.bar = tqdm(total=total, initial=n, unit="stride", desc="train", dynamic_ncols=True,
+                                file=sys.stderr, smoothing=0.05)
+
+        def _on_rollout_start(self):
+            self.last = ck.snapshot(self.model, raw_env(self.model), vecnorm(self.model))
+            if self.model.num_timesteps >= self.next_at:
+                self.save()
+                self.next_at = (self.model.num_timesteps // cfg.checkpoint_every + 1) * cfg.checkpoint_every
+
+        def save(self, snap=None):
+            snap = snap or self.last
+            if snap is None:
+                return None
+            m = dict(meta, wall_time_s=round(time.monotonic() - t0, 2) + meta.get("wall_time_prev_s", 0.0))
+            m["episodes"] = len(self.model.ep_info_buffer or [])
+            ep = list(self.model.ep_info_buffer or [])
+            m["mean_episode_return"] = float(sum(e["r"] for e in ep) / len(ep)) if ep else None
+            m["mean_episode_length"] = float(sum(e["l"] for e in ep) / len(ep)) if ep else None
+            return ck.write(run_dir, snap, m)
+
+        def _on_step(self):
+            if self.bar is not None:
+                self.bar.n = min(self.model.num_timesteps, total)
+                if self.n_calls % 20 == 0:
+                    ep = list(self.model.ep_info_buffer or [])
+                    if ep:
+                        self.bar.set_postfix(ret=f"{sum(e['r'] for e in ep) / len(ep):.1f}",
+                                             len=f"{sum(e['l'] for e in ep) / len(ep):.0f}", refresh=False)
+                    self.bar.refresh()
+            if interrupt_at is not None and self.model.num_timesteps >= interrupt_at:
+                raise KeyboardInterrupt
+            return True
+
+        def close(self):
+            if self.bar is not None:
+                self.bar.close()
+
+    return Checkpointer()
 
 
 def raw_env(model):
