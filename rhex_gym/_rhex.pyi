@@ -13,6 +13,7 @@ __all__ = [
     "config_json",
     "task_defaults_json",
     "limits",
+    "observation_bounds",
     "gait_table_json",
     "analyze_json",
     "attractor_json",
@@ -22,6 +23,7 @@ __all__ = [
     "gait_library_json",
     "linear_design_json",
     "control_constants",
+    "stride_feedback",
     "RhexError",
     "ConfigError",
     "ActionError",
@@ -92,6 +94,9 @@ class BatchSim:
     def config_json(self) -> str:
         """The plant config shared by the envs, as JSON."""
     @property
+    def leg_length(self) -> float:
+        """``robot.leg_length`` of the plant config, m."""
+    @property
     def task_json(self) -> str:
         """The task spec, as JSON."""
     def reset(
@@ -114,6 +119,10 @@ class BatchSim:
     def set_domain(self, index: int, params: dict[str, Any] | None = None) -> None:
         """Fixes domain parameters of env ``index`` for its next episodes, field by field (a value of
         None clears that field's override); ``params=None`` clears all."""
+    def check_task(self, task: dict[str, Any]) -> None:
+        """Checks a task spec against this batch's config, as construction does, without applying it."""
+    def set_task(self, task: dict[str, Any]) -> None:
+        """Gives every env this task spec, at once (the envs' next reset draws from it)."""
     def get_params(self, index: int) -> dict[str, Any]:
         """The first name of :meth:`get_domain`."""
     def set_params(self, index: int, params: dict[str, Any] | None = None) -> None:
@@ -131,8 +140,12 @@ def presets() -> list[dict[str, Any]]:
     """The preset gaits of Table 3 (plus ``jogging_table3``, t_c as printed)."""
 
 def limits() -> dict[str, Any]:
-    """The core's limits: ``gait``, ``domain``, ``task`` ({name: (lo, hi)}), ``max_stride_periods`` and
-    ``clock_jitter_clamp``."""
+    """The core's limits: ``gait``, ``domain``, ``task`` ({name: (lo, hi)}), ``domain_keys`` (the domain
+    parameters), ``max_stride_periods`` and ``clock_jitter_clamp``."""
+
+def observation_bounds(low: Any, high: Any, leg_length: float) -> dict[str, tuple[float, float]]:
+    """``{name: (lo, hi)}`` of every observation entry, in observation order, for physical action bounds
+    ``low``, ``high`` (six values each) and rest leg length ``leg_length`` (m)."""
 
 def load_config(config: Any = None) -> str:
     """Validates a config and returns it as TOML with every default filled in."""
@@ -185,3 +198,7 @@ def linear_design_json(
 
 def control_constants() -> dict[str, Any]:
     """The stride controller's ``state_scale``, ``gait_scale`` and ``z_limit``."""
+
+def stride_feedback(u_star: Any, k: Any, z: Any) -> list[float]:
+    """The stride controller's law: the gait ``u* - K sat(z)`` (``z``: 9 or 10 entries, ``K``: 6 rows of
+    ``len(z)``), each entry of ``z`` saturated at ``z_limit`` of its scale, clipped to the gait bounds."""

@@ -133,9 +133,11 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     length: 2), the state diverges (3) or the core caught an internal error (6). Stepping an ended episode
     repeats its last result until reset.
     ### Truncation
-    Through `gymnasium.make`, after `max_episode_steps` strides (default 200), by Gymnasium's TimeLimit:
-    the env gives the core a stride limit of 10^9, so it never cuts an episode first, and
-    `info["reason"]` stays 0. The core truncates a stride with more than `plant.max_events_per_stride`
+    Through `gymnasium.make`, after `max_episode_steps` strides (default 200), by Gymnasium's TimeLimit
+    (which `gymnasium.make` always adds, with its own `max_episode_steps`): the env gives the core a
+    stride limit of 10^9, so it never cuts an episode first, and `info["reason"]` stays 0. The vector
+    envs' core truncates by the same rule (`task.max_strides`), so they report a time limit exactly as
+    this env does. The core also truncates a stride with more than `plant.max_events_per_stride`
     contact events (4, event_storm).
 
     ## Arguments
@@ -237,7 +239,7 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         self._settings = settings
         self.render_mode = render_mode
         self._low, self._high = rspaces.action_bounds(action_bounds)
-        self._sim = self._build(settings)
+        self._sim = build_sim(settings, 1, 1, self._max_strides())
         self._leg_length = leg_length(self._sim)
         self.action_space = rspaces.action_space()
         obs_space = rspaces.observation_space(self._low, self._high, self._leg_length)
@@ -257,12 +259,8 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         if self._pending_task is not None:
-            self._settings = {**self._settings, **self._pending_task}
-            self._sim = self._build(self._settings)
-            self._pending_task = None
+            self._apply_task()
             self._core_seeded = False
-            if self._domain_override is not None:
-                self._sim.set_domain(0, self._domain_override)
         if seed is not None:
             core_seed: int | None = seed % 2**64
         elif not self._core_seeded:
@@ -308,8 +306,8 @@ class RHexSLIPEnv(EnvFront, gym.Env):
 
     # -- Domain ----------------------------------------------------------------------------------------
 
-    def _build(self, settings: dict[str, Any]) -> BatchSim:
-        return build_sim(settings, 1, 1)
+    def _max_strides(self) -> int:
+        return CORE_MAX_STRIDES  # TimeLimit truncates this env (see Truncation)
 
     def get_domain(self) -> dict[str, Any]:
         """The domain parameters in force this episode: ``c``, ``k``, ``mass``, ``supply_voltage``,

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
 use super::convert::{config_from, samples_dict, task_from};
-use super::errors::{to_py, ActionError, ConfigError};
+use super::errors::{internal, to_py, ActionError, ConfigError};
 use crate::batch::{check_sizes, env_seed, Batch};
 use crate::env::{DomainOverride, DomainParams, DomainValue, ResetOptions, RobotEnv, StepResult};
 use crate::params::LiftoffRule;
@@ -37,10 +37,7 @@ fn seeds_arg(seed: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Option<Vec<O
         return Ok(Some((0..n).map(|i| Some(env_seed(v, i))).collect()));
     }
     if let Ok(list) = s.extract::<Vec<Option<u64>>>() {
-        if list.len() != n {
-            return Err(ConfigError::new_err(format!("seed: a list of {} seeds for num_envs = {n}", list.len())));
-        }
-        return Ok(Some(list));
+        return Ok(Some(list)); // its length is the core's to check (`Batch::new`, `Batch::reset_with`)
     }
     Err(ConfigError::new_err(format!(
         "seed = {} must be None, a non-negative int, or a list of {n} ints or None",
@@ -347,6 +344,19 @@ impl PyBatchSim {
         batch.envs[i].set_com(&values).map_err(to_py)
     }
 
+    /// Checks a task spec (as `BatchSim(task=...)` takes it) against this batch's config, as
+    /// construction does, without applying it.
+    fn check_task(&self, py: Python<'_>, task: &Bound<'_, PyAny>) -> PyResult<()> {
+        let task = task_from(Some(task))?;
+        self.lock(py).check_task(&task).map_err(to_py)
+    }
+
+    /// Gives every env this task spec, at once (the envs' next reset draws from it).
+    fn set_task(&self, py: Python<'_>, task: &Bound<'_, PyAny>) -> PyResult<()> {
+        let task = task_from(Some(task))?;
+        self.lock(py).set_task(&task).map_err(to_py)
+    }
+
     /// The domain parameters in force in env `index` (`get_params` is the same).
     fn get_domain<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
         let batch = self.lock(py);
@@ -417,6 +427,13 @@ impl PyBatchSim {
         self.lock(py).envs.first().and_then(|e| serde_json::to_string(&e.base).ok()).unwrap_or_default()
     }
 
+    /// `robot.leg_length` of the plant config, m (the rest leg length the observation bounds and the
+    /// renderer scale with).
+    #[getter]
+    fn leg_length(&self, py: Python<'_>) -> f64 {
+        self.lock(py).envs.first().map_or(0.0, |e| e.base.robot.leg_length)
+    }
+
     /// The task spec, as JSON.
     #[getter]
     fn task_json(&self, py: Python<'_>) -> String {
@@ -425,7 +442,7 @@ impl PyBatchSim {
 
     fn __getstate__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
         let batch = self.lock(py);
-        let s = serde_json::to_vec(&(&batch.envs, batch.threads())).map_err(|e| ConfigError::new_err(e.to_string()))?;
+        let s = serde_json::to_vec(&(&batch.envs, batch.threads())).map_err(internal)?;
         Ok(PyBytes::new(py, &s))
     }
 

@@ -4,9 +4,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::convert::config_from;
-use super::errors::{to_py, ConfigError};
+use super::errors::{internal, to_py, ConfigError};
 use crate::gaits::gait_table;
 use crate::params::{Config, LiftoffRule, PRESETS};
+use crate::records::Observation;
 
 /// The preset gaits (Table 3): a list of dicts with `name`, the six parameters, `robot_speed`, `note`.
 #[pyfunction]
@@ -39,14 +40,14 @@ pub fn load_config(config: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
 #[pyfunction]
 #[pyo3(signature = (config=None))]
 pub fn config_json(config: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
-    serde_json::to_string(&config_from(config)?).map_err(|e| ConfigError::new_err(e.to_string()))
+    serde_json::to_string(&config_from(config)?).map_err(internal)
 }
 
 /// The task spec's defaults as JSON (`BatchSim(task=...)`'s schema with every default): the Python
 /// fronts build their defaults from it, and a test compares the env's kwargs with it.
 #[pyfunction]
 pub fn task_defaults_json() -> PyResult<String> {
-    serde_json::to_string(&crate::task::TaskSpec::default()).map_err(|e| ConfigError::new_err(e.to_string()))
+    serde_json::to_string(&crate::task::TaskSpec::default()).map_err(internal)
 }
 
 pub fn with_rule(mut cfg: Config, lo_rule: Option<&str>) -> PyResult<Config> {
@@ -70,11 +71,12 @@ pub fn gait_table_json(
     }
     let cfg = with_rule(config_from(config)?, lo_rule)?;
     let rows = py.detach(|| gait_table(&cfg, strides as usize)).map_err(to_py)?;
-    serde_json::to_string(&rows).map_err(|e| ConfigError::new_err(e.to_string()))
+    serde_json::to_string(&rows).map_err(internal)
 }
 
 /// The core's limits: `gait` {field: (lo, hi)} (closed ranges of the six action fields), `domain`
-/// {name: (lo, hi)}, `task` {name: (lo, hi)}, `max_stride_periods` (a stride longer than this many
+/// {name: (lo, hi)}, `task` {name: (lo, hi)}, `domain_keys` (the domain parameters, in order: those of
+/// `set_domain`), `max_stride_periods` (a stride longer than this many
 /// clock periods is cut) and `clock_jitter_clamp` (the jitter's normal draw is clamped to +-this).
 #[pyfunction]
 pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -91,8 +93,26 @@ pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         }
         d.set_item(key, t)?;
     }
+    d.set_item("domain_keys", crate::env::DomainOverride::KEYS.to_vec())?;
     d.set_item("max_stride_periods", crate::env::ENV_STRIDE_TIMEOUT_PERIODS)?;
     d.set_item("clock_jitter_clamp", crate::env::JITTER_CLAMP)?;
+    Ok(d)
+}
+
+/// The observation bounds (`crate::spaces::observation_bounds`) for physical action bounds `low`,
+/// `high` (six values each) and rest leg length: `{name: (lo, hi)}` in observation order.
+#[pyfunction]
+pub fn observation_bounds<'py>(
+    py: Python<'py>,
+    low: [f64; 6],
+    high: [f64; 6],
+    leg_length: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (lo, hi) = crate::spaces::observation_bounds(low, high, leg_length).map_err(to_py)?;
+    let d = PyDict::new(py);
+    for (name, (a, b)) in Observation::NAMES.iter().zip(lo.to_array().into_iter().zip(hi.to_array())) {
+        d.set_item(*name, (a, b))?;
+    }
     Ok(d)
 }
 
