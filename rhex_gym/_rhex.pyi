@@ -19,6 +19,7 @@ __all__ = [
     "atlas_json",
     "section_trajectory",
     "slow_sweep",
+    "terrain_json",
     "gait_library_json",
     "linear_design_json",
     "control_constants",
@@ -172,6 +173,17 @@ def section_trajectory(
 
 def slow_sweep(config: Any = None, gait: str | None = None) -> tuple[float, float]:
     """The clock's slow sweep (start, end), rad, as the config's ``[plant]`` reads ``phi_o``."""
+
+def terrain_json(
+    gaits: list[str],
+    config: Any = None,
+    lo_rule: str | None = None,
+    tolerance: float = 1e-4,
+    recovery_step: float = ...,  # -0.03 (pyo3 does not print a negative default)
+    num_threads: int | None = None,
+) -> str:
+    """Per gait dP/dh, the largest survivable step down and up and the recovery after a step, as JSON
+    (schema ``rhex-gym.terrain/1``)."""
 
 def gait_library_json(
     speeds: list[float], seeds: list[str], t_lo: float = 0.25, t_hi: float = 1.0, config: Any = None

@@ -13,6 +13,7 @@ use crate::params::{preset, Config, Gait, LiftoffRule, GAIT_BOUNDS};
 pub use crate::records::{Diagnostics, Observation, Rewards};
 use crate::sim::{Sim, Stop, StopAt, Termination, Touchdown, Tripod2};
 use crate::task::{limit, Range, TaskSpec, DOMAIN_LIMITS, TASK_LIMITS};
+use crate::terrain::{TerrainKind, TerrainSpec};
 
 /// Names of the observation entries, the reward terms and the diagnostics (`info` keys), in array
 /// order: the records of `crate::records` own them.
@@ -205,6 +206,9 @@ pub struct RobotEnv {
     pub(crate) prev_td: Option<Touchdown>,
     pub last: StepResult,
     pub done: bool,
+    /// The ground of this episode (a `random_steps` one with its seed drawn from `rng`).
+    #[serde(default)]
+    pub terrain: TerrainSpec,
 }
 
 fn sample(rng: &mut ChaCha8Rng, r: Range) -> f64 {
@@ -219,6 +223,12 @@ fn sample(rng: &mut ChaCha8Rng, r: Range) -> f64 {
 pub(crate) fn check_inputs(base: &Config, task: &TaskSpec) -> Result<()> {
     base.validate()?;
     task.validate()?;
+    if let Some(t) = &task.terrain {
+        t.validate(base.robot.leg_length).map_err(|e| match e {
+            SimError::Config(m) => SimError::Config(format!("task.{m}")),
+            other => other,
+        })?;
+    }
     if task.fall_height >= base.robot.leg_length {
         return Err(SimError::Config(format!(
             "task.fall_height = {} must be below robot.leg_length = {}",
@@ -252,6 +262,7 @@ impl RobotEnv {
             prev_td: None,
             last: StepResult::default(),
             done: false,
+            terrain: TerrainSpec::default(),
         };
         env.reset(None)?;
         Ok(env)
@@ -277,6 +288,29 @@ impl RobotEnv {
         Ok(self.overrides.apply(DomainParams { c, k, mass, supply_voltage, lo_rule, clock_jitter }))
     }
 
+    /// The episode's ground: the task's (or the plant's) profile, made `random_steps` by the rough-ground
+    /// randomisation; a `random_steps` ground gets a seed from the env's stream, so that its draws
+    /// follow from the env's seed alone (not from the batch it runs in). Nothing is drawn otherwise,
+    /// so flat-ground episodes see the same streams as before terrain existed.
+    fn sample_terrain(&mut self) -> TerrainSpec {
+        let mut spec = self.task.terrain.clone().unwrap_or_else(|| self.base.terrain.clone());
+        let d = &self.task.domain;
+        if d.terrain_height_std.is_some() || d.terrain_patch_length.is_some() {
+            spec.kind = TerrainKind::RandomSteps;
+            if let Some(r) = d.terrain_height_std {
+                spec.height_std = sample(&mut self.rng, r);
+            }
+            if let Some(r) = d.terrain_patch_length {
+                let l = sample(&mut self.rng, r);
+                spec.patch_length = [0.5 * l, 1.5 * l];
+            }
+        }
+        if spec.kind == TerrainKind::RandomSteps {
+            spec.seed = self.rng.random::<u64>();
+        }
+        spec
+    }
+
     /// Starts an episode: a new seed reseeds the env's RNG; then domain, target and starting state are
     /// drawn, and the robot runs from its starting touchdown to the first stride boundary.
     pub fn reset(&mut self, seed: Option<u64>) -> Result<StepResult> {
@@ -284,6 +318,7 @@ impl RobotEnv {
             self.rng = ChaCha8Rng::seed_from_u64(s);
         }
         self.domain = self.sample_domain()?;
+        self.terrain = self.sample_terrain();
         self.target_speed = sample(&mut self.rng, self.task.target_speed);
         let cfg = self.episode_config()?;
         let gait = preset(&self.task.initial_gait)?.gait;
@@ -318,6 +353,7 @@ impl RobotEnv {
         cfg.motor.supply_voltage = self.domain.supply_voltage;
         cfg.plant.lo_rule = self.domain.lo_rule;
         cfg.plant.min_height = cfg.plant.min_height.max(self.task.fall_height);
+        cfg.terrain = self.terrain.clone();
         cfg.validate()?;
         Ok(cfg)
     }
@@ -450,6 +486,8 @@ impl RobotEnv {
             p_rel: None,
             y: y0,
             z: sim.x[1],
+            foot_y: y0,
+            ground: sim.terrain.height(y0),
         });
         let period = sim.clock.active[0].t_c;
         // Steadiness: the unperturbed touchdown state of this stride against the previous stride's.
@@ -457,7 +495,9 @@ impl RobotEnv {
             (Some(a), Some(b)) => (a.v - b.v).abs() + (a.delta - b.delta).abs() + ((a.tau - b.tau) / period).abs(),
             _ => 1.0,
         };
+        let prev_ground = self.prev_td.map_or(td.ground, |p| p.ground);
         self.prev_td = sim.last_touchdown;
+        let next_ground = sim.terrain.height(td.foot_y + speed.max(0.0) * sim.clock.commanded.t_c);
         let terminal = reason.is_terminal();
         let t = &self.task;
         let rewards = Rewards {
@@ -466,7 +506,10 @@ impl RobotEnv {
             reward_energy: -t.energy_weight * cot.max(0.0),
             reward_survive: if terminal { 0.0 } else { t.survive_bonus },
         };
-        let obs = self.observation(&td, speed, dur);
+        let ahead = if self.task.terrain_sensor { next_ground - td.ground } else { 0.0 };
+        let obs = self.observation(&td, speed, dur, td.ground - prev_ground, ahead);
+        let rough = self.terrain.kind == TerrainKind::RandomSteps;
+        let spec = &self.terrain;
         let c = sim.counters;
         let diag = Diagnostics {
             x_position: sim.x[0],
@@ -496,6 +539,10 @@ impl RobotEnv {
             liftoff_below_ground: (c.liftoff_below_ground - c0.liftoff_below_ground) as f64,
             time: sim.t,
             stretched_steps: (c.stretched_steps - c0.stretched_steps) as f64,
+            td_ground: td.ground,
+            next_ground,
+            terrain_height_std: if rough { spec.height_std } else { 0.0 },
+            terrain_patch_length: if rough { 0.5 * (spec.patch_length[0] + spec.patch_length[1]) } else { 0.0 },
         };
         // As in the observation: a diverged state (terminated as non_finite) leaves no NaN or inf in
         // the reward or the diagnostics; finite values are untouched.
@@ -507,7 +554,9 @@ impl RobotEnv {
         r
     }
 
-    fn observation(&self, td: &Touchdown, speed: f64, dur: f64) -> Observation {
+    /// The observation; heights are measured from tripod 1's last foothold (on flat ground, from the
+    /// ground), so that they stay bounded on any terrain.
+    fn observation(&self, td: &Touchdown, speed: f64, dur: f64, ground_change: f64, ahead: f64) -> Observation {
         let sim = &self.sim;
         let [y, z, vy, vz, ..] = sim.x;
         let foot = |j: usize| match sim.contact[j] {
@@ -520,12 +569,12 @@ impl RobotEnv {
             td_speed: td.v,
             td_heading: td.delta,
             td_phase: td.tau,
-            td_height: td.z,
+            td_height: td.z - td.ground,
             td_other_foot: td.p_rel.unwrap_or(0.0),
             td_double_stance: if td.p_rel.is_some() { 1.0 } else { 0.0 },
             vy,
             vz,
-            z,
+            z: z - td.ground,
             stance_1,
             stance_2,
             foot_1,
@@ -539,6 +588,8 @@ impl RobotEnv {
             k_p: g.k_p,
             k_d: g.k_d,
             target_speed: self.target_speed,
+            td_ground_change: ground_change,
+            ground_ahead: ahead,
         };
         // A diverged state never leaks a NaN or an inf into an observation (the episode is
         // terminated): non-finite values become 0, and values are bounded so that they stay finite

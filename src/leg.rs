@@ -65,10 +65,11 @@ pub enum Drive {
     },
 }
 
-/// The stance equations for a tripod with its foot at `(foot_y, 0)` and the body at `x = [y, z, vy, vz]`.
+/// The stance equations for a tripod with its foot at `foot = (y, z)` (on flat ground `z = 0`) and the body
+/// at `x = [y, z, vy, vz]`: the leg is measured from the foot (eqs. 1-3).
 #[inline]
-pub fn stance(robot: &Robot, motor: &Motor, drive: Drive, foot_y: f64, x: &[f64]) -> StanceLeg {
-    let (qy, qz, qyd, qzd) = (x[0] - foot_y, x[1], x[2], x[3]); // eq. (1)
+pub fn stance(robot: &Robot, motor: &Motor, drive: Drive, foot: [f64; 2], x: &[f64]) -> StanceLeg {
+    let (qy, qz, qyd, qzd) = (x[0] - foot[0], x[1] - foot[1], x[2], x[3]); // eq. (1)
     let zeta2 = qy * qy + qz * qz;
     let zeta = zeta2.sqrt();
     let zeta_dot = (qy * qyd + qz * qzd) / zeta; // eq. (2)
@@ -131,7 +132,7 @@ mod tests {
         let x = [0.02, 0.16, 0.0, 0.0]; // foot at 0: phi > 0 small
         let phi = (0.02f64).atan2(0.16);
         let drive = Drive::Pd { sign: PdSign::Restoring, k_p: 30.0, k_d: 0.0, phi_r: phi + 0.2, phi_r_dot: 0.0 };
-        let leg = stance(&r, &m, drive, 0.0, &x);
+        let leg = stance(&r, &m, drive, [0.0, 0.0], &x);
         assert!(leg.tau > 0.0);
         // A positive torque's force component along d(phi)/dq is positive: the generalised force is tau.
         let dphi_dq = [x[1] / leg.zeta.powi(2), -x[0] / leg.zeta.powi(2)];
@@ -142,7 +143,7 @@ mod tests {
             &r,
             &m,
             Drive::Pd { sign: PdSign::AsPrinted, k_p: 30.0, k_d: 0.0, phi_r: phi + 0.2, phi_r_dot: 0.0 },
-            0.0,
+            [0.0, 0.0],
             &x,
         );
         assert!(printed.tau < 0.0, "eq. (8) as printed pushes away from the reference");
@@ -152,7 +153,7 @@ mod tests {
     fn kinematics_match_eqs_2_3() {
         let (r, m) = (Robot::default(), Motor::default());
         let x = [0.05, 0.15, 0.7, -0.2];
-        let leg = stance(&r, &m, Drive::Off, 0.01, &x);
+        let leg = stance(&r, &m, Drive::Off, [0.01, 0.0], &x);
         let (qy, qz): (f64, f64) = (0.04, 0.15);
         let z = (qy * qy + qz * qz).sqrt();
         assert!((leg.zeta - z).abs() < 1e-15);
@@ -163,7 +164,7 @@ mod tests {
         // Finite-difference check of zeta_dot.
         let h = 1e-7;
         let x2 = [x[0] + h * x[2], x[1] + h * x[3], x[2], x[3]];
-        let l2 = stance(&r, &m, Drive::Off, 0.01, &x2);
+        let l2 = stance(&r, &m, Drive::Off, [0.01, 0.0], &x2);
         assert!(((l2.zeta - leg.zeta) / h - leg.zeta_dot).abs() < 1e-6);
     }
 }

@@ -13,6 +13,7 @@ pub mod ode;
 pub mod params;
 pub mod sim;
 pub mod stride;
+pub mod terrain;
 
 pub use error::{Result, SimError};
 pub use params::{Config, Gait};

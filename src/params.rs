@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 use crate::error::{check_range, Result, SimError};
+use crate::terrain::TerrainSpec;
 
 /// Physical parameters, Table 1 (per leg; a tripod has three legs, eq. 11).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -449,6 +450,8 @@ pub struct Config {
     pub plant: Plant,
     pub gait: GaitSpec,
     pub initial: Initial,
+    /// The ground (default flat, the paper's).
+    pub terrain: TerrainSpec,
 }
 
 impl Config {
@@ -514,6 +517,7 @@ impl Config {
         }
         check_range("initial.heading", self.initial.heading, -PI / 2.0, PI / 2.0, true, true)?;
         check_range("initial.phase", self.initial.phase, -(g.t_c - g.t_s()), g.t_s(), false, true)?;
+        self.terrain.validate(r.leg_length)?;
         Ok(())
     }
 

@@ -62,7 +62,7 @@ record! {
         td_heading,
         /// Touchdown time minus the start of tripod 1's slow sweep, s.
         td_phase,
-        /// COM height at that touchdown, m.
+        /// COM height at that touchdown above the foothold's ground, m.
         td_height,
         /// Tripod 2's foot minus the COM at that touchdown (0 if in flight), m.
         td_other_foot,
@@ -71,7 +71,8 @@ record! {
         /// COM velocity at the stride boundary, m/s.
         vy,
         vz,
-        /// COM height at the stride boundary, m.
+        /// COM height at the stride boundary above tripod 1's last foothold, m (on flat ground: above
+        /// the ground).
         z,
         /// Tripods in stance at the stride boundary (0/1).
         stance_1,
@@ -92,6 +93,13 @@ record! {
         k_d,
         /// Target speed of the episode, m/s.
         target_speed,
+        /// Ground height at tripod 1's last foothold minus at its previous one, m: what the legs feel
+        /// (the leg's touchdown angle and length give the foot's height below the hip).
+        td_ground_change,
+        /// Ground height at the predicted next foothold of tripod 1 (the last foothold plus this
+        /// stride's mean speed times t_c) minus at the last one, m; 0 unless `task.terrain_sensor` (a
+        /// terrain sensor, which RHex does not have).
+        ground_ahead,
     }
 }
 
@@ -151,5 +159,13 @@ record! {
         time,
         /// Accepted integrator steps that ended with a stance leg longer than its rest length.
         stretched_steps,
+        /// Ground height at tripod 1's last foothold, m.
+        td_ground,
+        /// Ground height under the predicted next foothold of tripod 1 (see `ground_ahead`), m.
+        next_ground,
+        /// The rough ground of the episode (`random_steps`): tread-height standard deviation and mean
+        /// tread length, m (0 when the ground is not random).
+        terrain_height_std,
+        terrain_patch_length,
     }
 }

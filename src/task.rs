@@ -6,14 +6,18 @@ use std::collections::BTreeMap;
 
 use crate::error::{check_range, Result, SimError};
 use crate::params::{preset, LiftoffRule};
+use crate::terrain::{TerrainSpec, MAX_HEIGHT_STD, MIN_LENGTH};
 
 /// Allowed values of the domain parameters (closed ranges), for randomisation specs and overrides.
-pub const DOMAIN_LIMITS: [(&str, f64, f64); 5] = [
+pub const DOMAIN_LIMITS: [(&str, f64, f64); 7] = [
     ("c", 0.0, 1e4),
     ("k", 1.0, 1e6),
     ("mass", 0.1, 100.0),
     ("supply_voltage", 0.1, 100.0),
     ("clock_jitter", 0.0, 0.2),
+    ("terrain_height_std", 0.0, MAX_HEIGHT_STD),
+    // Treads are drawn in [0.5, 1.5] of the mean length, each at least `terrain::MIN_LENGTH`.
+    ("terrain_patch_length", 2.0 * MIN_LENGTH, 100.0),
 ];
 
 /// Allowed values of the task's ranges (closed).
@@ -86,6 +90,13 @@ pub struct DomainSpec {
     pub lo_rule: Option<BTreeMap<String, f64>>,
     /// Per-stride relative jitter of t_c: its standard deviation, sampled per episode from the range.
     pub clock_jitter: Option<Range>,
+    /// Rough ground: with this or `terrain_patch_length` set, every episode runs on `random_steps`
+    /// ground (seeded from the env's stream) whose tread-height standard deviation, m, is drawn from
+    /// the range (default when only the length is given: the terrain spec's `height_std`).
+    pub terrain_height_std: Option<Range>,
+    /// Rough ground: mean tread length, m, drawn per episode; treads are uniform in [0.5, 1.5] of it
+    /// (default when only the height is given: the terrain spec's `patch_length`).
+    pub terrain_patch_length: Option<Range>,
 }
 
 impl DomainSpec {
@@ -99,6 +110,8 @@ impl DomainSpec {
         opt(&self.mass, "mass")?;
         opt(&self.supply_voltage, "supply_voltage")?;
         opt(&self.clock_jitter, "clock_jitter")?;
+        opt(&self.terrain_height_std, "terrain_height_std")?;
+        opt(&self.terrain_patch_length, "terrain_patch_length")?;
         self.lo_rule_weights()?;
         Ok(())
     }
@@ -155,6 +168,18 @@ pub struct TaskSpec {
     pub initial_heading: Range,
     /// Starting touchdown phase, s (default `[-0.01, 0.01]`).
     pub initial_phase: Range,
+    /// The ground of every episode, in place of the plant config's `[terrain]` (default: the plant's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub terrain: Option<TerrainSpec>,
+    /// Put the ground height under the predicted next foothold in the observation (`ground_ahead`), as
+    /// a terrain sensor would give it (default `false`: the observation has only what the legs feel,
+    /// the change of ground height between touchdowns).
+    #[serde(skip_serializing_if = "is_false")]
+    pub terrain_sensor: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 impl Default for TaskSpec {
@@ -174,6 +199,8 @@ impl Default for TaskSpec {
             initial_speed: Range(0.6, 1.0),
             initial_heading: Range(-0.3, 0.0),
             initial_phase: Range(-0.01, 0.01),
+            terrain: None,
+            terrain_sensor: false,
         }
     }
 }

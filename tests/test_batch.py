@@ -115,7 +115,7 @@ def test_non_contiguous_and_float32_actions_are_accepted():
     a, b, c = BatchSim(2, seed=1), BatchSim(2, seed=1), BatchSim(2, seed=1)
     ra = a.step(np.ascontiguousarray(wide))[0]
     np.testing.assert_array_equal(ra, b.step(wide)[0])
-    assert c.step(wide.astype(np.float32))[0].shape == (2, 22)
+    assert c.step(wide.astype(np.float32))[0].shape == (2, 24)
 
 
 @pytest.mark.parametrize(

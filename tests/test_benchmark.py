@@ -51,7 +51,7 @@ def test_same_seeds_give_same_targets_plants_and_starts():
 def test_gait_schedule_picks_nearest_speed():
     s = GaitSchedule({"running": 0.56, "jogging": 0.77})
     assert s.gait_for(0.4) == "running" and s.gait_for(0.7) == "jogging" and s.gait_for(1.0) == "jogging"
-    obs = np.zeros((2, 22), dtype=np.float32)
+    obs = np.zeros((2, 24), dtype=np.float32)
     obs[:, 21] = [0.5, 0.9]
     np.testing.assert_array_equal(s(obs), np.stack([ConstantGait("running").action, ConstantGait("jogging").action]))
     assert RandomPolicy(0)(obs).shape == (2, 6)

@@ -61,7 +61,7 @@ def test_the_linear_policy_tracks_its_speed_and_is_deterministic(lqr):
 
 
 def test_predict_has_the_sb3_shape(lqr):
-    obs = np.zeros((3, 22), dtype=np.float32)
+    obs = np.zeros((3, 24), dtype=np.float32)
     obs[:, 21] = 0.55
     a, state = lqr.predict(obs)
     assert a.shape == (3, 6) and state is None and np.all(np.abs(a) <= 1.0)

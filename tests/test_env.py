@@ -58,7 +58,7 @@ def test_spaces():
     env = gym.make(ENV).unwrapped
     assert env.action_space == gym.spaces.Box(-1, 1, (6,), np.float32)
     space = env.observation_space
-    assert space.dtype == np.float32 and space.shape == (22,)
+    assert space.dtype == np.float32 and space.shape == (24,)
     assert np.isfinite(space.low).all() and np.isfinite(space.high).all()
     assert env.obs_names == tuple(BatchSim.obs_names)
     b = rspaces.observation_bounds(*rspaces.action_bounds(), 0.17)

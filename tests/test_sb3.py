@@ -43,7 +43,7 @@ def test_vec_env_matches_dummy_vec_env_of_single_envs():
     assert ours.seed(21) == ref.seed(21) == [21 + i for i in range(N)]
     o1, o2 = ours.reset(), ref.reset()
     np.testing.assert_array_equal(o1, o2)
-    assert o1.dtype == np.float32 and o1.shape == (N, 22)
+    assert o1.dtype == np.float32 and o1.shape == (N, 24)
     assert ours.reset_infos == ref.reset_infos
     rng = np.random.default_rng(0)
     jog = ours.vector_env.physical_to_action("jogging")
@@ -104,7 +104,7 @@ def test_seed_options_attrs_and_methods():
 def test_vec_normalize_and_wrappers():
     env = VecNormalize(VecCheckNan(VecMonitor(RHexSLIPVecEnv(num_envs=N, max_episode_steps=20)), raise_exception=True))
     obs = env.reset()
-    assert obs.shape == (N, 22) and np.isfinite(obs).all()
+    assert obs.shape == (N, 24) and np.isfinite(obs).all()
     for _ in range(30):
         obs, rew, dones, infos = env.step(np.stack([env.action_space.sample() for _ in range(N)]))
         assert np.isfinite(obs).all() and np.isfinite(rew).all()

@@ -161,7 +161,7 @@ def test_checkpoint_state_is_plain_data_that_round_trips_exactly():
 
     rng = np.random.default_rng(1)
     state = {
-        "f32": rng.normal(size=(3, 22)).astype(np.float32),
+        "f32": rng.normal(size=(3, 24)).astype(np.float32),
         "f64": np.array([np.pi, 1e-310, -0.0, np.inf]),
         "flags": np.array([True, False]),
         "numpy_rng": np.random.get_state(),

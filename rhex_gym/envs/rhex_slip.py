@@ -70,7 +70,7 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     `rhex_gym.action_to_physical` take the bounds as an argument.
 
     ## Observation Space
-    The observation is a `Box(low, high, (22,), float32)` built from tripod 1's last touchdown (the
+    The observation is a `Box(low, high, (24,), float32)` built from tripod 1's last touchdown (the
     stride map's section), the state at the stride boundary, and the gait in force (`env.obs_names`):
 
     | Num | Name                | Observation                                             | Min     | Max    | Unit    |
@@ -78,12 +78,12 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     | 0   | `td_speed`          | COM speed at tripod 1's last touchdown                  | 0       | V      | m/s     |
     | 1   | `td_heading`        | heading of the COM velocity there, atan2(vz, vy)        | -pi-1.5 | pi+1.5 | rad     |
     | 2   | `td_phase`          | touchdown time minus the start of tripod 1's slow sweep | -T-1    | T+1    | s       |
-    | 3   | `td_height`         | COM height at that touchdown                            | 0       | zeta_0 | m       |
+    | 3   | `td_height`         | COM height at that touchdown above the foothold         | 0       | zeta_0 | m       |
     | 4   | `td_other_foot`     | tripod 2's foot minus the COM there (0 if in flight)    | -F      | F      | m       |
     | 5   | `td_double_stance`  | tripod 2 in stance at that touchdown (0/1)              | 0       | 1      | 1       |
     | 6   | `vy`                | forward COM velocity at the stride boundary             | -V      | V      | m/s     |
     | 7   | `vz`                | vertical COM velocity at the stride boundary            | -V      | V      | m/s     |
-    | 8   | `z`                 | COM height at the stride boundary                       | -zeta_0 | H      | m       |
+    | 8   | `z`                 | COM height at the boundary above tripod 1's foothold    | -zeta_0 | H      | m       |
     | 9   | `stance_1`          | tripod 1 in stance (0/1)                                | 0       | 1      | 1       |
     | 10  | `stance_2`          | tripod 2 in stance (0/1)                                | 0       | 1      | 1       |
     | 11  | `foot_1`            | tripod 1's foot minus the COM, forward (0 in flight)    | -F      | F      | m       |
@@ -97,6 +97,8 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     | 19  | `k_p`               | PD proportional gain in force                           | lo      | hi     | V/rad   |
     | 20  | `k_d`               | PD derivative gain in force                             | lo      | hi     | V s/rad |
     | 21  | `target_speed`      | target speed of the episode                             | 0       | 10     | m/s     |
+    | 22  | `td_ground_change`  | ground at tripod 1's foothold minus at its previous one | -2 G    | 2 G    | m       |
+    | 23  | `ground_ahead`      | ground at the predicted next foothold minus the last (e)| -2 G    | 2 G    | m       |
 
     `zeta_0` is the rest leg length (0.17 m by default); `lo`, `hi` are the action bounds widened to
     include Table 3's gaits (after reset the gait in force is the warm-up preset); `T = 1.6 t_c,hi` is the
@@ -105,6 +107,10 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     to 1 s), so the space never changes. Speeds, heights and foot offsets have no such bound; they get
     limits far outside RHex's physics (`V` = 20 m/s, `H` = 25 m, `F` = 3 `zeta_0`: RHex's fastest gait
     runs 1.5 m/s) and the observation is clipped to them, so only a diverging state can reach one.
+    Heights are measured from tripod 1's last foothold (on flat ground, from the ground); `G` = 0.17 m
+    bounds any ground height. (e) The observation has only what the robot's legs sense (the foothold's
+    height change, from the leg's angle and length at touchdown); `ground_ahead` needs a terrain sensor
+    and is 0 unless `terrain_sensor=True`. `info` has both absolute heights (`td_ground`, `next_ground`).
 
     ## Rewards
     The reward of a stride is the sum of four terms, each returned in `info`:
@@ -168,6 +174,10 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     | `initial_speed`            | float, (lo, hi)   | `(0.6, 1.0)`    | Speed at the starting touchdown, m/s      |
     | `initial_heading`          | float, (lo, hi)   | `(-0.3, 0.0)`   | Starting heading, rad                     |
     | `initial_phase`            | float, (lo, hi)   | `(-0.01, 0.01)` | Starting touchdown phase, s               |
+    | `terrain`                  | dict, None        | `None`          | Ground of every episode (f)               |
+    | `terrain_height_std`       | None, float, pair | `None`          | Rough ground: tread height std, m (f)     |
+    | `terrain_patch_length`     | None, float, pair | `None`          | Rough ground: mean tread length, m (f)    |
+    | `terrain_sensor`           | bool              | `False`         | `ground_ahead` in the observation (e)     |
     | `action_bounds`            | dict, None        | `None`          | Range per action field, over the defaults |
     | `render_mode`              | str, None         | `None`          | `"rgb_array"` or `"rgb_array_list"` (d)   |
     | `width`, `height`          | int               | `480`, `320`    | Frame size, px                            |
@@ -178,6 +188,10 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     `leg_force`, `literal_eq14`, `rest_length`, e.g. `{"vertical_force": 0.7, "leg_force": 0.3}`.
     (d) `"rgb_array"` draws the robot now (body, both tripods' legs, ground, COM trail);
     `"rgb_array_list"` gives the frames of the last stride at `metadata["render_fps"]`.
+    (f) `terrain` is a `[terrain]` table of the plant config (`kind` = `flat`, `step`, `stairs`,
+    `random_steps`; README, "Terrain"), None: the config's. Either rough-ground kwarg makes every episode
+    `random_steps` ground, seeded from the env's stream, with the height std and the mean tread length
+    (treads uniform in [0.5, 1.5] of it) drawn per episode like (b).
 
     `reset(options=...)` overrides, for that episode only, any of `c`, `k`, `mass`, `supply_voltage`,
     `lo_rule` (a name), `clock_jitter` and `target_speed` (the other domain parameters keep the previous
@@ -190,7 +204,8 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     (the stride's mean speed), the stride (`stride_duration`, `touchdowns`, `events`, `rhs_evals`,
     `electrical_energy`, `cost_of_transport`, `liftoff_below_ground`, `stretched_steps`, `strides`,
     `time`), the touchdown
-    (`td_speed`, `td_heading`, `td_phase`, `td_height`), the perturbation applied (`perturbed`,
+    (`td_speed`, `td_heading`, `td_phase`, `td_height`), the ground (`td_ground`, `next_ground`,
+    `terrain_height_std`, `terrain_patch_length`), the perturbation applied (`perturbed`,
     `perturb_speed`, `perturb_heading`, `perturb_phase`), the domain in force (`c`, `k`, `mass`,
     `supply_voltage`, `lo_rule` as an index into the rule names of (c), `clock_jitter`) and `reason`.
 
@@ -226,6 +241,10 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         initial_speed: float | Sequence[float] = (0.6, 1.0),
         initial_heading: float | Sequence[float] = (-0.3, 0.0),
         initial_phase: float | Sequence[float] = (-0.01, 0.01),
+        terrain: Mapping[str, Any] | None = None,
+        terrain_height_std: float | Sequence[float] | None = None,
+        terrain_patch_length: float | Sequence[float] | None = None,
+        terrain_sensor: bool = False,
         action_bounds: Mapping[str, Sequence[float]] | None = None,
         render_mode: str | None = None,
         width: int = 480,

@@ -35,6 +35,10 @@ TASK_KWARGS = (
     "initial_speed",
     "initial_heading",
     "initial_phase",
+    "terrain",
+    "terrain_height_std",
+    "terrain_patch_length",
+    "terrain_sensor",
 )
 DOMAIN_KEYS = ("c", "k", "mass", "supply_voltage", "lo_rule", "clock_jitter")
 
@@ -66,12 +70,18 @@ def task_dict(settings: Mapping[str, Any], max_strides: int = CORE_MAX_STRIDES) 
     """The core's task dict (``BatchSim(task=...)``) for the task kwargs of :class:`RHexSLIPEnv`."""
     s = settings
     domain: dict[str, Any] = {}
-    for key in ("c", "k", "mass", "supply_voltage", "clock_jitter"):
+    for key in ("c", "k", "mass", "supply_voltage", "clock_jitter", "terrain_height_std", "terrain_patch_length"):
         if s[key] is not None:
             domain[key] = _range(key, s[key])
     rule = _lo_rule_weights(s["lo_rule"])
     if rule is not None:
         domain["lo_rule"] = rule
+    # The terrain options go to the core only when set (its defaults: the plant's ground, no sensor).
+    terrain: dict[str, Any] = {}
+    if s["terrain"] is not None:
+        terrain["terrain"] = dict(s["terrain"])
+    if s["terrain_sensor"]:
+        terrain["terrain_sensor"] = True
     return {
         "target_speed": _range("target_speed", s["target_speed"]),
         "speed_weight": float(s["speed_weight"]),
@@ -91,6 +101,7 @@ def task_dict(settings: Mapping[str, Any], max_strides: int = CORE_MAX_STRIDES) 
         "initial_speed": _range("initial_speed", s["initial_speed"]),
         "initial_heading": _range("initial_heading", s["initial_heading"]),
         "initial_phase": _range("initial_phase", s["initial_phase"]),
+        **terrain,
     }
 
 

@@ -53,6 +53,7 @@ _CORE_PERTURB_HEADING_MAX = _LIMITS["task"]["perturbation.heading"][1]  # rad
 _CORE_PERTURB_PHASE_MAX = _LIMITS["task"]["perturbation.phase"][1]  # s
 _CORE_TARGET_SPEED_MAX = _LIMITS["task"]["target_speed"][1]  # m/s
 _STRIDE_TIMEOUT_PERIODS = _LIMITS["max_stride_periods"]  # a stride is cut after this many clock periods
+_CORE_TERRAIN_MAX_HEIGHT = _LIMITS["terrain_max_height"]  # m, |ground height| of any terrain
 _ROUNDING = 1e-6  # relative slack where a bound is a product computed differently in the core
 
 # Bounds of the kinematic entries, which no construction bounds. They sit far outside RHex's physics
@@ -206,6 +207,9 @@ def observation_bounds(low: np.ndarray, high: np.ndarray, leg_length: float) -> 
         "stride_mean_speed": (-v, v),
         "stride_duration": (0.0, _STRIDE_TIMEOUT_PERIODS * t_max),
         "target_speed": (0.0, _CORE_TARGET_SPEED_MAX),
+        # Differences of two ground heights, each within the core's terrain limit.
+        "td_ground_change": (-2.0 * _CORE_TERRAIN_MAX_HEIGHT, 2.0 * _CORE_TERRAIN_MAX_HEIGHT),
+        "ground_ahead": (-2.0 * _CORE_TERRAIN_MAX_HEIGHT, 2.0 * _CORE_TERRAIN_MAX_HEIGHT),
     }
     for i, name in enumerate(ACTION_NAMES):
         b[name] = (float(g_lo[i]), float(g_hi[i]))

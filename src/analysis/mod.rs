@@ -9,6 +9,7 @@ pub mod library;
 pub mod map;
 pub mod periodic;
 pub mod recovery;
+pub mod terrain;
 
 use serde::Serialize;
 

@@ -111,6 +111,39 @@ pub fn section_trajectory<'py>(
     samples_dict(py, &samples)
 }
 
+/// The terrain analysis (`rhex-gym terrain`): per gait dP/dh, the largest survivable step down and up
+/// (bisection to `tolerance`, m) and the recovery after a `recovery_step` (m), on `num_threads`
+/// threads (one gait each), as JSON (schema `rhex-gym.terrain/1`).
+#[pyfunction]
+#[pyo3(signature = (gaits, config=None, lo_rule=None, tolerance=1e-4, recovery_step=-0.03, num_threads=None))]
+pub fn terrain_json(
+    py: Python<'_>,
+    gaits: Vec<String>,
+    config: Option<&Bound<'_, PyAny>>,
+    lo_rule: Option<&str>,
+    tolerance: f64,
+    recovery_step: f64,
+    num_threads: Option<usize>,
+) -> PyResult<String> {
+    use crate::analysis::terrain;
+    use rayon::prelude::*;
+    crate::error::check_range("tolerance", tolerance, 1e-7, 0.01, false, false).map_err(to_py)?;
+    let h = crate::terrain::MAX_HEIGHT;
+    crate::error::check_range("recovery_step", recovery_step, -h, h, false, false).map_err(to_py)?;
+    let cfgs = gaits.iter().map(|g| resolve(config, Some(g), lo_rule)).collect::<PyResult<Vec<_>>>()?;
+    let threads = num_threads.unwrap_or_else(crate::batch::default_threads);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.clamp(1, 1024))
+        .build()
+        .map_err(|e| ConfigError::new_err(format!("num_threads = {threads}: {e}")))?;
+    let rows = py.detach(|| {
+        pool.install(|| {
+            cfgs.par_iter().map(|(c, n)| terrain::analyze_gait(c, n, tolerance, recovery_step)).collect::<Vec<_>>()
+        })
+    });
+    json(&terrain::report(rows, tolerance, recovery_step))
+}
+
 /// The clock's slow sweep `(start, end)` in rad (leg angle from vertical, positive = foot behind the
 /// hip) for the config's gait as its `[plant]` reads `phi_o` (`phi_o_positive`, `sweep_anchor`).
 #[pyfunction]

@@ -75,7 +75,8 @@ pub fn gait_table_json(
 
 /// The core's limits: `gait` {field: (lo, hi)} (closed ranges of the six action fields), `domain`
 /// {name: (lo, hi)}, `task` {name: (lo, hi)}, `max_stride_periods` (a stride longer than this many
-/// clock periods is cut) and `clock_jitter_clamp` (the jitter's normal draw is clamped to +-this).
+/// clock periods is cut), `clock_jitter_clamp` (the jitter's normal draw is clamped to +-this) and
+/// `terrain_max_height` (the largest |ground height| of any terrain, m).
 #[pyfunction]
 pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -93,6 +94,7 @@ pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     }
     d.set_item("max_stride_periods", crate::env::ENV_STRIDE_TIMEOUT_PERIODS)?;
     d.set_item("clock_jitter_clamp", crate::env::JITTER_CLAMP)?;
+    d.set_item("terrain_max_height", crate::terrain::MAX_HEIGHT)?;
     Ok(d)
 }
 

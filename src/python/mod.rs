@@ -26,6 +26,7 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::atlas_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::section_trajectory, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::slow_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::terrain_json, m)?)?;
     m.add_function(wrap_pyfunction!(control::gait_library_json, m)?)?;
     m.add_function(wrap_pyfunction!(control::linear_design_json, m)?)?;
     m.add_function(wrap_pyfunction!(control::control_constants, m)?)?;

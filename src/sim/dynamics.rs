@@ -10,7 +10,9 @@ impl Sim {
     pub fn stance_leg(&self, j: usize, t: f64, x: &State) -> Option<StanceLeg> {
         match self.contact[j] {
             Contact::Flight { .. } => None,
-            Contact::Stance { foot_y, .. } => Some(stance(&self.robot, &self.motor, self.drive(j, t), foot_y, &x[..4])),
+            Contact::Stance { foot_y, foot_z, .. } => {
+                Some(stance(&self.robot, &self.motor, self.drive(j, t), [foot_y, foot_z], &x[..4]))
+            }
         }
     }
 
@@ -59,10 +61,20 @@ impl Sim {
         *d = [x[2], x[3], f[0] / m, f[1] / m - self.robot.gravity, pw, pd, pe];
     }
 
-    /// Switching function of tripod `j` (eqs. 13-14): foot height in flight, the liftoff rule in stance.
+    /// The clock foot's clearance from the ground (eq. 13's foot height on flat ground).
+    pub(super) fn foot_clearance(&self, phi: f64, y: f64, z: f64) -> f64 {
+        let l = self.robot.leg_length;
+        let zf = z - l * phi.cos();
+        if self.terrain.is_flat() {
+            return zf;
+        }
+        self.terrain.clearance(y - l * phi.sin(), zf)
+    }
+
+    /// Switching function of tripod `j` (eqs. 13-14): foot clearance in flight, the liftoff rule in stance.
     pub(super) fn guard_value(&self, j: usize, t: f64, x: &State) -> f64 {
         match self.contact[j] {
-            Contact::Flight { .. } => x[1] - self.robot.leg_length * self.flight_angle(j, t).cos(),
+            Contact::Flight { .. } => self.foot_clearance(self.flight_angle(j, t), x[0], x[1]),
             Contact::Stance { .. } => {
                 let leg = self.stance_leg(j, t, x).unwrap_or_default();
                 match self.plant.lo_rule {
@@ -78,9 +90,9 @@ impl Sim {
     /// `V_s - |V|` for a stance tripod under continuous PD: where it changes sign, eq. (9) has a kink.
     pub(super) fn saturation_margin(&self, j: usize, t: f64, x: &State) -> f64 {
         match (self.contact[j], self.plant.torque, self.plant.pd_mode) {
-            (Contact::Stance { foot_y, .. }, TorqueModel::Motor, PdMode::Continuous) => {
+            (Contact::Stance { foot_y, foot_z, .. }, TorqueModel::Motor, PdMode::Continuous) => {
                 let g = &self.clock.active[j];
-                let leg = stance(&self.robot, &self.motor, Drive::Off, foot_y, &x[..4]);
+                let leg = stance(&self.robot, &self.motor, Drive::Off, [foot_y, foot_z], &x[..4]);
                 let v = pd_voltage(
                     self.plant.pd_sign,
                     g.k_p,
@@ -108,9 +120,9 @@ impl Sim {
         for j in 0..2 {
             self.held_voltage[j] = match self.contact[j] {
                 Contact::Flight { .. } => 0.0,
-                Contact::Stance { foot_y, .. } => {
+                Contact::Stance { foot_y, foot_z, .. } => {
                     let g = &self.clock.active[j];
-                    let leg = stance(&self.robot, &self.motor, Drive::Off, foot_y, &self.x[..4]);
+                    let leg = stance(&self.robot, &self.motor, Drive::Off, [foot_y, foot_z], &self.x[..4]);
                     pd_voltage(
                         self.plant.pd_sign,
                         g.k_p,

@@ -55,7 +55,18 @@ impl Sim {
             Contact::Stance { foot_y, .. } => Some(foot_y - y),
             Contact::Flight { .. } => None,
         };
-        Touchdown { t: self.t, v: vy.hypot(vz), delta: vz.atan2(vy), tau: self.clock.phase_1(self.t), p_rel, y, z }
+        let [foot_y, ground] = self.contact[0].foot().unwrap_or([y, self.terrain.height(y)]);
+        Touchdown {
+            t: self.t,
+            v: vy.hypot(vz),
+            delta: vz.atan2(vy),
+            tau: self.clock.phase_1(self.t),
+            p_rel,
+            y,
+            z,
+            foot_y,
+            ground,
+        }
     }
 
     /// Applies tripod `j`'s event at the current point. Returns true for a tripod-1 touchdown.
@@ -65,8 +76,9 @@ impl Sim {
         match self.contact[j] {
             Contact::Flight { .. } => {
                 let phi = self.flight_angle(j, self.t);
-                self.contact[j] =
-                    Contact::Stance { foot_y: self.x[0] - self.robot.leg_length * phi.sin(), armed: false };
+                let (l, [y, z, ..]) = (self.robot.leg_length, self.x);
+                let [foot_y, foot_z] = self.terrain.foothold(y - l * phi.sin(), z - l * phi.cos());
+                self.contact[j] = Contact::Stance { foot_y, foot_z, armed: false };
                 self.counters.touchdowns += 1;
                 if self.plant.touchdown == TouchdownRule::FixedAngle {
                     self.td_turn = 1 - j;
@@ -82,7 +94,7 @@ impl Sim {
                 }
                 self.contact[j] = Contact::Flight { armed: false };
                 self.counters.liftoffs += 1;
-                if self.x[1] - self.robot.leg_length * self.flight_angle(j, self.t).cos() <= 0.0 {
+                if self.foot_clearance(self.flight_angle(j, self.t), self.x[0], self.x[1]) <= 0.0 {
                     self.counters.liftoff_below_ground += 1;
                 }
             }
@@ -129,13 +141,13 @@ impl Sim {
             self.status = Some(Termination::NonFinite);
             return;
         }
-        if self.x[1] < self.plant.min_height {
+        if self.below_fall_height(self.x[0], self.x[1]) {
             self.status = Some(Termination::Fall);
             return;
         }
         for j in 0..2 {
-            if let Contact::Stance { foot_y, .. } = self.contact[j] {
-                let (qy, qz) = (self.x[0] - foot_y, self.x[1]);
+            if let Contact::Stance { foot_y, foot_z, .. } = self.contact[j] {
+                let (qy, qz) = (self.x[0] - foot_y, self.x[1] - foot_z);
                 let zeta = qy.hypot(qz);
                 if qz <= 0.0 || zeta < self.plant.min_leg_fraction * self.robot.leg_length {
                     self.status = Some(Termination::LegGeometry);
@@ -145,10 +157,20 @@ impl Sim {
         }
     }
 
+    /// The COM at `(y, z)` is within `plant.min_height` of the ground under it (a fall).
+    pub(super) fn below_fall_height(&self, y: f64, z: f64) -> bool {
+        if self.terrain.is_flat() {
+            return z < self.plant.min_height;
+        }
+        self.terrain.clearance(y, z - self.plant.min_height) < 0.0
+    }
+
     /// Counts an accepted step that ends with a stance leg longer than its rest length.
     pub(super) fn count_stretched(&mut self) {
         let stretched = (0..2).any(|j| match self.contact[j] {
-            Contact::Stance { foot_y, .. } => (self.x[0] - foot_y).hypot(self.x[1]) > self.robot.leg_length,
+            Contact::Stance { foot_y, foot_z, .. } => {
+                (self.x[0] - foot_y).hypot(self.x[1] - foot_z) > self.robot.leg_length
+            }
             Contact::Flight { .. } => false,
         });
         if stretched {

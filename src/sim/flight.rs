@@ -91,13 +91,28 @@ enum FlightEvent {
 }
 
 impl Sim {
-    /// Tripod `j`'s flight guard `s` seconds after the current point, on the current clock segment.
+    /// Tripod `j`'s flight guard `s` seconds after the current point, on the current clock segment: the
+    /// foot's clearance from the ground on the parabola.
     fn flight_guard_at(&self, j: usize, s: f64) -> f64 {
         let z = self.x[1] + (self.x[3] - 0.5 * self.robot.gravity * s) * s;
-        z - self.robot.leg_length * self.flight_angle(j, self.t + s).cos()
+        self.foot_clearance(self.flight_angle(j, self.t + s), self.x[0] + self.x[2] * s, z)
     }
 
-    /// Bound on the flight guard's second derivative: gravity plus the foot's centripetal term.
+    /// The COM's clearance above the fall height `s` seconds after `x0`, on the parabola.
+    fn fall_guard_at(&self, x0: &State, s: f64) -> f64 {
+        let z = x0[1] + (x0[3] - 0.5 * self.robot.gravity * s) * s - self.plant.min_height;
+        if self.terrain.is_flat() {
+            return z;
+        }
+        self.terrain.clearance(x0[0] + x0[2] * s, z)
+    }
+
+    /// Bound on the flight guard's second derivative: gravity plus the foot's centripetal term. Off flat
+    /// ground the guard is also, near a riser, the foot's horizontal gap to it, whose second derivative
+    /// is the horizontal acceleration plus the same centripetal term: zero in flight; in stance steps
+    /// (`adaptive.rs`, which passes its bound on the vertical acceleration) it is assumed no larger than
+    /// the vertical one, which holds for the leg angles of this model (|phi| below 45 degrees) up to
+    /// the tangential hip force, and the stepper's factor 2 covers it.
     pub(super) fn flight_guard_curvature(&self, j: usize, accel_z: f64) -> f64 {
         let w = match self.plant.touchdown {
             TouchdownRule::Clock => self.clock.rate(j),
@@ -140,11 +155,8 @@ impl Sim {
                 consider(up, FlightEvent::Arm(j));
             }
         }
-        let h0 = x0[1] - self.plant.min_height;
-        consider(
-            first_root(|s| x0[1] + (x0[3] - 0.5 * g * s) * s - self.plant.min_height, h0, g, span),
-            FlightEvent::Fall,
-        );
+        let h0 = self.fall_guard_at(&x0, 0.0);
+        consider(first_root(|s| self.fall_guard_at(&x0, s), h0, g, span), FlightEvent::Fall);
         let s_end = first.map_or(span, |(s, _)| s);
         self.pass_ticks(t0 + s_end, |t| ballistic(&x0, g, t - t0));
         self.accumulate_mode_time(s_end);

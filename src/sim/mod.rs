@@ -16,6 +16,7 @@ use crate::error::{Result, SimError};
 use crate::integrator::State;
 use crate::ode::Controller;
 use crate::params::{Config, Gait, Motor, PdMode, Plant, Robot, TouchdownRule};
+use crate::terrain::Terrain;
 
 mod adaptive;
 mod dynamics;
@@ -25,15 +26,31 @@ mod stepping;
 
 /// Contact state of one tripod. `armed`: the tripod's guard has been positive since the last switch,
 /// so a crossing to `<= 0` is an event (a direction filter that also stops chattering at a touch).
+/// A stance foot is pinned at `(foot_y, foot_z)`; `foot_z` is the ground height where it touched down
+/// (0 on flat ground; see `crate::terrain`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Contact {
-    Flight { armed: bool },
-    Stance { foot_y: f64, armed: bool },
+    Flight {
+        armed: bool,
+    },
+    Stance {
+        foot_y: f64,
+        #[serde(default)]
+        foot_z: f64,
+        armed: bool,
+    },
 }
 
 impl Contact {
     pub fn in_stance(&self) -> bool {
         matches!(self, Contact::Stance { .. })
+    }
+    /// The stance foot `(y, z)`, or `None` in flight.
+    pub fn foot(&self) -> Option<[f64; 2]> {
+        match *self {
+            Contact::Stance { foot_y, foot_z, .. } => Some([foot_y, foot_z]),
+            Contact::Flight { .. } => None,
+        }
     }
     fn armed(&self) -> bool {
         match *self {
@@ -108,6 +125,11 @@ pub struct Touchdown {
     pub p_rel: Option<f64>,
     pub y: f64,
     pub z: f64,
+    /// Tripod 1's foothold: fore-aft position and ground height, m (height 0 on flat ground).
+    #[serde(default)]
+    pub foot_y: f64,
+    #[serde(default)]
+    pub ground: f64,
 }
 
 /// A trajectory sample at the control rate.
@@ -168,6 +190,9 @@ pub struct Sim {
     pub x: State,
     pub contact: [Contact; 2],
     pub clock: Clock,
+    /// The ground (`[terrain]`); flat unless configured.
+    #[serde(default)]
+    pub terrain: Terrain,
     /// Switching values at `t` (right limit): per tripod its contact guard, then per tripod its
     /// saturation margin (a kink of eq. 9 that steps are split at to keep the integrator's order).
     guard: [f64; NG],
@@ -225,9 +250,9 @@ impl Sim {
         let foot1 = -robot.leg_length * phi1.sin();
         let phi2 = flight_angle(1);
         let c2 = match (tripod2, plant.touchdown) {
-            (Tripod2::Stance(p), _) => Contact::Stance { foot_y: p, armed: false },
+            (Tripod2::Stance(p), _) => Contact::Stance { foot_y: p, foot_z: 0.0, armed: false },
             (Tripod2::Auto, TouchdownRule::Clock) if z - robot.leg_length * phi2.cos() <= 0.0 && phi2.cos() > 0.0 => {
-                Contact::Stance { foot_y: -z * phi2.tan(), armed: false }
+                Contact::Stance { foot_y: -z * phi2.tan(), foot_z: 0.0, armed: false }
             }
             _ => Contact::Flight { armed: false },
         };
@@ -248,8 +273,11 @@ impl Sim {
             plant,
             t: t0,
             x,
-            contact: [Contact::Stance { foot_y: foot1, armed: false }, c2],
+            contact: [Contact::Stance { foot_y: foot1, foot_z: 0.0, armed: false }, c2],
             clock,
+            // The start is level at height 0 (`TerrainSpec::validate` keeps every profile's first riser
+            // at least two leg lengths ahead).
+            terrain: Terrain::build(&cfg.terrain),
             guard: [0.0; NG],
             anchor,
             next_sub,
@@ -272,6 +300,13 @@ impl Sim {
 
     pub fn dt(&self) -> f64 {
         1.0 / self.plant.control_rate
+    }
+
+    /// Replaces the ground (the stride map's ground input) and re-evaluates the contact guards on it.
+    pub fn set_terrain(&mut self, terrain: Terrain) {
+        self.terrain = terrain;
+        self.fsal = None;
+        self.refresh_guards();
     }
 
     /// Commands the clock and gains that each tripod takes at the start of its next recirculation.

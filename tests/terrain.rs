@@ -1,0 +1,209 @@
+//! Terrain checks (issue 16): flat ground is today's plant bit for bit, a step of height 0 changes
+//! nothing, energy is conserved over a step down in the conservative limit, a raised step brings the
+//! touchdown forward to the analytic parabola time, and a foot that meets a riser is caught on it.
+
+use _rhex::params::{Config, Integrator, LiftoffRule, TorqueModel, TouchdownRule, PAPER_GAITS};
+use _rhex::sim::{Contact, Sample, Stop, StopAt};
+use _rhex::stride::run_strides;
+use _rhex::terrain::{Terrain, TerrainKind, TerrainSpec};
+use _rhex::Sim;
+
+/// Everything a run leaves behind, as bits: the trajectory samples, the final state and the counters.
+fn fingerprint(sim: &Sim) -> Vec<u64> {
+    let mut v: Vec<u64> = sim.x.iter().map(|x| x.to_bits()).collect();
+    v.push(sim.t.to_bits());
+    let c = sim.counters;
+    v.extend([c.steps, c.rhs_evals, c.guard_evals, c.events, c.touchdowns, c.liftoffs, c.rejected_steps]);
+    for s in sim.record.as_ref().unwrap() {
+        let Sample { t, y, z, vy, vz, phi, zeta, tau, power, .. } = *s;
+        v.extend([t, y, z, vy, vz, phi[0], phi[1], zeta[0], zeta[1], tau[0], tau[1], power].map(f64::to_bits));
+    }
+    v
+}
+
+fn run(c: &Config, terrain: Option<Terrain>, strides: usize) -> Vec<u64> {
+    let mut sim = Sim::new(c).unwrap();
+    if let Some(t) = terrain {
+        sim.terrain = t;
+    }
+    sim.record = Some(Vec::new());
+    run_strides(&mut sim, strides);
+    fingerprint(&sim)
+}
+
+fn configs() -> Vec<Config> {
+    let mut out = Vec::new();
+    for name in PAPER_GAITS {
+        for integ in [Integrator::Dop853, Integrator::Dopri5, Integrator::Rk4] {
+            let mut c = Config::for_preset(name).unwrap();
+            c.plant.integrator = integ;
+            out.push(c);
+        }
+    }
+    out
+}
+
+#[test]
+fn flat_ground_through_the_general_tread_code_is_bit_identical() {
+    // One level tread at height 0, kept unmerged, takes the tread arithmetic (clearance, foothold,
+    // local fall height) that every non-flat profile takes: it must give flat ground's bits exactly.
+    let level = Terrain::Treads { edges: vec![], heights: vec![0.0] };
+    for c in configs() {
+        let flat = run(&c, None, 8);
+        assert!(flat.len() > 100);
+        assert_eq!(flat, run(&c, Some(level.clone()), 8), "{:?} {:?}", c.gait.preset, c.plant.integrator);
+    }
+}
+
+#[test]
+fn a_step_of_height_zero_changes_nothing() {
+    for c in configs() {
+        let flat = run(&c, None, 6);
+        let mut z = c.clone();
+        z.terrain = TerrainSpec { kind: TerrainKind::Step, at: 0.5, height: 0.0, ..Default::default() };
+        assert_eq!(Sim::new(&z).unwrap().terrain, Terrain::Flat);
+        assert_eq!(flat, run(&z, None, 6));
+        // Stairs whose treads are all at 0 likewise.
+        z.terrain =
+            TerrainSpec { kind: TerrainKind::Stairs, lengths: vec![0.3; 4], heights: vec![0.0; 4], ..z.terrain };
+        assert_eq!(flat, run(&z, None, 6));
+    }
+}
+
+/// The classic SLIP (no damping, no hip torque, fixed touchdown angle): the conservative limit.
+fn slip() -> Config {
+    let mut c = Config::for_preset("jogging").unwrap();
+    c.plant.torque = TorqueModel::Off;
+    c.plant.touchdown = TouchdownRule::FixedAngle;
+    c.plant.touchdown_angle = -0.3;
+    c.plant.lo_rule = LiftoffRule::LegForce;
+    c.robot.c = 0.0;
+    c.robot.k = 6000.0;
+    c.initial.speed = Some(1.6);
+    c.initial.heading = 0.0;
+    c
+}
+
+#[test]
+fn energy_is_conserved_over_a_step_down() {
+    for integ in [Integrator::Rk5, Integrator::Dop853] {
+        let mut c = slip();
+        c.plant.integrator = integ;
+        c.plant.substeps = 4;
+        c.plant.rtol = 1e-12;
+        c.plant.atol = 1e-14;
+        let drop = -0.03;
+        c.terrain = TerrainSpec { kind: TerrainKind::Step, at: 0.4, height: drop, ..Default::default() };
+        let mut sim = Sim::new(&c).unwrap();
+        let (m, g) = (c.robot.mass, c.robot.gravity);
+        let ke = |s: &Sim| 0.5 * m * (s.x[2] * s.x[2] + s.x[3] * s.x[3]);
+        let pe = |s: &Sim| m * g * s.x[1];
+        let (ke0, pe0) = (ke(&sim), pe(&sim));
+        // Touchdowns until a foot stands on the lower tread (a touchdown is at rest length: no spring
+        // energy), then compare there.
+        let mut landed_low = false;
+        for _ in 0..12 {
+            let stop = sim.to_next_touchdown(2.0);
+            if stop != Stop::Touchdown1 {
+                break;
+            }
+            if let Contact::Stance { foot_z, .. } = sim.contact[0] {
+                if foot_z == drop {
+                    landed_low = true;
+                    break;
+                }
+            }
+        }
+        assert!(landed_low, "{integ:?}: tripod 1 never landed on the lower tread ({:?})", sim.status);
+        assert!(sim.contact[1].foot().is_none_or(|f| f[1] == drop));
+        let (pe_lost, ke_gained) = (pe0 - pe(&sim), ke(&sim) - ke0);
+        // The COM has gone down by about the step (the touchdown height is the same above each tread).
+        assert!((pe_lost - m * g * 0.03).abs() < 1e-6 * pe0, "{integ:?}: PE lost {pe_lost}");
+        assert!(
+            (pe_lost - ke_gained).abs() < 1e-8 * (ke0 + pe0),
+            "{integ:?}: PE lost {pe_lost} vs KE gained {ke_gained}"
+        );
+    }
+}
+
+/// A robot in flight at height `z0` going forward at `vy` with vertical speed `vz`, legs at a fixed angle.
+fn in_flight(integ: Integrator, z0: f64, vy: f64, vz: f64) -> Sim {
+    in_flight_at(integ, -0.2, z0, vy, vz)
+}
+
+fn in_flight_at(integ: Integrator, angle: f64, z0: f64, vy: f64, vz: f64) -> Sim {
+    let mut c = slip();
+    c.plant.touchdown_angle = angle;
+    c.plant.integrator = integ;
+    let mut sim = Sim::new(&c).unwrap();
+    sim.contact = [Contact::Flight { armed: true }, Contact::Flight { armed: true }];
+    sim.x[0] = 1.0;
+    sim.x[1] = z0;
+    sim.x[2] = vy;
+    sim.x[3] = vz;
+    sim
+}
+
+#[test]
+fn a_raised_step_brings_the_touchdown_forward_to_the_analytic_parabola_time() {
+    let (z0, vy, vz, g, l, angle) = (0.25, 0.5, 0.3, 9.8, 0.17, -0.2f64);
+    for integ in [Integrator::Dop853, Integrator::Rk4] {
+        let mut times = Vec::new();
+        for h in [0.0, 0.04] {
+            // The foot lands well beyond the riser at 0.8 (on the raised tread when h > 0).
+            let fall = z0 - l * angle.cos() - h;
+            let t_an = (vz + (vz * vz + 2.0 * g * fall).sqrt()) / g;
+            for (delta, landed) in [(-1e-9, false), (1e-9, true)] {
+                let mut sim = in_flight(integ, z0, vy, vz);
+                sim.terrain = Terrain::step(0.8, h);
+                let t0 = sim.t;
+                sim.advance(t0 + t_an + delta, StopAt::default());
+                assert_eq!(sim.contact[1].in_stance(), landed, "{integ:?} h = {h}: touchdown by {t_an} +- 1e-9 s");
+                if landed {
+                    let foot = sim.contact[1].foot().unwrap();
+                    assert_eq!(foot[1], h, "the foot stands at the tread's height");
+                    let y_foot = 1.0 + vy * t_an - l * angle.sin();
+                    assert!((foot[0] - y_foot).abs() < 1e-8, "{integ:?}: foot at {} vs {y_foot}", foot[0]);
+                }
+            }
+            times.push(t_an);
+        }
+        assert!(times[1] < times[0] - 0.01, "the raised step is met earlier");
+    }
+}
+
+#[test]
+fn a_foot_that_meets_a_riser_is_caught_on_its_face() {
+    // Falling slowly towards a tall step just ahead of the foot: the foot hits the riser first.
+    let (z0, vy, l, angle) = (0.2, 0.6, 0.17, -0.2f64);
+    let y_foot0 = 1.0 - l * angle.sin();
+    let riser = y_foot0 + 0.03;
+    let t_hit = 0.03 / vy;
+    let z_foot_hit = z0 - l * angle.cos() - 0.5 * 9.8 * t_hit * t_hit;
+    assert!(z_foot_hit > 0.0 && z_foot_hit < 0.1);
+    for integ in [Integrator::Dop853, Integrator::Rk4] {
+        let mut sim = in_flight(integ, z0, vy, 0.0);
+        sim.terrain = Terrain::step(riser, 0.1);
+        let t0 = sim.t;
+        sim.advance(t0 + t_hit - 1e-9, StopAt::default());
+        assert!(!sim.contact[1].in_stance());
+        sim.advance(t0 + t_hit + 1e-9, StopAt::default());
+        let foot = sim.contact[1].foot().expect("caught on the riser");
+        assert_eq!(foot[0], riser);
+        assert!((foot[1] - z_foot_hit).abs() < 1e-8, "{integ:?}: foot at height {} vs {z_foot_hit}", foot[1]);
+    }
+}
+
+#[test]
+fn a_fall_is_measured_against_the_local_ground() {
+    let c = Config::default();
+    // A body gliding at a fixed height (legs trailing behind) falls exactly when it reaches a riser
+    // that puts the ground under it within plant.min_height.
+    let mut sim = in_flight_at(Integrator::Dop853, 0.5, 0.2, 0.5, 0.0);
+    sim.terrain = Terrain::step(1.1, 0.2 - c.plant.min_height + 0.01);
+    sim.robot.gravity = 1e-9;
+    let t0 = sim.t;
+    let stop = sim.advance(t0 + 0.5, StopAt::default());
+    assert!(matches!(stop, Stop::Terminated(_)), "{stop:?}");
+    assert!((sim.t - t0 - 0.2).abs() < 1e-6, "fall at the riser, {} s", sim.t - t0);
+}
