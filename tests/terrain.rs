@@ -1,10 +1,14 @@
 //! Terrain checks (issue 16): flat ground is today's plant bit for bit, a step of height 0 changes
 //! nothing, energy is conserved over a step down in the conservative limit, a raised step brings the
-//! touchdown forward to the analytic parabola time, and a foot that meets a riser is caught on it.
+//! touchdown forward to the analytic parabola time, a foot that meets a riser is caught on it, and rough
+//! ground in the env is drawn per episode from the env's own stream (whatever the batch or threads).
 
-use _rhex::params::{Config, Integrator, LiftoffRule, TorqueModel, TouchdownRule, PAPER_GAITS};
+use _rhex::batch::{env_seed, Batch};
+use _rhex::env::RobotEnv;
+use _rhex::params::{preset, Config, Integrator, LiftoffRule, TorqueModel, TouchdownRule, PAPER_GAITS};
 use _rhex::sim::{Contact, Sample, Stop, StopAt};
 use _rhex::stride::run_strides;
+use _rhex::task::{Range, TaskSpec};
 use _rhex::terrain::{Terrain, TerrainKind, TerrainSpec};
 use _rhex::Sim;
 
@@ -206,4 +210,95 @@ fn a_fall_is_measured_against_the_local_ground() {
     let stop = sim.advance(t0 + 0.5, StopAt::default());
     assert!(matches!(stop, Stop::Terminated(_)), "{stop:?}");
     assert!((sim.t - t0 - 0.2).abs() < 1e-6, "fall at the riser, {} s", sim.t - t0);
+}
+
+fn rough_task() -> TaskSpec {
+    let mut task = TaskSpec::default();
+    task.domain.terrain_height_std = Some(Range(0.005, 0.015));
+    task.domain.terrain_patch_length = Some(Range(0.1, 0.3));
+    task
+}
+
+/// Every bit of env `i`'s results over `strides` steps (resets included) in a batch of `n` seeded
+/// from `seed` on `threads` threads, with the ground it ran on.
+fn rough_run(n: usize, i: usize, seed: u64, threads: usize, strides: usize) -> (Vec<u64>, Vec<Terrain>) {
+    let seeds: Vec<u64> = (0..n).map(|k| env_seed(seed, k)).collect();
+    let mut b = Batch::new(n, Config::default(), rough_task(), &seeds, threads).unwrap();
+    let jog = preset("jogging").unwrap().gait;
+    let (mut bits, mut grounds) = (Vec::new(), vec![b.envs[i].sim.terrain.clone()]);
+    for _ in 0..strides {
+        let r = b.step(&vec![jog; n], None)[i];
+        bits.extend(
+            r.obs.to_array().iter().chain(&r.rewards.to_array()).chain(&r.diag.to_array()).map(|v| v.to_bits()),
+        );
+        if r.terminated || r.truncated {
+            let mask: Vec<bool> = (0..n).map(|k| k == i).collect();
+            b.reset(None, Some(&mask)).unwrap();
+            grounds.push(b.envs[i].sim.terrain.clone());
+        }
+    }
+    (bits, grounds)
+}
+
+#[test]
+fn random_steps_are_deterministic_per_seed_whatever_the_batch_and_threads() {
+    let (alone, ground) = rough_run(1, 0, 12, 1, 60);
+    assert!(matches!(ground[0], Terrain::Treads { .. }), "the episode runs on rough ground");
+    assert_eq!((alone.clone(), ground.clone()), rough_run(4, 2, 10, 1, 60), "env 2 of a batch seeded 10 is seed 12");
+    assert_eq!((alone.clone(), ground.clone()), rough_run(4, 2, 10, 2, 60), "two threads");
+    let (other, other_ground) = rough_run(1, 0, 13, 1, 60);
+    assert_ne!(ground[0], other_ground[0], "another seed, another ground");
+    assert_ne!(alone, other);
+}
+
+#[test]
+fn each_rough_episode_draws_its_own_ground_and_reports_it() {
+    let mut env = RobotEnv::new(Config::default(), rough_task(), 3).unwrap();
+    let first = env.sim.terrain.clone();
+    let std = env.last.diag.terrain_height_std;
+    assert!((0.005..=0.015).contains(&std), "height std {std} drawn from the range");
+    let l = env.last.diag.terrain_patch_length;
+    assert!((0.1..=0.3).contains(&l), "mean tread length {l}");
+    env.reset(None).unwrap();
+    assert_ne!(env.sim.terrain, first);
+    // On flat ground nothing is drawn for the terrain: the same seed gives the same episode as a task
+    // without the terrain options.
+    let flat = RobotEnv::new(Config::default(), TaskSpec::default(), 3).unwrap();
+    assert_eq!(flat.sim.terrain, Terrain::Flat);
+    assert_eq!(flat.last.diag.terrain_height_std, 0.0);
+    // The info's ground heights are those of the ground the robot runs on.
+    let jog = preset("jogging").unwrap().gait;
+    let mut env = RobotEnv::new(Config::default(), rough_task(), 5).unwrap();
+    let mut changes = 0;
+    for _ in 0..40 {
+        let r = env.step(jog);
+        let td = env.sim.last_touchdown.unwrap();
+        assert_eq!(r.diag.td_ground, env.sim.terrain.height(td.foot_y));
+        assert_eq!(r.obs.ground_ahead, 0.0, "no terrain sensor by default");
+        changes += (r.obs.td_ground_change != 0.0) as usize;
+        if r.terminated || r.truncated {
+            break;
+        }
+    }
+    assert!(changes > 3, "the legs feel the ground change ({changes} strides)");
+    let mut task = rough_task();
+    task.terrain_sensor = true;
+    let mut env = RobotEnv::new(Config::default(), task, 5).unwrap();
+    let r = env.step(jog);
+    assert_eq!(r.obs.ground_ahead, r.diag.next_ground - r.diag.td_ground);
+}
+
+#[test]
+fn a_rough_batch_round_trips_through_its_serde_form() {
+    let seeds = [1, 2, 3];
+    let mut b = Batch::new(3, Config::default(), rough_task(), &seeds, 1).unwrap();
+    let jog = preset("jogging").unwrap().gait;
+    for _ in 0..5 {
+        b.step(&[jog; 3], None);
+    }
+    let v = serde_json::to_value((&b.envs, b.threads())).unwrap();
+    let (envs, threads): (Vec<RobotEnv>, usize) = serde_json::from_value(v.clone()).unwrap();
+    let mut c = Batch::from_envs(envs, threads).unwrap();
+    let (ra, rc) = (b.step(&[jog; 3], None), c.step(&[jog; 3], None));
+    assert_eq!(ra, rc);
 }
