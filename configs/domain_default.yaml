@@ -7,6 +7,7 @@
 #   perturbed     : + `perturbations`
 #   perturbed_dr  : + `perturbations` + `randomisation`
 #   strong        : + `strong_perturbations` + `randomisation` (the "makes open-loop gaits fall" case)
+#   rough         : the paper's plant on rough ground: `rough` (random_steps drawn per episode)
 perturbations:
   perturbation_probability: 0.1    # chance per stride of a touchdown kick
   perturbation_speed: 0.4          # m/s, uniform in [-0.4, 0.4] (the paper's Sec. 3 size)
@@ -24,3 +25,6 @@ randomisation:
   supply_voltage: [22.0, 26.0]     # V_s, V (paper 25)
   lo_rule: {vertical_force: 0.7, leg_force: 0.3}   # liftoff-rule mix
   clock_jitter: [0.0, 0.02]        # relative std of t_c per stride
+rough:
+  terrain_height_std: [0.005, 0.015]   # m, std of the tread heights (clamped to +-3 std), per episode
+  terrain_patch_length: [0.15, 0.4]    # m, mean tread length (treads uniform in [0.5, 1.5] of it)

@@ -107,7 +107,9 @@ class BatchSim:
     def advance(self, ticks: int) -> None:
         """Advances every env by ``ticks`` control ticks with its current gait."""
     def get_state(self) -> dict[str, npt.NDArray[np.float64]]:
-        """``t``, ``y``, ``z``, ``vy``, ``vz`` (N,); ``stance``, ``foot``, ``phi``, ``zeta`` (N, 2)."""
+        """``t``, ``y``, ``z``, ``vy``, ``vz`` (N,); ``stance``, ``foot``, ``foot_z``, ``phi``, ``zeta`` (N, 2)."""
+    def ground(self, index: int, y0: float, y1: float) -> npt.NDArray[np.float64]:
+        """The treads of env ``index``'s ground over ``[y0, y1]`` as rows ``(start, end, height)``, m."""
     def set_state(self, index: int, state: dict[str, float]) -> None:
         """Sets ``y``, ``z``, ``vy``, ``vz`` of env ``index``."""
     def get_domain(self, index: int) -> dict[str, Any]:

@@ -43,6 +43,22 @@ def attractor(gait: str | None = None, lo_rule: str | None = None, strides: int 
     return json.loads(_rhex.attractor_json(config, gait, lo_rule, strides))
 
 
+def terrain(
+    gaits=PAPER_GAITS,
+    lo_rule: str | None = None,
+    config=None,
+    tolerance: float = 1e-4,
+    recovery_step: float = -0.03,
+    num_threads: int | None = None,
+) -> dict:
+    """The stride map with a ground-height input, per gait: dP/dh at the periodic gait, the largest single
+    step down and up it survives (bisection to ``tolerance``, m, and again to half of it) and the recovery
+    after a ``recovery_step`` (m). Keys as ``rhex-gym terrain --json`` (schema ``rhex-gym.terrain/1``)."""
+    return json.loads(
+        _rhex.terrain_json(list(gaits), config, lo_rule, float(tolerance), float(recovery_step), num_threads)
+    )
+
+
 def trajectory(x, strides: int, gait: str | None = None, lo_rule: str | None = None, config=None) -> dict:
     """Control-rate samples of ``strides`` strides from the section state ``x``."""
     return _rhex.section_trajectory(list(map(float, x)), int(strides), config, gait, lo_rule)

@@ -136,3 +136,30 @@ def atlas_heatmap(atlas: dict, out) -> pathlib.Path:
         a.set_title(title, fontsize=9)
     fig.suptitle(f"gait atlas around {atlas['gait']} ({atlas['lo_rule']})", fontsize=10)
     return _save(fig, out)
+
+
+def terrain_recovery(report: dict, out) -> pathlib.Path:
+    """Fig. 9's style for a step down: COM height z(t) and the ground under it after the step, per gait,
+    and the touchdown state's distance to the periodic gait per stride."""
+    rows = [g for g in report["gaits"] if g["recovery"]]
+    fig, ax = plt.subplots(len(rows) + 1, 1, figsize=(7, 2.2 * (len(rows) + 1)), constrained_layout=True)
+    step = report["recovery_step"]
+    for a, g in zip(ax, rows):
+        r = g["recovery"]
+        a.plot(r["t"], r["z"], "k-", label="COM z")
+        a.step(r["t"], r["ground"], "C3-", where="post", lw=1, label="ground under the COM")
+        a.set_title(f"{g['gait']}: step of {100 * step:+.1f} cm ahead of the stance feet ({r['outcome']})", fontsize=9)
+        a.set_ylabel("z (m)")
+        a.grid(alpha=0.3)
+    ax[0].legend(fontsize=7, loc="upper right")
+    ax[len(rows) - 1].set_xlabel("t after the step's touchdown (s)")
+    b = ax[-1]
+    for g in rows:
+        e = g["recovery"]["errors"]
+        b.semilogy(np.arange(1, len(e) + 1), np.maximum(e, 1e-12), ".-", label=g["gait"])
+    b.axhline(0.01, color="k", lw=0.8, ls="--")
+    b.set_xlabel("stride after the step")
+    b.set_ylabel("distance to the gait")
+    b.legend(fontsize=7)
+    b.grid(alpha=0.3, which="both")
+    return _save(fig, out)

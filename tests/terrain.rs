@@ -302,3 +302,26 @@ fn a_rough_batch_round_trips_through_its_serde_form() {
     let (ra, rc) = (b.step(&[jog; 3], None), c.step(&[jog; 3], None));
     assert_eq!(ra, rc);
 }
+
+#[test]
+fn the_largest_survivable_step_is_stable_under_a_halved_bisection_tolerance() {
+    use _rhex::analysis::{find_orbit, terrain, MapSetup};
+    let setup = MapSetup::new(&Config::for_preset("running").unwrap());
+    let orbit = find_orbit(&setup, 100).unwrap();
+    let x = &orbit.points[0];
+    // The map with a ground input at h = 0 is the flat map: the fixed point maps to itself.
+    let p0 = terrain::step_onto(&setup, x, 0.0).unwrap();
+    assert!(_rhex::stride::distance(&p0, x) < 1e-8, "{p0:?} vs {x:?}");
+    let tol = 1e-3;
+    let up = terrain::largest_step(&setup, x, 1.0, tol).expect("a step up that running cannot take");
+    let up_half = terrain::largest_step(&setup, x, 1.0, 0.5 * tol).unwrap();
+    assert!((up - up_half).abs() <= tol, "{up} vs {up_half}");
+    // It is a boundary: survived there, not a tolerance above it.
+    assert!(terrain::survives(&setup, x, up) && !terrain::survives(&setup, x, up + tol));
+    assert!(up > 0.02 && up < 0.17, "{up}");
+    // dP/dh is converged in its difference step.
+    let (a, b) =
+        (terrain::ground_derivative(&setup, x, 1e-4).unwrap(), terrain::ground_derivative(&setup, x, 5e-5).unwrap());
+    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(a.iter().zip(&b).all(|(p, q)| (p - q).abs() < 1e-3 * scale), "{a:?} vs {b:?}");
+}

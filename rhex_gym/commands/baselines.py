@@ -24,7 +24,7 @@ def add_parser(sub) -> None:
     p.add_argument("--domain", help="domain randomisation spec (default configs/domain_default.yaml if present, "
                    "else the built-in copy of it)")
     p.add_argument("--conditions", default=",".join(DEFAULT_CONDITIONS),
-                   help="comma-separated: nominal, perturbed, perturbed_dr, strong (default the first three)")
+                   help="comma-separated: nominal, perturbed, perturbed_dr, strong, rough (default the first three)")
     p.add_argument("--episodes", type=int, default=32, help="episodes per policy and condition (default 32)")
     p.add_argument("--strides", type=int, default=200, help="strides per episode (default 200)")
     p.add_argument("--seed", type=int, default=10_000, help="first episode seed (episode i: seed + i)")

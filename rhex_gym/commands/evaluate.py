@@ -18,6 +18,8 @@ from rhex_gym.io import write_json
 
 HELP = "a trained policy vs the best open-loop gait (same seeds, conditions) and closed-loop eigenvalues"
 CONDITIONS = ("nominal", "perturbed", "perturbed_dr", "strong")
+# Allowed besides the defaults: `rough` (rough ground, README "Terrain").
+ALLOWED_CONDITIONS = (*CONDITIONS, "rough")
 METRICS = ("mean_speed", "speed_error", "return", "fall_rate", "recovery_strides", "cot")
 
 
@@ -26,7 +28,7 @@ def add_parser(sub) -> None:
     p.add_argument("models", nargs="+", metavar="MODEL",
                    help="run directory of rhex-gym train, gait:NAME, control:lqr or control:library")
     p.add_argument("--conditions", default=",".join(CONDITIONS),
-                   help=f"comma-separated (default {','.join(CONDITIONS)})")
+                   help=f"comma-separated (default {','.join(CONDITIONS)}; also: rough)")
     p.add_argument("--domain", help="domain spec (default: the run's own, else configs/domain_default.yaml)")
     p.add_argument("--episodes", type=int, default=64, help="episodes per condition (default 64)")
     p.add_argument("--strides", type=int, default=200, help="strides per episode (default 200)")
@@ -99,14 +101,15 @@ def load_model(spec: str):
 
     from rhex_gym.rl import checkpoint as ck
     from rhex_gym.rl.config import CONDITIONS as ALL_CONDITIONS
-    from rhex_gym.rl.config import DOMAIN_KEYS, PERTURBATION_KEYS, parse_train_config
+    from rhex_gym.rl.config import DOMAIN_KEYS, PERTURBATION_KEYS, ROUGH_KEYS, parse_train_config
     from rhex_gym.rl.policies import SB3Policy
 
     torch.set_num_threads(1)
     model, vecnorm, rec = ck.load_policy(run)
     cfg = parse_train_config(yaml.safe_load((run / "config.yaml").read_text()), base_dir=run)
     # The task of training without its condition: evaluation sets the condition.
-    env_kwargs = {k: v for k, v in cfg.env_kwargs.items() if k not in DOMAIN_KEYS and k not in PERTURBATION_KEYS}
+    skip = (*DOMAIN_KEYS, *PERTURBATION_KEYS, *ROUGH_KEYS)
+    env_kwargs = {k: v for k, v in cfg.env_kwargs.items() if k not in skip}
     dom = (cfg.raw.get("rhex_gym") or {}).get("domain")
     assert cfg.condition in ALL_CONDITIONS
     info = {"kind": "sb3", "run": str(run), "num_timesteps": rec["num_timesteps"], "seed": rec.get("seed"),
@@ -216,9 +219,9 @@ def main(args) -> int:
     from rhex_gym.rl.policies import TABLE3_GAITS, ConstantGait
 
     conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
-    bad = [c for c in conditions if c not in CONDITIONS]
+    bad = [c for c in conditions if c not in ALLOWED_CONDITIONS]
     if bad:
-        raise ConfigError(f"unknown conditions {bad}; allowed: {', '.join(CONDITIONS)}")
+        raise ConfigError(f"unknown conditions {bad}; allowed: {', '.join(ALLOWED_CONDITIONS)}")
     t0 = time.monotonic()
     models = [load_model(s) for s in args.models]
     info0 = models[0][1]

@@ -2,7 +2,8 @@
 
 The robot is a point mass with two massless tripod legs hinged at the COM: the body is drawn as a bar
 centred on the COM, tripod 1 red and tripod 2 blue (thick in stance, thin in flight), feet as discs, the
-ground with world-fixed ticks (so forward motion shows), and the COM's recent path as a green trail.
+ground profile (treads and risers, README "Terrain") with world-fixed ticks (so forward motion shows),
+and the COM's recent path as a green trail.
 The camera follows the COM horizontally.
 """
 
@@ -86,9 +87,11 @@ class RobotRenderer:
         pose: Mapping[str, object],
         trail_y: np.ndarray | None = None,
         trail_z: np.ndarray | None = None,
+        ground: np.ndarray | None = None,
     ) -> np.ndarray:
         """One frame (uint8, ``height x width x 3``) of ``pose``: ``y``, ``z`` (COM, m), ``phi``, ``zeta``
-        (per tripod: leg angle from vertical, positive = foot behind the hip; leg length) and ``stance``."""
+        (per tripod: leg angle from vertical, positive = foot behind the hip; leg length) and ``stance``;
+        ``ground``: treads as rows ``(start, end, height)`` (``BatchSim.ground``; None: flat)."""
         y, z = float(pose["y"]), float(pose["z"])  # type: ignore[arg-type]
         phi = np.asarray(pose["phi"], dtype=np.float64)
         zeta = np.asarray(pose["zeta"], dtype=np.float64)
@@ -97,12 +100,21 @@ class RobotRenderer:
         img[:] = BACKGROUND
         img[self.ground_px :] = GROUND
         u = max(1.0, self.scale * 0.006)  # line unit, px
-        # Ground ticks every 0.1 m, fixed in the world.
+        treads = None if ground is None or len(ground) == 0 else np.asarray(ground, dtype=np.float64)
+        if treads is not None:
+            self._draw_ground(img, treads, y, u)
+        # Ground ticks every 0.1 m, fixed in the world, on the ground's surface.
         half_span = self.width / (2.0 * self.scale)
         for k in range(int(math.floor((y - half_span) / 0.1)), int(math.ceil((y + half_span) / 0.1)) + 1):
-            c, _ = self._px(k * 0.1, 0.0, y)
-            self._segment(img, c, self.ground_px, c - 2 * u, self.ground_px + 4 * u, 0.5 * u, GROUND_LINE)
-        self._segment(img, 0, self.ground_px, self.width - 1, self.ground_px, 0.6 * u, GROUND_LINE)
+            h = 0.0
+            if treads is not None:
+                i = min(int(np.searchsorted(treads[:, 1], k * 0.1, side="right")), len(treads) - 1)
+                h = float(treads[i, 2])
+            c, r = self._px(k * 0.1, h, y)
+            r = float(r)
+            self._segment(img, c, r, c - 2 * u, r + 4 * u, 0.5 * u, GROUND_LINE)
+        if treads is None:
+            self._segment(img, 0, self.ground_px, self.width - 1, self.ground_px, 0.6 * u, GROUND_LINE)
         if trail_y is not None and trail_z is not None and len(trail_y) > 1:
             tc, tr = self._px(trail_y, trail_z, y)
             for i in range(len(tc) - 1):
@@ -123,6 +135,21 @@ class RobotRenderer:
         return img
 
 
+    def _draw_ground(self, img: np.ndarray, treads: np.ndarray, y_cam: float, u: float) -> None:
+        """Fills each tread's column down from its height and draws its top and risers."""
+        img[self.ground_px :] = BACKGROUND
+        prev_row = None
+        for a, b, h in treads:
+            (c0, c1), r = self._px(np.array([a, b]), h, y_cam)
+            lo, hi = max(int(math.floor(c0)), 0), min(int(math.ceil(c1)), self.width)
+            if lo < hi:
+                img[max(int(round(float(r))), 0) :, lo:hi] = GROUND
+            self._segment(img, float(c0), float(r), float(c1), float(r), 0.6 * u, GROUND_LINE)
+            if prev_row is not None:
+                self._segment(img, float(c0), prev_row, float(c0), float(r), 0.6 * u, GROUND_LINE)
+            prev_row = float(r)
+
+
 def pose_from_state(state: Mapping[str, np.ndarray], i: int, gait: np.ndarray, leg: float) -> dict[str, Any]:
     """The robot's pose at a stride boundary from ``BatchSim.get_state()`` and the gait in force."""
     y, z = float(state["y"][i]), float(state["z"][i])
@@ -132,7 +159,8 @@ def pose_from_state(state: Mapping[str, np.ndarray], i: int, gait: np.ndarray, l
         stance[j] = float(state["stance"][i, j])
         if stance[j] > 0.5:
             rel = float(state["foot"][i, j])  # foot minus COM
-            phi[j], zeta[j] = math.atan2(-rel, z), math.hypot(rel, z)
+            up = z - float(state["foot_z"][i, j]) if "foot_z" in state else z  # hip above the foot
+            phi[j], zeta[j] = math.atan2(-rel, up), math.hypot(rel, up)
         else:
             phi[j] = flight[j]
     return {"t": float(state["t"][i]), "y": y, "z": z, "phi": phi, "zeta": zeta, "stance": stance}
@@ -147,9 +175,10 @@ class Frames:
         self.stride: dict[str, np.ndarray] | None = None
         self.pose: dict[str, Any] | None = None
         self.trail = np.zeros((3, 0))  # t, y, z
+        self.ground: np.ndarray | None = None  # the episode's treads (None: flat)
 
-    def start(self, pose: dict[str, Any]) -> None:
-        self.stride, self.pose = None, pose
+    def start(self, pose: dict[str, Any], ground: np.ndarray | None = None) -> None:
+        self.stride, self.pose, self.ground = None, pose, ground
         self.trail = np.array([[pose["t"]], [pose["y"]], [pose["z"]]])
 
     def add_stride(self, traj: dict[str, np.ndarray]) -> None:
@@ -178,7 +207,7 @@ class Frames:
 
     def _frame(self, pose: dict[str, Any]) -> np.ndarray:
         keep = self.trail[0] <= pose["t"]
-        return self.renderer.draw(pose, self.trail[1, keep], self.trail[2, keep])
+        return self.renderer.draw(pose, self.trail[1, keep], self.trail[2, keep], self.ground)
 
     def frame(self) -> np.ndarray:
         assert self.pose is not None, "call reset() before render()"

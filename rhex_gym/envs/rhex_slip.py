@@ -295,7 +295,10 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         self._gait = obs[0, rspaces.GAIT_IN_OBS].astype(np.float64)
         if self._frames is not None:
             self._sim.capture([0])  # a reset starts a new simulation, which records nothing yet
-            self._frames.start(pose_from_state(self._sim.get_state(), 0, self._gait, self._leg_length))
+            state = self._sim.get_state()
+            y = float(state["y"][0])
+            pose = pose_from_state(state, 0, self._gait, self._leg_length)
+            self._frames.start(pose, self._sim.ground(0, y - 2, y + 98))
         return obs[0], {k_: float(v[0]) for k_, v in info.items()}
 
     def step(self, action):

@@ -290,7 +290,9 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
             state = self._sim.get_state()
             for j in idx:
                 gait = obs[j, rspaces.GAIT_IN_OBS].astype(np.float64)
-                self._frames[j].start(pose_from_state(state, j, gait, self._leg_length))
+                y = float(state["y"][j])
+                pose = pose_from_state(state, j, gait, self._leg_length)
+                self._frames[j].start(pose, self._sim.ground(j, y - 2, y + 98))
         return obs, info
 
     def _clip(self, obs: np.ndarray) -> None:

@@ -14,7 +14,7 @@ A training config has two top-level sections::
       algo: ppo             # ppo | sac
       max_episode_steps: 200
       domain: domain_default.yaml   # relative to this file
-      condition: perturbed_dr       # nominal | perturbed | perturbed_dr | strong
+      condition: perturbed_dr       # nominal | perturbed | perturbed_dr | strong | rough
       env_kwargs: {target_speed: [0.3, 0.7]}   # over the condition's kwargs
       checkpoint_every: 100000      # timesteps
 
@@ -40,7 +40,7 @@ from rhex_gym.envs.spaces import MAX_EPISODE_STEPS
 
 ENV_ID = "RHexSLIP-v0"
 ALGOS = ("ppo", "sac")
-CONDITIONS = ("nominal", "perturbed", "perturbed_dr", "strong")
+CONDITIONS = ("nominal", "perturbed", "perturbed_dr", "strong", "rough")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 # Keys of the env-id section handled here rather than passed to the algorithm.
 ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs", "env_kwargs")
@@ -49,8 +49,10 @@ UNSUPPORTED_ZOO_KEYS = ("frame_stack", "env_wrapper", "callback", "vec_env_wrapp
 RHEX_KEYS = ("algo", "max_episode_steps", "domain", "condition", "env_kwargs", "checkpoint_every", "num_threads",
              "residual")
 VECNORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
-DOMAIN_SECTIONS = ("perturbations", "strong_perturbations", "randomisation")
+DOMAIN_SECTIONS = ("perturbations", "strong_perturbations", "randomisation", "rough")
 PERTURBATION_KEYS = ("perturbation_probability", "perturbation_speed", "perturbation_heading", "perturbation_phase")
+# The rough-ground kwargs of the `rough` section (random_steps ground drawn per episode, README "Terrain").
+ROUGH_KEYS = ("terrain_height_std", "terrain_patch_length")
 
 # The built-in domain spec: configs/domain_default.yaml is the same (checked by tests/test_train.py); the
 # copy here lets an installed package run without the repository's configs/.
@@ -74,6 +76,10 @@ DEFAULT_DOMAIN: dict[str, dict[str, Any]] = {
         "supply_voltage": (22.0, 26.0),
         "lo_rule": {"vertical_force": 0.7, "leg_force": 0.3},
         "clock_jitter": (0.0, 0.02),
+    },
+    "rough": {
+        "terrain_height_std": (0.005, 0.015),
+        "terrain_patch_length": (0.15, 0.4),
     },
 }
 
@@ -134,7 +140,8 @@ def _number(where: str, v: Any, integer: bool = False, lo: float = -math.inf) ->
 def load_domain(path: str | pathlib.Path | None = None) -> dict[str, dict[str, Any]]:
     """A domain spec: ``perturbations``, ``strong_perturbations`` (perturbation kwargs) and
     ``randomisation`` (domain kwargs ``c``, ``k``, ``mass``, ``supply_voltage``, ``lo_rule``,
-    ``clock_jitter``). Validated against the env by building its settings."""
+    ``clock_jitter``) and ``rough`` (``terrain_height_std``, ``terrain_patch_length``; a file without it
+    gets the built-in one). Validated against the env by building its settings."""
     data = copy.deepcopy(DEFAULT_DOMAIN) if path is None else load_yaml(path)
     unknown = [k for k in data if k not in DOMAIN_SECTIONS]
     if unknown:
@@ -142,9 +149,11 @@ def load_domain(path: str | pathlib.Path | None = None) -> dict[str, dict[str, A
     out: dict[str, dict[str, Any]] = {}
     for sec in DOMAIN_SECTIONS:
         body = data.get(sec) or {}
+        if sec == "rough" and sec not in data:
+            body = dict(DEFAULT_DOMAIN["rough"])
         if not isinstance(body, dict):
             raise ConfigError(f"{path}: {sec} must be a mapping")
-        allowed = DOMAIN_KEYS if sec == "randomisation" else PERTURBATION_KEYS
+        allowed = {"randomisation": DOMAIN_KEYS, "rough": ROUGH_KEYS}.get(sec, PERTURBATION_KEYS)
         bad = [k for k in body if k not in allowed]
         if bad:
             raise ConfigError(f"{path}: {sec}: unknown keys {bad}; allowed: {', '.join(allowed)}")
@@ -169,6 +178,8 @@ def condition_kwargs(domain: Mapping[str, Mapping[str, Any]], condition: str) ->
         return {**domain["perturbations"], **domain["randomisation"]}
     if condition == "strong":
         return {**domain["strong_perturbations"], **domain["randomisation"]}
+    if condition == "rough":
+        return dict(domain["rough"])
     raise ConfigError(f"condition {condition!r} is unknown; allowed: {', '.join(CONDITIONS)}")
 
 

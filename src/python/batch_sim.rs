@@ -304,7 +304,7 @@ impl PyBatchSim {
     }
 
     /// The body state of every env: `t`, `y`, `z`, `vy`, `vz` (N,); `stance`, `foot` (foot minus
-    /// COM), `phi` (leg angle) and `zeta` (leg length) (N, 2).
+    /// COM), `foot_z` (a stance foot's ground height), `phi` (leg angle) and `zeta` (leg length) (N, 2).
     fn get_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         let guard = self.lock(py);
@@ -333,7 +333,22 @@ impl PyBatchSim {
                 _ => 0.0,
             }),
         )?;
+        d.set_item("foot_z", contact(&|c, _| c.foot().map_or(0.0, |f| f[1])))?;
         Ok(d)
+    }
+
+    /// The ground of env `index` over `[y0, y1]` (at most 100 m): its treads as rows `(start, end,
+    /// height)`, m.
+    fn ground<'py>(&self, py: Python<'py>, index: usize, y0: f64, y1: f64) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        if !(y0.is_finite() && y1.is_finite() && y0 < y1 && y1 - y0 <= 100.0) {
+            return Err(ConfigError::new_err(format!(
+                "ground: [y0, y1] = [{y0}, {y1}] must be finite with y0 < y1 <= y0 + 100"
+            )));
+        }
+        let batch = self.lock(py);
+        let i = index_of(&batch, index)?;
+        let treads = batch.envs[i].sim.terrain.treads_between(y0, y1);
+        Ok(rows(py, treads.len(), 3, treads.iter().flat_map(|&(a, b, h)| [a, b, h]).collect()))
     }
 
     /// Sets the COM state of env `index` (keys among `y`, `z`, `vy`, `vz`).
