@@ -233,6 +233,11 @@ impl Terrain {
         matches!(self, Terrain::Flat)
     }
 
+    /// Has the profile a riser (and so tread corners)?
+    pub fn has_corners(&self) -> bool {
+        matches!(self, Terrain::Treads { edges, .. } if !edges.is_empty())
+    }
+
     /// Index of the tread under `y` (a riser belongs to the tread ahead of it).
     fn index(edges: &[f64], y: f64) -> usize {
         edges.partition_point(|&e| e <= y)

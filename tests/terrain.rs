@@ -55,7 +55,8 @@ fn flat_ground_through_the_general_tread_code_is_bit_identical() {
     for c in configs() {
         let flat = run(&c, None, 8);
         assert!(flat.len() > 100);
-        assert_eq!(flat, run(&c, Some(level.clone()), 8), "{:?} {:?}", c.gait.preset, c.plant.integrator);
+        let same = flat == run(&c, Some(level.clone()), 8);
+        assert!(same, "{:?} {:?}: the level tread differs from flat ground", c.gait.preset, c.plant.integrator);
     }
 }
 
@@ -66,11 +67,11 @@ fn a_step_of_height_zero_changes_nothing() {
         let mut z = c.clone();
         z.terrain = TerrainSpec { kind: TerrainKind::Step, at: 0.5, height: 0.0, ..Default::default() };
         assert_eq!(Sim::new(&z).unwrap().terrain, Terrain::Flat);
-        assert_eq!(flat, run(&z, None, 6));
+        assert!(flat == run(&z, None, 6), "a zero step changes the run");
         // Stairs whose treads are all at 0 likewise.
         z.terrain =
             TerrainSpec { kind: TerrainKind::Stairs, lengths: vec![0.3; 4], heights: vec![0.0; 4], ..z.terrain };
-        assert_eq!(flat, run(&z, None, 6));
+        assert!(flat == run(&z, None, 6), "zero stairs change the run");
     }
 }
 
@@ -324,4 +325,40 @@ fn the_largest_survivable_step_is_stable_under_a_halved_bisection_tolerance() {
         (terrain::ground_derivative(&setup, x, 1e-4).unwrap(), terrain::ground_derivative(&setup, x, 5e-5).unwrap());
     let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(a.iter().zip(&b).all(|(p, q)| (p - q).abs() < 1e-3 * scale), "{a:?} vs {b:?}");
+}
+
+#[test]
+fn the_error_controlled_and_the_fine_fixed_stepper_land_on_the_same_treads() {
+    // No touchdown is missed by the closed-form flight and dense-output searches, also where a foot
+    // clips a tread's corner (running, seed 1, stride 8: a riser caught 0.3 mm below the tread's top,
+    // which the search missed before the corner term of `flight_guard_curvature`): dop853 and RK4 at a
+    // 16x finer tick put every foot on the same tread at the same time, to the chaos of a near-fall.
+    for name in ["jogging", "running"] {
+        for seed in [1, 2, 3] {
+            let mut c = Config::for_preset(name).unwrap();
+            c.terrain = TerrainSpec {
+                kind: TerrainKind::RandomSteps,
+                height_std: 0.01,
+                patch_length: [0.05, 0.2],
+                extent: 20.0,
+                seed,
+                ..Default::default()
+            };
+            let footholds = |integ: Integrator, rate: f64| {
+                let mut c = c.clone();
+                c.plant.integrator = integ;
+                c.plant.control_rate = rate;
+                let mut sim = Sim::new(&c).unwrap();
+                let (strides, end) = run_strides(&mut sim, 12);
+                (strides.iter().map(|s| (s.end.t, s.end.foot_y, s.end.ground)).collect::<Vec<_>>(), end)
+            };
+            let ((a, end_a), (b, end_b)) = (footholds(Integrator::Dop853, 1000.0), footholds(Integrator::Rk4, 16000.0));
+            assert!(a.len() >= 6, "{name} seed {seed}: {} strides", a.len());
+            assert_eq!((a.len(), end_a), (b.len(), end_b), "{name} seed {seed}");
+            for (x, y) in a.iter().zip(&b) {
+                let d = [(x.0 - y.0).abs(), (x.1 - y.1).abs(), (x.2 - y.2).abs()];
+                assert!(d.iter().all(|&e| e < 1e-3), "{name} seed {seed}: {x:?} vs {y:?}");
+            }
+        }
+    }
 }

@@ -11,6 +11,12 @@ use crate::params::TouchdownRule;
 /// a foot at the ground to rounding (a second tripod at the same fixed angle) is not armed by noise.
 pub(super) const ARM_MARGIN: f64 = 1e-10;
 
+/// Rounding radius of a tread's corner for the root search's curvature bound, m (see
+/// `flight_guard_curvature`).
+pub(super) const CORNER_RADIUS: f64 = 2e-5;
+/// Longest step over which a guard is searched with one curvature bound, s (`adaptive.rs`'s `H_MAX`).
+const MAX_STEP: f64 = 0.02;
+
 /// The ballistic state `s` seconds after `x` (the energy quadratures do not change in flight).
 pub(super) fn ballistic(x: &State, gravity: f64, s: f64) -> State {
     let mut out = *x;
@@ -107,18 +113,30 @@ impl Sim {
         self.terrain.clearance(x0[0] + x0[2] * s, z)
     }
 
-    /// Bound on the flight guard's second derivative: gravity plus the foot's centripetal term. Off flat
-    /// ground the guard is also, near a riser, the foot's horizontal gap to it, whose second derivative
-    /// is the horizontal acceleration plus the same centripetal term: zero in flight; in stance steps
-    /// (`adaptive.rs`, which passes its bound on the vertical acceleration) it is assumed no larger than
-    /// the vertical one, which holds for the leg angles of this model (|phi| below 45 degrees) up to
-    /// the tangential hip force, and the stepper's factor 2 covers it.
+    /// Bound on the flight guard's second derivative: gravity plus the foot's centripetal term.
+    ///
+    /// Off flat ground the guard is a minimum over treads of `max(vertical gap, horizontal gaps)`. Its
+    /// horizontal parts have the horizontal acceleration plus the same centripetal term as second
+    /// derivative: zero in flight; in stance steps (`adaptive.rs`, which passes its bound on the
+    /// vertical acceleration) assumed no larger than the vertical one (true for the leg angles of this
+    /// model up to the tangential hip force; the stepper's factor 2 covers it). The `max` makes a kink
+    /// at a tread's corner that no curvature bounds: a foot that clips a corner dips below zero and back
+    /// within a short time. The bound therefore adds `v^2 / CORNER_RADIUS` (v bounding the foot's speed),
+    /// the curvature of a corner rounded to that radius, so that the root search refines near the ground
+    /// enough to catch a clip deeper than about `8 CORNER_RADIUS`.
     pub(super) fn flight_guard_curvature(&self, j: usize, accel_z: f64) -> f64 {
         let w = match self.plant.touchdown {
             TouchdownRule::Clock => self.clock.rate(j),
             TouchdownRule::FixedAngle => 0.0,
         };
-        accel_z + self.robot.leg_length * w * w
+        let l = self.robot.leg_length;
+        let m = accel_z + l * w * w;
+        if !self.terrain.has_corners() {
+            return m;
+        }
+        // The COM speed may grow within a step by its acceleration over the longest step.
+        let v = self.x[2].hypot(self.x[3]) + l * w.abs() + MAX_STEP * accel_z + 0.5;
+        m + v * v / CORNER_RADIUS
     }
 
     /// Advances in flight, exactly, to `target` or to the first event before it. Returns true if
