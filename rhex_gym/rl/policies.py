@@ -84,6 +84,11 @@ class SB3Policy:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         o = np.asarray(obs, dtype=np.float32)
+        # A model trained before the terrain entries (`td_ground_change`, `ground_ahead`) were appended
+        # to the observation sees the entries it was trained on: the leading ones, in the same order.
+        n = self.model.observation_space.shape[-1]
+        if o.shape[-1] > n:
+            o = o[..., :n]
         if self.vecnorm is not None and self.vecnorm.norm_obs:
             o = self.vecnorm.normalize_obs(o)
         a, _ = self.model.predict(o, deterministic=True)
