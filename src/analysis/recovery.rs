@@ -126,7 +126,7 @@ pub fn recover(setup: &MapSetup, orbit: &Orbit, p: Perturbation) -> Recovery {
 }
 
 /// The first stride after which every error stays within `tol` (`None` if the last one is not).
-fn strides_within(errors: &[f64], tol: f64) -> Option<usize> {
+pub(crate) fn strides_within(errors: &[f64], tol: f64) -> Option<usize> {
     match errors.iter().rposition(|e| e.is_nan() || *e > tol) {
         None => (!errors.is_empty()).then_some(1),
         Some(i) if i + 1 < errors.len() => Some(i + 2),

@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::map::MapSetup;
 use super::periodic::{find_orbit, Orbit};
-use super::recovery::orbit_error;
+use super::recovery::{orbit_error, strides_within, RECOVERY_TOL};
 use super::SETTLE_STRIDES;
 use crate::params::Config;
 use crate::sim::Sim;
@@ -129,12 +129,7 @@ pub fn step_recovery(setup: &MapSetup, orbit: &Orbit, h: f64) -> StepRecovery {
     let x = &orbit.points[0];
     let (states, end, sim) = run_after_step(setup, x, h, true);
     let errors: Vec<f64> = states.iter().map(|s| orbit_error(setup, orbit, s)).collect();
-    let last_bad = errors.iter().rposition(|e| e.is_nan() || *e > 0.01);
-    let within = match last_bad {
-        None if !errors.is_empty() => Some(1),
-        Some(i) if i + 1 < errors.len() => Some(i + 2),
-        _ => None,
-    };
+    let within = strides_within(&errors, RECOVERY_TOL);
     let mut r = StepRecovery {
         step: h,
         outcome: end.name().into(),
