@@ -1,6 +1,6 @@
 """The open-loop baselines on RHexSLIP-v0 (the work of ``rhex-gym baselines``, callable from Python):
 each Table 3 gait as a constant action, the best of them per target speed, and a random policy, under
-the conditions of :mod:`rhex_gym.rl.config` (nominal, perturbed, perturbed_dr, strong)."""
+the conditions of :mod:`rhex_gym.rl.config` (nominal, perturbed, perturbed_dr, strong, rough)."""
 
 from __future__ import annotations
 
