@@ -13,7 +13,7 @@ pub(super) const ARM_MARGIN: f64 = 1e-10;
 
 /// Rounding radius of a tread's corner for the root search's curvature bound, m (see
 /// `flight_guard_curvature`).
-pub(super) const CORNER_RADIUS: f64 = 2e-5;
+const CORNER_RADIUS: f64 = 2e-5;
 /// Longest step over which a guard is searched with one curvature bound, s (`adaptive.rs`'s `H_MAX`).
 const MAX_STEP: f64 = 0.02;
 
@@ -104,7 +104,9 @@ impl Sim {
         self.foot_clearance(self.flight_angle(j, self.t + s), self.x[0] + self.x[2] * s, z)
     }
 
-    /// The COM's clearance above the fall height `s` seconds after `x0`, on the parabola.
+    /// The COM's clearance above the fall height `s` seconds after `x0`, on the parabola (off flat
+    /// ground searched with gravity as its curvature: a COM that passes a tread's corner within the fall
+    /// height only briefly may go unseen here; the state check after the segment sees a lasting one).
     fn fall_guard_at(&self, x0: &State, s: f64) -> f64 {
         let z = x0[1] + (x0[3] - 0.5 * self.robot.gravity * s) * s - self.plant.min_height;
         if self.terrain.is_flat() {
