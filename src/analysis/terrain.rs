@@ -188,7 +188,10 @@ pub struct TerrainReport {
     pub gaits: Vec<GaitTerrain>,
 }
 
+/// The terrain analysis of one gait. The periodic gait is that of flat ground: a `[terrain]` of `cfg`
+/// is replaced by flat ground, the step being the map's only ground input.
 pub fn analyze_gait(cfg: &Config, name: &str, tol: f64, recovery_step: f64) -> GaitTerrain {
+    let cfg = &Config { terrain: Default::default(), ..cfg.clone() };
     let setup = MapSetup::new(cfg);
     let mut g = GaitTerrain {
         gait: name.into(),
