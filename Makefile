@@ -97,7 +97,7 @@ figures: setup
 	$(BIN)/rhex-gym library --plot docs/figures > docs/figures/library.txt
 	rm -f docs/figures/atlas_jogging.json
 	$(BIN)/rhex-gym atlas --out docs/figures/atlas_jogging.json --plot docs/figures
-	$(BIN)/rhex-gym terrain --plot docs/figures > docs/figures/terrain.txt
+	$(BIN)/rhex-gym terrain --plot docs/figures | grep -v "^wrote" > docs/figures/terrain.txt
 	$(BIN)/rhex-gym terrain --json > docs/figures/terrain.json
 	$(BIN)/rhex-gym baselines --conditions nominal,rough --policy control:lqr --out docs/figures/rl_rough \
 		--no-progress | grep -v -e '^wrote' -e '^(' > docs/figures/rl_rough/baselines.txt
