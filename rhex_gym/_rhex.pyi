@@ -20,6 +20,7 @@ __all__ = [
     "atlas_json",
     "section_trajectory",
     "slow_sweep",
+    "terrain_json",
     "gait_library_json",
     "linear_design_json",
     "control_constants",
@@ -111,7 +112,9 @@ class BatchSim:
     def advance(self, ticks: int) -> None:
         """Advances every env by ``ticks`` control ticks with its current gait."""
     def get_state(self) -> dict[str, npt.NDArray[np.float64]]:
-        """``t``, ``y``, ``z``, ``vy``, ``vz`` (N,); ``stance``, ``foot``, ``phi``, ``zeta`` (N, 2)."""
+        """``t``, ``y``, ``z``, ``vy``, ``vz`` (N,); ``stance``, ``foot``, ``foot_z``, ``phi``, ``zeta`` (N, 2)."""
+    def ground(self, index: int, y0: float, y1: float) -> npt.NDArray[np.float64]:
+        """The treads of env ``index``'s ground over ``[y0, y1]`` as rows ``(start, end, height)``, m."""
     def set_state(self, index: int, state: dict[str, float]) -> None:
         """Sets ``y``, ``z``, ``vy``, ``vz`` of env ``index``."""
     def get_domain(self, index: int) -> dict[str, Any]:
@@ -185,6 +188,17 @@ def section_trajectory(
 
 def slow_sweep(config: Any = None, gait: str | None = None) -> tuple[float, float]:
     """The clock's slow sweep (start, end), rad, as the config's ``[plant]`` reads ``phi_o``."""
+
+def terrain_json(
+    gaits: list[str],
+    config: Any = None,
+    lo_rule: str | None = None,
+    tolerance: float = 1e-4,
+    recovery_step: float = ...,  # -0.03 (pyo3 does not print a negative default)
+    num_threads: int | None = None,
+) -> str:
+    """Per gait dP/dh, the largest survivable step down and up and the recovery after a step, as JSON
+    (schema ``rhex-gym.terrain/1``)."""
 
 def gait_library_json(
     speeds: list[float], seeds: list[str], t_lo: float = 0.25, t_hi: float = 1.0, config: Any = None

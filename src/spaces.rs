@@ -11,6 +11,7 @@ use crate::params::{GAIT_BOUNDS, GAIT_FIELDS, PRESETS};
 use crate::records::Observation;
 use crate::sim::MAX_STANCE_LEG;
 use crate::task::{limit, DOMAIN_LIMITS, TASK_LIMITS};
+use crate::terrain::MAX_HEIGHT;
 
 /// Bounds of the kinematic entries, which no construction bounds. They sit far outside RHex's physics
 /// (its fastest gait runs 1.5 m/s; the core starts no state faster than 10 + 5 m/s; the default motor
@@ -82,6 +83,9 @@ pub fn observation_bounds(low: [f64; 6], high: [f64; 6], leg_length: f64) -> Res
         k_p: g_lo[4],
         k_d: g_lo[5],
         target_speed: 0.0,
+        // Differences of two ground heights, each within the terrain's limit.
+        td_ground_change: -2.0 * MAX_HEIGHT,
+        ground_ahead: -2.0 * MAX_HEIGHT,
     };
     let hi = Observation {
         td_speed: v,
@@ -106,6 +110,8 @@ pub fn observation_bounds(low: [f64; 6], high: [f64; 6], leg_length: f64) -> Res
         k_p: g_hi[4],
         k_d: g_hi[5],
         target_speed: target,
+        td_ground_change: 2.0 * MAX_HEIGHT,
+        ground_ahead: 2.0 * MAX_HEIGHT,
     };
     Ok((lo, hi))
 }

@@ -15,14 +15,16 @@ from rhex_gym.io import write_json
 from rhex_gym.rl.config import CONDITIONS
 
 HELP = "a trained policy vs the best open-loop gait (same seeds, conditions) and closed-loop eigenvalues"
+# The default conditions; `rough` (rough ground, README "Terrain") is allowed besides them.
+DEFAULT_CONDITIONS = tuple(c for c in CONDITIONS if c != "rough")
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("evaluate", help=HELP, description=HELP)
     p.add_argument("models", nargs="+", metavar="MODEL",
                    help="run directory of rhex-gym train, gait:NAME, control:lqr or control:library")
-    p.add_argument("--conditions", default=",".join(CONDITIONS),
-                   help=f"comma-separated (default {','.join(CONDITIONS)})")
+    p.add_argument("--conditions", default=",".join(DEFAULT_CONDITIONS),
+                   help=f"comma-separated (default {','.join(DEFAULT_CONDITIONS)}; also: rough)")
     p.add_argument("--domain", help="domain spec (default: the run's own, else configs/domain_default.yaml)")
     p.add_argument("--episodes", type=int, default=64, help="episodes per condition (default 64)")
     p.add_argument("--strides", type=int, default=200, help="strides per episode (default 200)")

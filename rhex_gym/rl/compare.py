@@ -46,14 +46,15 @@ def load_model(spec: str):
 
     from rhex_gym.rl import checkpoint as ck
     from rhex_gym.rl.config import CONDITIONS as ALL_CONDITIONS
-    from rhex_gym.rl.config import DOMAIN_KEYS, PERTURBATION_KEYS, parse_train_config
+    from rhex_gym.rl.config import DOMAIN_KEYS, PERTURBATION_KEYS, ROUGH_KEYS, parse_train_config
     from rhex_gym.rl.policies import SB3Policy
 
     torch.set_num_threads(1)
     model, vecnorm, rec = ck.load_policy(run)
     cfg = parse_train_config(yaml.safe_load((run / "config.yaml").read_text()), base_dir=run)
     # The task of training without its condition: evaluation sets the condition.
-    env_kwargs = {k: v for k, v in cfg.env_kwargs.items() if k not in DOMAIN_KEYS and k not in PERTURBATION_KEYS}
+    skip = (*DOMAIN_KEYS, *PERTURBATION_KEYS, *ROUGH_KEYS)
+    env_kwargs = {k: v for k, v in cfg.env_kwargs.items() if k not in skip}
     dom = (cfg.raw.get("rhex_gym") or {}).get("domain")
     assert cfg.condition in ALL_CONDITIONS
     info = {"kind": "sb3", "run": str(run), "num_timesteps": rec["num_timesteps"], "seed": rec.get("seed"),

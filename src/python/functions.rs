@@ -76,8 +76,9 @@ pub fn gait_table_json(
 
 /// The core's limits: `gait` {field: (lo, hi)} (closed ranges of the six action fields), `domain`
 /// {name: (lo, hi)}, `task` {name: (lo, hi)}, `domain_keys` (the domain parameters, in order: those of
-/// `set_domain`), `max_stride_periods` (a stride longer than this many
-/// clock periods is cut) and `clock_jitter_clamp` (the jitter's normal draw is clamped to +-this).
+/// `set_domain`), `max_stride_periods` (a stride longer than this many clock periods is cut),
+/// `clock_jitter_clamp` (the jitter's normal draw is clamped to +-this) and `terrain_max_height` (the
+/// largest |ground height| of any terrain, m).
 #[pyfunction]
 pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -96,6 +97,7 @@ pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("domain_keys", crate::env::DomainOverride::KEYS.to_vec())?;
     d.set_item("max_stride_periods", crate::env::ENV_STRIDE_TIMEOUT_PERIODS)?;
     d.set_item("clock_jitter_clamp", crate::env::JITTER_CLAMP)?;
+    d.set_item("terrain_max_height", crate::terrain::MAX_HEIGHT)?;
     Ok(d)
 }
 

@@ -11,6 +11,12 @@ use crate::params::TouchdownRule;
 /// a foot at the ground to rounding (a second tripod at the same fixed angle) is not armed by noise.
 pub(super) const ARM_MARGIN: f64 = 1e-10;
 
+/// Rounding radius of a tread's corner for the root search's curvature bound, m (see
+/// `flight_guard_curvature`).
+const CORNER_RADIUS: f64 = 2e-5;
+/// Longest step over which a guard is searched with one curvature bound, s (`adaptive.rs`'s `H_MAX`).
+const MAX_STEP: f64 = 0.02;
+
 /// The ballistic state `s` seconds after `x` (the energy quadratures do not change in flight).
 pub(super) fn ballistic(x: &State, gravity: f64, s: f64) -> State {
     let mut out = *x;
@@ -91,19 +97,48 @@ enum FlightEvent {
 }
 
 impl Sim {
-    /// Tripod `j`'s flight guard `s` seconds after the current point, on the current clock segment.
+    /// Tripod `j`'s flight guard `s` seconds after the current point, on the current clock segment: the
+    /// foot's clearance from the ground on the parabola.
     fn flight_guard_at(&self, j: usize, s: f64) -> f64 {
         let z = self.x[1] + (self.x[3] - 0.5 * self.robot.gravity * s) * s;
-        z - self.robot.leg_length * self.flight_angle(j, self.t + s).cos()
+        self.foot_clearance(self.flight_angle(j, self.t + s), self.x[0] + self.x[2] * s, z)
+    }
+
+    /// The COM's clearance above the fall height `s` seconds after `x0`, on the parabola (off flat
+    /// ground searched with gravity as its curvature: a COM that passes a tread's corner within the fall
+    /// height only briefly may go unseen here; the state check after the segment sees a lasting one).
+    fn fall_guard_at(&self, x0: &State, s: f64) -> f64 {
+        let z = x0[1] + (x0[3] - 0.5 * self.robot.gravity * s) * s - self.plant.min_height;
+        if self.terrain.is_flat() {
+            return z;
+        }
+        self.terrain.clearance(x0[0] + x0[2] * s, z)
     }
 
     /// Bound on the flight guard's second derivative: gravity plus the foot's centripetal term.
+    ///
+    /// Off flat ground the guard is a minimum over treads of `max(vertical gap, horizontal gaps)`. Its
+    /// horizontal parts have the horizontal acceleration plus the same centripetal term as second
+    /// derivative: zero in flight; in stance steps (`adaptive.rs`, which passes its bound on the
+    /// vertical acceleration) assumed no larger than the vertical one (true for the leg angles of this
+    /// model up to the tangential hip force; the stepper's factor 2 covers it). The `max` makes a kink
+    /// at a tread's corner that no curvature bounds: a foot that clips a corner dips below zero and back
+    /// within a short time. The bound therefore adds `v^2 / CORNER_RADIUS` (v bounding the foot's speed),
+    /// the curvature of a corner rounded to that radius, so that the root search refines near the ground
+    /// enough to catch a clip deeper than about `8 CORNER_RADIUS`.
     pub(super) fn flight_guard_curvature(&self, j: usize, accel_z: f64) -> f64 {
         let w = match self.plant.touchdown {
             TouchdownRule::Clock => self.clock.rate(j),
             TouchdownRule::FixedAngle => 0.0,
         };
-        accel_z + self.robot.leg_length * w * w
+        let l = self.robot.leg_length;
+        let m = accel_z + l * w * w;
+        if !self.terrain.has_corners() {
+            return m;
+        }
+        // The COM speed may grow within a step by its acceleration over the longest step.
+        let v = self.x[2].hypot(self.x[3]) + l * w.abs() + MAX_STEP * accel_z + 0.5;
+        m + v * v / CORNER_RADIUS
     }
 
     /// Advances in flight, exactly, to `target` or to the first event before it. Returns true if
@@ -140,11 +175,8 @@ impl Sim {
                 consider(up, FlightEvent::Arm(j));
             }
         }
-        let h0 = x0[1] - self.plant.min_height;
-        consider(
-            first_root(|s| x0[1] + (x0[3] - 0.5 * g * s) * s - self.plant.min_height, h0, g, span),
-            FlightEvent::Fall,
-        );
+        let h0 = self.fall_guard_at(&x0, 0.0);
+        consider(first_root(|s| self.fall_guard_at(&x0, s), h0, g, span), FlightEvent::Fall);
         let s_end = first.map_or(span, |(s, _)| s);
         self.pass_ticks(t0 + s_end, |t| ballistic(&x0, g, t - t0));
         self.accumulate_mode_time(s_end);

@@ -25,20 +25,26 @@ impl Sim {
         let l0 = self.robot.leg_length;
         if self.status.is_none() {
             // A running robot has passed the simulator's own fall and leg checks after every step.
-            if self.x[1] < self.plant.min_height {
+            // Heights against the local ground (see `crate::terrain`), as the fall check measures them.
+            if self.below_fall_height(self.x[0], self.x[1]) {
                 return Err(invalid(format!(
-                    "sim.x[1] (height) = {} is below plant.min_height = {} in a robot that has not fallen",
-                    self.x[1], self.plant.min_height
+                    "sim.x[1] (height) = {} is within plant.min_height = {} of the ground under it \
+                     (at {}) in a robot that has not fallen",
+                    self.x[1],
+                    self.plant.min_height,
+                    self.terrain.height(self.x[0])
                 )));
             }
             for (j, contact) in self.contact.iter().enumerate() {
-                if let Contact::Stance { foot_y, .. } = *contact {
-                    let zeta = (self.x[0] - foot_y).hypot(self.x[1]);
+                if let Contact::Stance { foot_y, foot_z, .. } = *contact {
+                    let zeta = (self.x[0] - foot_y).hypot(self.x[1] - foot_z);
                     let (lo, hi) = (self.plant.min_leg_fraction * l0, MAX_STANCE_LEG * l0);
-                    if !(foot_y.is_finite() && self.x[1] > 0.0 && zeta >= lo && zeta <= hi) {
+                    let grounded = foot_z.is_finite() && foot_z.abs() <= crate::terrain::MAX_HEIGHT;
+                    if !(foot_y.is_finite() && grounded && self.x[1] > foot_z && zeta >= lo && zeta <= hi) {
                         return Err(invalid(format!(
-                            "sim.contact[{j}]: a stance foot at y = {foot_y} gives a leg of length {zeta} m; \
-                             allowed: the hip above the foot and a length in [{lo}, {hi}]"
+                            "sim.contact[{j}]: a stance foot at (y, z) = ({foot_y}, {foot_z}) gives a leg of \
+                             length {zeta} m; allowed: the hip above the foot, the foot within the terrain's \
+                             heights and a length in [{lo}, {hi}]"
                         )));
                     }
                 }

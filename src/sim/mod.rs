@@ -16,6 +16,7 @@ use crate::error::{Result, SimError};
 use crate::integrator::State;
 use crate::ode::Controller;
 use crate::params::{Config, Gait, Motor, PdMode, Plant, Robot, TouchdownRule};
+use crate::terrain::Terrain;
 
 mod adaptive;
 mod dynamics;
@@ -28,15 +29,31 @@ pub use invariants::MAX_STANCE_LEG;
 
 /// Contact state of one tripod. `armed`: the tripod's guard has been positive since the last switch,
 /// so a crossing to `<= 0` is an event (a direction filter that also stops chattering at a touch).
+/// A stance foot is pinned at `(foot_y, foot_z)`; `foot_z` is the ground height where it touched down
+/// (0 on flat ground; see `crate::terrain`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Contact {
-    Flight { armed: bool },
-    Stance { foot_y: f64, armed: bool },
+    Flight {
+        armed: bool,
+    },
+    Stance {
+        foot_y: f64,
+        #[serde(default)]
+        foot_z: f64,
+        armed: bool,
+    },
 }
 
 impl Contact {
     pub fn in_stance(&self) -> bool {
         matches!(self, Contact::Stance { .. })
+    }
+    /// The stance foot `(y, z)`, or `None` in flight.
+    pub fn foot(&self) -> Option<[f64; 2]> {
+        match *self {
+            Contact::Stance { foot_y, foot_z, .. } => Some([foot_y, foot_z]),
+            Contact::Flight { .. } => None,
+        }
     }
     fn armed(&self) -> bool {
         match *self {
@@ -126,6 +143,11 @@ pub struct Touchdown {
     pub p_rel: Option<f64>,
     pub y: f64,
     pub z: f64,
+    /// Tripod 1's foothold: fore-aft position and ground height, m (height 0 on flat ground).
+    #[serde(default)]
+    pub foot_y: f64,
+    #[serde(default)]
+    pub ground: f64,
 }
 
 /// A trajectory sample at the control rate.
@@ -186,6 +208,9 @@ pub struct Sim {
     pub(crate) x: State,
     pub(crate) contact: [Contact; 2],
     pub(crate) clock: Clock,
+    /// The ground (`[terrain]`); flat unless configured.
+    #[serde(default)]
+    pub(crate) terrain: Terrain,
     /// Switching values at `t` (right limit): per tripod its contact guard, then per tripod its
     /// saturation margin (a kink of eq. 9 that steps are split at to keep the integrator's order).
     guard: [f64; NG],
@@ -243,9 +268,9 @@ impl Sim {
         let foot1 = -robot.leg_length * phi1.sin();
         let phi2 = flight_angle(1);
         let c2 = match (tripod2, plant.touchdown) {
-            (Tripod2::Stance(p), _) => Contact::Stance { foot_y: p, armed: false },
+            (Tripod2::Stance(p), _) => Contact::Stance { foot_y: p, foot_z: 0.0, armed: false },
             (Tripod2::Auto, TouchdownRule::Clock) if z - robot.leg_length * phi2.cos() <= 0.0 && phi2.cos() > 0.0 => {
-                Contact::Stance { foot_y: -z * phi2.tan(), armed: false }
+                Contact::Stance { foot_y: -z * phi2.tan(), foot_z: 0.0, armed: false }
             }
             _ => Contact::Flight { armed: false },
         };
@@ -266,8 +291,11 @@ impl Sim {
             plant,
             t: t0,
             x,
-            contact: [Contact::Stance { foot_y: foot1, armed: false }, c2],
+            contact: [Contact::Stance { foot_y: foot1, foot_z: 0.0, armed: false }, c2],
             clock,
+            // The start is level at height 0 (`TerrainSpec::validate` keeps every profile's first riser
+            // at least two leg lengths ahead).
+            terrain: Terrain::build(&cfg.terrain),
             guard: [0.0; NG],
             anchor,
             next_sub,
@@ -314,6 +342,10 @@ impl Sim {
     pub fn plant(&self) -> &Plant {
         &self.plant
     }
+    /// The ground.
+    pub fn terrain(&self) -> &Terrain {
+        &self.terrain
+    }
     pub fn counters(&self) -> &Counters {
         &self.counters
     }
@@ -341,9 +373,21 @@ impl Sim {
     /// rest of the state unchanged (a test's starting point: an apex or a launch). The switching values
     /// are recomputed there, so a guard clear of the ground is armed at once.
     pub fn launch(&mut self, z: f64, vz: f64) {
+        self.launch_at([self.x[0], z, self.x[2], vz]);
+    }
+
+    /// As `launch`, from the mechanical state `[y, z, vy, vz]`.
+    pub fn launch_at(&mut self, q: [f64; 4]) {
         self.contact = [Contact::Flight { armed: false }; 2];
-        self.x[1] = z;
-        self.x[3] = vz;
+        self.x[..4].copy_from_slice(&q);
+        self.fsal = None;
+        self.refresh_guards();
+    }
+
+    /// Replaces the ground (the stride map's ground input) and re-evaluates the contact guards on it.
+    pub fn set_terrain(&mut self, terrain: Terrain) {
+        self.terrain = terrain;
+        self.fsal = None;
         self.refresh_guards();
     }
 
