@@ -74,6 +74,7 @@ class BatchSim:
     obs_names: ClassVar[list[str]]
     info_names: ClassVar[list[str]]
     reward_names: ClassVar[list[str]]
+    info_rows: ClassVar[list[str]]
     def __new__(
         cls,
         num_envs: int,
@@ -109,6 +110,16 @@ class BatchSim:
         """One stride of every env where ``mask`` is True (all when None) with ``actions`` of shape
         (N, 6): physical (t_c, duty, phi_s, phi_o, K_p, K_d). Masked-out envs neither move nor draw
         from their RNG. Returns ``(obs, reward, terminated, truncated, info)``."""
+    def step_table(
+        self, actions: npt.NDArray[np.floating[Any]], mask: list[bool] | None = None
+    ) -> tuple[
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.float64],
+    ]:
+        """As ``step``, with the info as one ``(len(info_rows), N)`` array: row k is ``info_rows[k]``."""
     def advance(self, ticks: int) -> None:
         """Advances every env by ``ticks`` control ticks with its current gait."""
     def get_state(self) -> dict[str, npt.NDArray[np.float64]]:

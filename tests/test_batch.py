@@ -43,6 +43,23 @@ def test_batch_equals_single_runs_bit_for_bit():
             np.testing.assert_array_equal(b[i : i + 1], s)
 
 
+def test_step_table_is_step_with_the_info_as_one_array():
+    n, acts = 3, actions(3, 5)
+    a, b = BatchSim(n, seed=7, task=TASK), BatchSim(n, seed=7, task=TASK)
+    a.reset(), b.reset()
+    assert BatchSim.info_rows == [*BatchSim.reward_names, *BatchSim.info_names]
+    for act in acts:
+        *head_a, info = a.step(act)
+        *head_b, table = b.step_table(act)
+        for x, y in zip(head_a, head_b):
+            np.testing.assert_array_equal(x, y)
+        assert table.shape == (len(BatchSim.info_rows), n) and list(info) == BatchSim.info_rows
+        for k, name in enumerate(BatchSim.info_rows):
+            np.testing.assert_array_equal(info[name], table[k], err_msg=name)
+    with pytest.raises(ActionError, match="t_c"):
+        b.step_table(np.full((n, 6), np.nan))
+
+
 @pytest.mark.parametrize("n", [1, 7, 1024])
 def test_same_seed_same_result_for_any_thread_count(n):
     acts = actions(n, 2 if n == 1024 else 5, seed=n)

@@ -24,6 +24,8 @@ from rhex_gym.envs.settings import (  # noqa: F401 - re-exported, their first ho
     task_dict,
 )
 
+_INFO_ROWS: tuple[str, ...] = tuple(BatchSim.info_rows)  # the rows of BatchSim.step_table's info
+
 
 def env_settings(**kwargs: Any) -> dict[str, Any]:
     """All constructor kwargs of :class:`RHexSLIPEnv` with defaults filled in (unknown names raise
@@ -304,8 +306,9 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         if a.shape != (6,):
             raise ActionError(f"action must have shape (6,); got shape {a.shape}")
         gait = rspaces.action_to_physical(a, (self._low, self._high))
-        obs, reward, terminated, truncated, info = self._sim.step(gait[None, :])
-        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+        # The info as one table (a view per key would cost more than this env's step; issue 12).
+        obs, reward, terminated, truncated, table = self._sim.step_table(gait[None, :])
+        np.minimum(np.maximum(obs, self._obs_low, out=obs), self._obs_high, out=obs)  # np.clip, cheaper
         self._gait = obs[0, rspaces.GAIT_IN_OBS].astype(np.float64)
         if self._frames is not None:
             self._frames.add_stride(self._sim.trajectory(0))
@@ -314,7 +317,7 @@ class RHexSLIPEnv(EnvFront, gym.Env):
             float(reward[0]),
             bool(terminated[0]),
             bool(truncated[0]),
-            {k_: float(v[0]) for k_, v in info.items()},
+            dict(zip(_INFO_ROWS, table[:, 0].tolist())),
         )
 
     def render(self):

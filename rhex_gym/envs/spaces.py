@@ -101,9 +101,11 @@ def action_to_physical(
         field = ACTION_NAMES[idx[-1]]
         where = f"action[{idx[0]}].{field}" if a.ndim == 2 else f"action.{field}"
         raise ActionError(f"{where} = {a[idx]} must be finite")
-    a = np.clip(a, -1.0, 1.0)
+    # np.clip as minimum(maximum()): the same values (no NaN gets here), at half the cost for one env.
+    a = np.minimum(np.maximum(a, -1.0), 1.0)
     # The final clip removes the rounding of the affine map, so a = +-1 lands exactly on a bound.
-    return np.clip(low + (a + 1.0) * 0.5 * (high - low), low, high)
+    g = low + (a + 1.0) * 0.5 * (high - low)
+    return np.minimum(np.maximum(g, low, out=g), high, out=g)
 
 
 def _preset_gait(name: str) -> np.ndarray:

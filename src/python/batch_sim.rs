@@ -80,8 +80,9 @@ fn rows<'py>(py: Python<'py>, n: usize, d: usize, v: Vec<f64>) -> Bound<'py, PyA
 
 /// Packs step results into four arrays and an info table: `info` maps each reward term and
 /// diagnostic to a row of one `(terms + diagnostics, N)` array (a view, no copy), so a step hands
-/// out five numpy arrays, not one per key.
-fn pack<'py>(py: Python<'py>, res: &[StepResult]) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+/// out five numpy arrays, not one per key. With `as_table` the table itself is handed out (rows in
+/// `BatchSim.info_rows` order): building the 31 views costs more than a one-env step's own packing.
+fn pack<'py>(py: Python<'py>, res: &[StepResult], as_table: bool) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
     let n = res.len();
     let rows = Rewards::LEN + Diagnostics::LEN;
     let mut obs = Vec::with_capacity(n * Observation::LEN);
@@ -100,11 +101,15 @@ fn pack<'py>(py: Python<'py>, res: &[StepResult]) -> PyResult<Bound<'py, pyo3::t
     }
     let internal = |e: numpy::ndarray::ShapeError| PyRuntimeError::new_err(format!("BatchSim.step: {e}"));
     let table = Array2::from_shape_vec((rows, n), table).map_err(internal)?.into_pyarray(py);
+    let obs = Array2::from_shape_vec((n, Observation::LEN), obs).map_err(internal)?;
+    if as_table {
+        return (obs.into_pyarray(py), rew.into_pyarray(py), term.into_pyarray(py), trunc.into_pyarray(py), table)
+            .into_pyobject(py);
+    }
     let info = PyDict::new(py);
     for (k, name) in Rewards::NAMES.iter().chain(Diagnostics::NAMES).enumerate() {
         info.set_item(*name, table.as_any().get_item(k)?)?;
     }
-    let obs = Array2::from_shape_vec((n, Observation::LEN), obs).map_err(internal)?;
     (obs.into_pyarray(py), rew.into_pyarray(py), term.into_pyarray(py), trunc.into_pyarray(py), info).into_pyobject(py)
 }
 
@@ -250,6 +255,12 @@ impl PyBatchSim {
         Rewards::NAMES.to_vec()
     }
 
+    /// The rows of `step_table`'s info table: the reward terms, then the diagnostics.
+    #[classattr]
+    fn info_rows() -> Vec<&'static str> {
+        Rewards::NAMES.iter().chain(Diagnostics::NAMES).copied().collect()
+    }
+
     /// Resets the selected envs; returns `(obs, info)`.
     #[pyo3(signature = (seed=None, mask=None, options=None))]
     fn reset<'py>(
@@ -265,7 +276,7 @@ impl PyBatchSim {
         let once = reset_options(options)?;
         let out = py.detach(|| batch.reset_with(seeds.as_deref(), mask.as_deref(), &once));
         let res = out.map_err(to_py)?;
-        let packed = pack(py, &res)?;
+        let packed = pack(py, &res, false)?;
         let obs = packed.get_item(0)?;
         let info = packed.get_item(4)?;
         (obs, info).into_pyobject(py)
@@ -286,7 +297,26 @@ impl PyBatchSim {
         let flat = actions_arg(actions, batch.len())?;
         let gaits = batch.validate_actions(&flat, mask.as_deref()).map_err(to_py)?;
         let res = py.detach(|| batch.step(&gaits, mask.as_deref()));
-        pack(py, &res)
+        pack(py, &res, false)
+    }
+
+    /// As `step`, with the info as one `(len(info_rows), N)` float64 array, row `k` the entry
+    /// `info_rows[k]`: `(obs, reward, terminated, truncated, table)`. For callers that read a few
+    /// envs' info (a single env), where building a view per key would cost more than the stride's
+    /// packing.
+    #[pyo3(signature = (actions, mask=None))]
+    fn step_table<'py>(
+        &self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        mask: Option<Vec<bool>>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let mut guard = self.lock(py);
+        let batch: &mut Batch = &mut guard;
+        let flat = actions_arg(actions, batch.len())?;
+        let gaits = batch.validate_actions(&flat, mask.as_deref()).map_err(to_py)?;
+        let res = py.detach(|| batch.step(&gaits, mask.as_deref()));
+        pack(py, &res, true)
     }
 
     /// Advances every env by `ticks` control ticks with its current gait.
