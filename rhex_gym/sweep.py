@@ -238,11 +238,12 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child between 
     ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
-# Fault injection for the recovery tests, set in the driver's environment to a stride count. Every trial's first
-# attempt, once it has reported a checkpoint at that count or later (and the driver has recorded it), either kills
-# its own Ray worker (KILL_AFTER) or stops its train process and waits to be stopped (HOLD_AFTER, for a test that
-# interrupts the driver). The failure thus lands at a known checkpoint whatever the machine's speed: tests that
-# acted from outside raced the trials, which on a fast machine ran out before the test could act.
+# Fault injection for the recovery tests, set in the driver's environment to a stride count N (a multiple of the
+# checkpoint interval). Every trial's first attempt trains to its checkpoint at N and stops there; once that
+# checkpoint is reported (and the driver has recorded it) the trial either kills its own Ray worker (KILL_AFTER)
+# or waits to be stopped (HOLD_AFTER, for a test that interrupts the driver). The failure thus lands at a known
+# checkpoint whatever the machine's speed: tests that acted from outside raced the trials, which on a fast
+# machine ran out before the test could act.
 KILL_AFTER_ENV = "RHEX_GYM_SWEEP_KILL_AFTER"
 HOLD_AFTER_ENV = "RHEX_GYM_SWEEP_HOLD_AFTER"
 
@@ -365,6 +366,11 @@ def run_trial(config: dict[str, Any], spec: dict[str, Any]) -> None:
             "resumed_from": -1 if resumed_from is None else resumed_from}
     cmd = [sys.executable, "-m", "rhex_gym.cli", "train", "--out", str(run), "--no-progress", "--threads", str(cpus)]
     cmd += ["--resume"] if resumed_from is not None else ["--config", str(train_cfg), "--seed", str(seed)]
+    fault_at = max(spec.get("kill_after", 0), spec.get("hold_after", 0))
+    if resumed_from is None and fault_at:
+        # The first attempt stops training right after its checkpoint at fault_at (train's test hook), so
+        # the fault lands there before the trial can end, however fast the machine.
+        cmd += ["--interrupt-at", str(fault_at + 1)]
     env = dict(os.environ, OMP_NUM_THREADS=str(cpus))  # the BatchSim's default follows it
     log_path = trial_dir / "train.log"
     last = resumed_from

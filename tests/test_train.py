@@ -229,6 +229,14 @@ def test_interrupted_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
     sa, sb = a.policy.state_dict(), b.policy.state_dict()
     assert all(torch.equal(sa[k], sb[k]) for k in sa), "resumed run differs from the uninterrupted one"
     assert (va.obs_rms.mean == vb.obs_rms.mean).all() and va.obs_rms.count == vb.obs_rms.count
+    # The learning curve too: the episode statistics after the resume are the uninterrupted run's, bit for bit.
+    curve = lambda run: [(r["num_timesteps"], r["mean_episode_return"], r["mean_episode_length"])  # noqa: E731
+                         for r in json.loads((run / "log.json").read_text())]
+    assert curve(broken) == curve(straight)
+    # Resuming a finished run (a sweep trial retried after its last checkpoint) succeeds and leaves it as it is.
+    before = {f: (broken / f).read_bytes() for f in ("checkpoint.json", "log.json")}
+    assert main(["train", "--resume", "--out", str(broken), "--no-progress"]) == 0
+    assert before == {f: (broken / f).read_bytes() for f in before}
 
 
 def test_checkpoint_files_are_verified(tmp_path):

@@ -131,6 +131,8 @@ def train(cfg, run_dir, seed: int, rec=None, tensorboard: str | None = None, pro
         cb.close()
     if interrupted:
         rec = cb.save()
+    elif remaining <= 0:
+        rec = ck.read(run_dir)  # resumed at its end: the final checkpoint is already written, left as it is
     else:
         rec = cb.save(ck.snapshot(model, raw_env(model), vecnorm(model)))
     return {"interrupted": interrupted, "record": rec, "num_timesteps": model.num_timesteps,
@@ -153,6 +155,7 @@ def checkpointer(run_dir, cfg, meta, total, progress, interrupt_at, t0):
             self.last = None
             self.next_at = None
             self.bar = None
+            self.saved_at = meta.get("resumed_from")  # timesteps of the checkpoint on disk
 
         def _on_training_start(self):
             n = self.model.num_timesteps
@@ -173,11 +176,19 @@ def checkpointer(run_dir, cfg, meta, total, progress, interrupt_at, t0):
             snap = snap or self.last
             if snap is None:
                 return None
+            if snap["num_timesteps"] == self.saved_at:
+                # Already on disk (an interrupt right after a checkpoint): rewriting it would change nothing
+                # but its log entry, and a kill between its files could leave them unlike its checksums.
+                return ck.read(run_dir)
+            self.saved_at = snap["num_timesteps"]
             m = dict(meta, wall_time_s=round(time.monotonic() - t0, 2) + meta.get("wall_time_prev_s", 0.0))
             m["episodes"] = len(self.model.ep_info_buffer or [])
             ep = list(self.model.ep_info_buffer or [])
-            m["mean_episode_return"] = float(sum(e["r"] for e in ep) / len(ep)) if ep else None
-            m["mean_episode_length"] = float(sum(e["l"] for e in ep) / len(ep)) if ep else None
+            # In float64 whatever the entries' type: VecMonitor's are float32 scalars, a restored buffer's
+            # (from the JSON state) floats, and a float32 sum over a mix of both would not be the same number
+            # as the uninterrupted run's.
+            m["mean_episode_return"] = sum(float(e["r"]) for e in ep) / len(ep) if ep else None
+            m["mean_episode_length"] = sum(float(e["l"]) for e in ep) / len(ep) if ep else None
             return ck.write(run_dir, snap, m)
 
         def _on_step(self):
