@@ -189,6 +189,22 @@ impl PyBatchSim {
             }
         }
     }
+
+    /// `step` and `step_table`: the actions checked, one stride, the results packed (see `pack`).
+    fn step_packed<'py>(
+        &self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        mask: Option<Vec<bool>>,
+        as_table: bool,
+    ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let mut guard = self.lock(py);
+        let batch: &mut Batch = &mut guard;
+        let flat = actions_arg(actions, batch.len())?;
+        let gaits = batch.validate_actions(&flat, mask.as_deref()).map_err(to_py)?;
+        let res = py.detach(|| batch.step(&gaits, mask.as_deref()));
+        pack(py, &res, as_table)
+    }
 }
 
 #[pymethods]
@@ -292,12 +308,7 @@ impl PyBatchSim {
         actions: &Bound<'py, PyAny>,
         mask: Option<Vec<bool>>,
     ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-        let mut guard = self.lock(py);
-        let batch: &mut Batch = &mut guard;
-        let flat = actions_arg(actions, batch.len())?;
-        let gaits = batch.validate_actions(&flat, mask.as_deref()).map_err(to_py)?;
-        let res = py.detach(|| batch.step(&gaits, mask.as_deref()));
-        pack(py, &res, false)
+        self.step_packed(py, actions, mask, false)
     }
 
     /// As `step`, with the info as one `(len(info_rows), N)` float64 array, row `k` the entry
@@ -311,12 +322,7 @@ impl PyBatchSim {
         actions: &Bound<'py, PyAny>,
         mask: Option<Vec<bool>>,
     ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-        let mut guard = self.lock(py);
-        let batch: &mut Batch = &mut guard;
-        let flat = actions_arg(actions, batch.len())?;
-        let gaits = batch.validate_actions(&flat, mask.as_deref()).map_err(to_py)?;
-        let res = py.detach(|| batch.step(&gaits, mask.as_deref()));
-        pack(py, &res, true)
+        self.step_packed(py, actions, mask, true)
     }
 
     /// Advances every env by `ticks` control ticks with its current gait.
