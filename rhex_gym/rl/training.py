@@ -129,12 +129,8 @@ def train(cfg, run_dir, seed: int, rec=None, tensorboard: str | None = None, pro
     finally:
         signal.signal(signal.SIGTERM, old_term)
         cb.close()
-    if interrupted:
-        rec = cb.save()
-    elif remaining <= 0:
-        rec = ck.read(run_dir)  # resumed at its end: the final checkpoint is already written, left as it is
-    else:
-        rec = cb.save(ck.snapshot(model, raw_env(model), vecnorm(model)))
+    # A run resumed at its end saves nothing: its final checkpoint is on disk (see Checkpointer.save).
+    rec = cb.save() if interrupted else cb.save(ck.snapshot(model, raw_env(model), vecnorm(model)))
     return {"interrupted": interrupted, "record": rec, "num_timesteps": model.num_timesteps,
             "resumed_from": meta.get("resumed_from", 0), "elapsed_s": time.monotonic() - t0}
 
@@ -177,8 +173,9 @@ def checkpointer(run_dir, cfg, meta, total, progress, interrupt_at, t0):
             if snap is None:
                 return None
             if snap["num_timesteps"] == self.saved_at:
-                # Already on disk (an interrupt right after a checkpoint): rewriting it would change nothing
-                # but its log entry, and a kill between its files could leave them unlike its checksums.
+                # Already on disk (an interrupt right after a checkpoint, a run resumed at its end): rewriting
+                # it would change nothing but its log entry, and a kill between its files could leave them
+                # unlike its checksums.
                 return ck.read(run_dir)
             self.saved_at = snap["num_timesteps"]
             m = dict(meta, wall_time_s=round(time.monotonic() - t0, 2) + meta.get("wall_time_prev_s", 0.0))
