@@ -215,20 +215,29 @@ fn closed_form_flight_equals_rk_flight_to_1e12() {
 
 #[test]
 fn adaptive_results_converge_as_rtol_shrinks() {
+    // Above rtol ~1e-9 the step cap (`sim::adaptive::H_MAX`) and the kinks' location set the error, not
+    // rtol, so the error plateaus there (about 2e-9) and is not monotone step by step; what must hold is
+    // that the tight settings converge on the reference and that no setting is much worse than a looser one.
     for name in ["jogging", "medium_walking"] {
         let mut c = Config::for_preset(name).unwrap();
         c.plant.rtol = 1e-13;
         c.plant.atol = 1e-15;
         let reference = touchdown_states(&c, 4);
         let mut errs = Vec::new();
-        for rtol in [1e-6, 1e-8, 1e-10] {
+        let rtols = [1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12];
+        for rtol in rtols {
             c.plant.rtol = rtol;
             c.plant.atol = rtol * 1e-2;
             let s = touchdown_states(&c, 4);
             errs.push((0..4).map(|k| (s[3][k] - reference[3][k]).abs()).fold(0.0, f64::max));
         }
-        assert!(errs[0] > errs[1] && errs[1] > errs[2], "{name}: {errs:?}");
-        assert!(errs[2] < 1e-9, "{name}: error at rtol 1e-10: {errs:?}");
+        assert!(errs[0] > 1e-10, "{name}: the loosest setting is not exact: {errs:?}");
+        for i in 1..errs.len() {
+            let looser = errs[..i].iter().cloned().fold(f64::INFINITY, f64::min);
+            assert!(errs[i] <= 10.0 * looser, "{name}: rtol {} is worse than a looser one: {errs:?}", rtols[i]);
+        }
+        assert!(errs[5] < 1e-10, "{name}: error at rtol 1e-10: {errs:?}");
+        assert!(errs[6].max(errs[7]) < errs[0] / 100.0, "{name}: no convergence: {errs:?}");
     }
 }
 

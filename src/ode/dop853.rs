@@ -4,7 +4,7 @@
 //! SciPy's `dop853_coefficients.py`).
 #![allow(clippy::excessive_precision)]
 
-use super::{controlled, Control, Controller, DenseStep, Method, Stats, System, Tolerances, NORM_DIM};
+use super::{controlled, Control, Controller, Crossing, DenseStep, Method, Stats, System, Tolerances, NORM_DIM};
 use crate::integrator::{State, DIM};
 
 const C: [f64; 16] = [
@@ -518,7 +518,7 @@ pub struct Dop853;
 impl Method for Dop853 {
     type Step = Step;
 
-    fn step<S: System + ?Sized, K: Fn(&Step) -> Option<f64>>(
+    fn step<S: System + ?Sized, K: Fn(&Step) -> Option<Crossing>>(
         sys: &S,
         ctl: &mut Controller,
         tol: &Tolerances,

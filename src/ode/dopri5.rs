@@ -1,7 +1,7 @@
 //! Dormand-Prince 5(4) with its fourth-order continuous extension (Hairer's `DOPRI5`/`CONTD5`): six
 //! new evaluations a step (first same as last), dense output at no extra cost.
 
-use super::{controlled, Control, Controller, DenseStep, Method, Stats, System, Tolerances, NORM_DIM};
+use super::{controlled, Control, Controller, Crossing, DenseStep, Method, Stats, System, Tolerances, NORM_DIM};
 use crate::integrator::{State, DIM, DP_A, DP_B, DP_C};
 
 /// The tableau of `integrator`'s fixed-step DP5 with the seventh (first-same-as-last) stage: node 1,
@@ -141,7 +141,7 @@ pub struct Dopri5;
 impl Method for Dopri5 {
     type Step = Step;
 
-    fn step<S: System + ?Sized, K: Fn(&Step) -> Option<f64>>(
+    fn step<S: System + ?Sized, K: Fn(&Step) -> Option<Crossing>>(
         sys: &S,
         ctl: &mut Controller,
         tol: &Tolerances,
@@ -260,7 +260,7 @@ mod kink_tests {
             Saturating.rhs(t, &x, &mut k1);
             let secant = |st: &M::Step| {
                 let (g0, g1) = (T_SAT - st.t0(), T_SAT - st.t1());
-                (hint && g0 > 0.0 && g1 < 0.0).then(|| st.h() * g0 / (g0 - g1))
+                (hint && g0 > 0.0 && g1 < 0.0).then_some(Crossing { which: 0, g0, g1 })
             };
             let (st, stats) = M::step(&Saturating, &mut ctl, &tol, t, &x, &k1, 1.0 - t, secant);
             rejected += stats.rejected;

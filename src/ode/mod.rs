@@ -85,10 +85,11 @@ pub trait DenseStep: Copy {
 /// An embedded pair: one accepted step under the controller, or one step of a given size.
 pub trait Method {
     type Step: DenseStep;
-    /// One accepted step from `(t, x)` (with `k1 = f(t, x)`) of at most `h_max`. `kink(step)` says where
-    /// inside a rejected attempt the right-hand side changed branch, if it did (see `controlled`).
+    /// One accepted step from `(t, x)` (with `k1 = f(t, x)`) of at most `h_max`. `kink(step)` says which
+    /// switching function of the right-hand side changed sign over a rejected attempt, if one did (see
+    /// `controlled`).
     #[allow(clippy::too_many_arguments)]
-    fn step<S: System + ?Sized, K: Fn(&Self::Step) -> Option<f64>>(
+    fn step<S: System + ?Sized, K: Fn(&Self::Step) -> Option<Crossing>>(
         sys: &S,
         ctl: &mut Controller,
         tol: &Tolerances,
@@ -152,13 +153,43 @@ impl Control {
     }
 }
 
+/// A switching function of the right-hand side that changed sign over an attempted step: `g0` at its
+/// start, `g1` at its end (`which` tells the functions apart).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Crossing {
+    pub which: usize,
+    pub g0: f64,
+    pub g1: f64,
+}
+
+/// Where to retry after a rejected attempt of `hs` across a kink: the secant through the two nearest
+/// ends past the kink when an earlier attempt crossed the same function (both on the far branch, so the
+/// estimate improves faster than the secant from the start), otherwise the secant from the step's start.
+fn kink_retry(c: Crossing, hs: f64, far: Option<(usize, f64, f64)>) -> Option<f64> {
+    let from_start = hs * c.g0 / (c.g0 - c.g1);
+    let s = match far {
+        Some((w, s_f, g_f)) if w == c.which && s_f > hs && g_f != c.g1 => {
+            let s = hs - c.g1 * (s_f - hs) / (g_f - c.g1);
+            if s > 0.0 && s < hs {
+                s
+            } else {
+                from_start
+            }
+        }
+        _ => from_start,
+    };
+    (s > 0.0 && s < hs).then_some(s)
+}
+
 /// The accept/reject loop the pairs share: `attempt(hs)` takes one step of `hs` (costing `evals`
 /// evaluations) and returns it with its error norm.
 ///
-/// A rejected attempt across a kink of the right-hand side (`kink` gives its estimated offset in the
-/// step) is retried up to the kink rather than shrunk by the error: the error estimate of a step over a
-/// kink says nothing about the step size the smooth branches allow, and shrinking by it took a cascade
-/// of rejections down to a step of 1e-5 s after each clock corner (eq. 9's saturation, issue 12).
+/// A rejected attempt across a kink of the right-hand side (`kink` says which switching function
+/// crossed, with its values at the attempt's ends) is retried up to the kink rather than shrunk by the
+/// error: the error estimate of a step over a kink says nothing about the step size the smooth branches
+/// allow, and shrinking by it took a cascade of rejections down to a step of 1e-5 s after each clock
+/// corner (eq. 9's saturation, issue 12). The retries' ends past the kink are remembered, so that the
+/// next estimate is a secant on the far branch (`kink_retry`).
 pub(crate) fn controlled<St>(
     control: &Control,
     ctl: &mut Controller,
@@ -166,7 +197,7 @@ pub(crate) fn controlled<St>(
     h_max: f64,
     evals: u64,
     mut attempt: impl FnMut(f64) -> (St, f64),
-    kink: impl Fn(&St) -> Option<f64>,
+    kink: impl Fn(&St) -> Option<Crossing>,
 ) -> (St, Stats) {
     let mut stats = Stats::default();
     // The cap takes part in `fit`'s halving like a constraint does: smooth steps settle near
@@ -174,6 +205,7 @@ pub(crate) fn controlled<St>(
     let limit = h_max.min(tol.h_max);
     let mut h = ctl.h.min(tol.h_max);
     let mut rejected = false;
+    let mut far: Option<(usize, f64, f64)> = None;
     for _ in 0..MAX_REJECTS {
         let hs = Control::fit(h, limit);
         let (st, err) = attempt(hs);
@@ -185,8 +217,12 @@ pub(crate) fn controlled<St>(
         stats.rejected += 1;
         rejected = true;
         h = match kink(&st) {
-            Some(s) if s > 0.0 && s < hs => s,
-            _ => control.reject(hs, err),
+            Some(c) => {
+                let retry = kink_retry(c, hs, far);
+                far = Some((c.which, hs, c.g1));
+                retry.unwrap_or_else(|| control.reject(hs, err))
+            }
+            None => control.reject(hs, err),
         };
     }
     // Tolerance unattainable (a non-finite state): the caller's state checks end the run.

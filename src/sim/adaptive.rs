@@ -14,7 +14,7 @@ use super::{Contact, Sim, Stop, StopAt, NG, ROOT_TIME_TOL};
 use crate::integrator::{State, DIM};
 use crate::ode::dop853::Dop853;
 use crate::ode::dopri5::Dopri5;
-use crate::ode::{DenseStep, Method, Tolerances};
+use crate::ode::{Crossing, DenseStep, Method, Tolerances};
 use crate::params::{Integrator, PdMode, TouchdownRule};
 
 /// Longest `dopri5` step, s. It keeps a step short against the stance dynamics (the leg's spring
@@ -142,15 +142,15 @@ impl Sim {
         }
     }
 
-    /// Where inside a (rejected) step eq. (9)'s saturation margin changed sign: the secant estimate from the
-    /// margins at its ends. The step is retried up to it; the accepted step's dense output then locates it.
-    fn kink_estimate<S: DenseStep>(&self, st: &S) -> Option<f64> {
+    /// The saturation margin of eq. (9) that changed sign over a (rejected) step, if one did (the one whose
+    /// secant puts its root first). `ode::controlled` retries the step up to the kink.
+    fn kink_crossing<S: DenseStep>(&self, st: &S) -> Option<Crossing> {
         (2..NG)
             .filter_map(|k| {
                 let (g0, g1) = (self.guard[k], self.switching_value(k, st.t1(), st.x1()));
-                ((g0 > 0.0) != (g1 > 0.0)).then(|| st.h() * g0 / (g0 - g1))
+                ((g0 > 0.0) != (g1 > 0.0)).then_some(Crossing { which: k, g0, g1 })
             })
-            .reduce(f64::min)
+            .min_by(|a, b| (a.g0 / (a.g0 - a.g1)).total_cmp(&(b.g0 / (b.g0 - b.g1))))
     }
 
     /// Tripod `j`'s contact root inside the step, if any (the dense output is built only when the
@@ -208,7 +208,7 @@ impl Sim {
         };
         let tol = self.tolerances();
         let mut ctl = self.ctl;
-        let (mut st, stats) = M::step(&*self, &mut ctl, &tol, t0, &x0, &k1, target - t0, |st| self.kink_estimate(st));
+        let (mut st, stats) = M::step(&*self, &mut ctl, &tol, t0, &x0, &k1, target - t0, |st| self.kink_crossing(st));
         self.ctl = ctl;
         self.counters.rhs_evals += stats.evals;
         self.counters.rejected_steps += stats.rejected;
@@ -216,25 +216,34 @@ impl Sim {
         let mut reached = st.h() >= target - t0;
         let mut g_end = self.guards(st.t1(), st.x1());
         // Eq. (9)'s kink: the stages beyond it saw the other branch, so the step is redone up to it.
+        let mut kinked = None;
         for _ in 0..KINK_ITER {
             let crossed = [2, 3].map(|k| self.crossed(k, self.guard[k], g_end[k]));
             if !(crossed[0] || crossed[1]) {
                 break;
             }
             self.counters.rhs_evals += st.prepare(&*self);
-            let kink = (2..NG)
+            let (k_first, kink) = (2..NG)
                 .filter(|&k| crossed[k - 2])
-                .map(|k| self.root_on_step(k, &st, g_end[k]))
-                .fold(f64::INFINITY, f64::min);
+                .map(|k| (k, self.root_on_step(k, &st, g_end[k])))
+                .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
             if st.h() - kink <= ROOT_TIME_TOL {
                 break;
             }
+            kinked = Some(k_first);
             let (re, stats) = M::step_exact(&*self, t0, &x0, &k1, kink);
             self.counters.rhs_evals += stats.evals;
             self.counters.steps += 1;
             st = re;
             reached = false;
             g_end = self.guards(st.t1(), st.x1());
+        }
+        // A re-step to a located kink ends on it up to the root's tolerance; where rounding left the margin
+        // on the near side, it is taken as crossed, or the next step would re-step again by 1e-11 s.
+        if let Some(k) = kinked {
+            if !self.crossed(k, self.guard[k], g_end[k]) {
+                g_end[k] = if self.guard[k] > 0.0 { 0.0 } else { f64::MIN_POSITIVE };
+            }
         }
         let roots = [self.contact_root(0, &mut st, g_end[0]), self.contact_root(1, &mut st, g_end[1])];
         let first = roots.iter().flatten().map(|r| r.s()).fold(f64::INFINITY, f64::min);
