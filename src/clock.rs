@@ -230,10 +230,19 @@ fn steady_segment(g: &Gait, sweep_start: f64, u: f64, origin: f64) -> Segment {
 
 /// Wraps an angle to (-pi, pi].
 pub fn wrap_angle(a: f64) -> f64 {
-    // floor, not rem_euclid: the latter compiles to a slow software fmod (8-13% of a stride's time).
-    let w = a - TAU * ((a + PI) / TAU).floor();
+    // The clock's angle gains a turn a stride, so `phi_r - phi` is rarely in range. The floor is taken
+    // by truncation (one instruction; `f64::floor` is a libm call on the baseline x86-64 target, and
+    // `rem_euclid` a slow software fmod: 8-13% of a stride's time).
+    let q = (a + PI) * (1.0 / TAU);
+    let mut k = q as i64 as f64;
+    if k > q {
+        k -= 1.0;
+    }
+    let w = a - TAU * k;
     if w <= -PI {
         w + TAU
+    } else if w > PI {
+        w - TAU
     } else {
         w
     }
@@ -243,6 +252,23 @@ pub fn wrap_angle(a: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::params::preset;
+
+    #[test]
+    fn wrap_angle_is_the_remainder_in_the_half_open_range() {
+        let mut a = -4000.0;
+        while a < 4000.0 {
+            let w = wrap_angle(a);
+            assert!(w > -PI && w <= PI, "{a} -> {w}");
+            let k = (a - w) / TAU;
+            assert!((k - k.round()).abs() < 1e-9, "{a} -> {w}: not a whole number of turns");
+            a += 0.37;
+        }
+        assert_eq!(wrap_angle(PI), PI);
+        assert_eq!(wrap_angle(-PI), PI);
+        assert_eq!(wrap_angle(0.25), 0.25);
+        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
+        assert!(wrap_angle(f64::NAN).is_nan());
+    }
 
     fn run(clock: &mut Clock, t_end: f64, mut f: impl FnMut(&Clock, f64)) {
         let mut t: f64 = 0.0;

@@ -31,11 +31,12 @@ pub struct StanceLeg {
 
 /// Motor torque from the PD voltage, eqs. (9)-(10). Returns (tau, electrical power per motor).
 pub fn motor_torque(m: &Motor, voltage: f64, phi_dot: f64) -> (f64, f64) {
-    let d = voltage.signum() * (voltage.abs() / m.supply_voltage).min(1.0); // eq. (9), 25 V = V_s
-    let current =
-        (d * m.supply_voltage - m.speed_constant * phi_dot) / (m.armature_resistance + d * d * m.amplifier_resistance);
+    // eq. (9), 25 V = V_s: the duty cycle d = V / V_s, saturated at |d| = 1.
+    let dv = voltage.clamp(-m.supply_voltage, m.supply_voltage);
+    let d = dv / m.supply_voltage;
+    let current = (dv - m.speed_constant * phi_dot) / (m.armature_resistance + d * d * m.amplifier_resistance);
     let tau = m.efficiency * m.gear_ratio * m.torque_constant * current; // eq. (10)
-    (tau, d * m.supply_voltage * current)
+    (tau, dv * current)
 }
 
 /// PD voltage of eq. (8) with the chosen sign; `phi_r - phi` is wrapped to (-pi, pi].
@@ -72,9 +73,12 @@ pub fn stance(robot: &Robot, motor: &Motor, drive: Drive, foot: [f64; 2], x: &[f
     let (qy, qz, qyd, qzd) = (x[0] - foot[0], x[1] - foot[1], x[2], x[3]); // eq. (1)
     let zeta2 = qy * qy + qz * qz;
     let zeta = zeta2.sqrt();
-    let zeta_dot = (qy * qyd + qz * qzd) / zeta; // eq. (2)
+    // One division for the four quotients below (the right-hand side is latency-bound on them).
+    let inv_zeta2 = 1.0 / zeta2;
+    let inv_zeta = zeta * inv_zeta2;
+    let zeta_dot = (qy * qyd + qz * qzd) * inv_zeta; // eq. (2)
     let phi = qy.atan2(qz); // eq. (3)
-    let phi_dot = (qz * qyd - qy * qzd) / zeta2;
+    let phi_dot = (qz * qyd - qy * qzd) * inv_zeta2;
     let f_k = robot.k * (robot.leg_length - zeta) - robot.c * zeta_dot; // eq. (5)
     let (tau, p_el) = match drive {
         Drive::Off => (0.0, 0.0),
@@ -85,8 +89,8 @@ pub fn stance(robot: &Robot, motor: &Motor, drive: Drive, foot: [f64; 2], x: &[f
     };
     let n = robot.legs_per_tripod;
     // eq. (11): 3 (f_k q/zeta + tau/zeta^2 (q_z, -q_y)), eqs. (6)-(7).
-    let radial = f_k / zeta;
-    let tangential = tau / zeta2;
+    let radial = f_k * inv_zeta;
+    let tangential = tau * inv_zeta2;
     let force = [n * (radial * qy + tangential * qz), n * (radial * qz - tangential * qy)];
     let stretch = robot.leg_length - zeta;
     StanceLeg {

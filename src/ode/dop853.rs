@@ -413,7 +413,7 @@ impl DenseStep for Step {
         let (t, h) = (self.t0, self.h);
         for s in STAGES + 1..EXTENDED {
             let mut xs = self.x0;
-            for i in 0..DIM {
+            for i in 0..S::READS {
                 let mut acc = 0.0;
                 for r in 0..s {
                     acc += A[s][r] * self.k[r][i];
@@ -463,26 +463,32 @@ fn stages<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) ->
     let mut k = [[0.0; DIM]; EXTENDED];
     k[0] = *k1;
     let mut xs = *x;
-    for s in 1..=STAGES {
-        let mut acc = [0.0; DIM];
-        // A is sparse (stages 2-3 feed only the first few): skip its zeros.
-        for r in 0..s {
-            let a = A[s][r];
-            if a != 0.0 {
-                for i in 0..DIM {
-                    acc[i] += a * k[r][i];
-                }
+    for s in 1..STAGES {
+        stage_state(&mut xs, x, &k, s, h, S::READS);
+        sys.rhs(t + C[s] * h, &xs, &mut k[s]);
+    }
+    // Row 12 of A holds the eighth-order weights: the last stage is evaluated at the solution (FSAL),
+    // and is the one whose quadrature components are used.
+    stage_state(&mut xs, x, &k, STAGES, h, DIM);
+    sys.rhs(t + C[STAGES] * h, &xs, &mut k[STAGES]);
+    (k, xs)
+}
+
+/// The state at stage `s`, its first `n` components (A is sparse: its zeros are skipped).
+#[inline(always)]
+fn stage_state(xs: &mut State, x: &State, k: &[State; EXTENDED], s: usize, h: f64, n: usize) {
+    let mut acc = [0.0; DIM];
+    for r in 0..s {
+        let a = A[s][r];
+        if a != 0.0 {
+            for i in 0..n {
+                acc[i] += a * k[r][i];
             }
         }
-        for i in 0..DIM {
-            xs[i] = x[i] + h * acc[i];
-        }
-        // Row 12 of A holds the eighth-order weights: stage 13 is evaluated at the solution (FSAL).
-        let mut d = [0.0; DIM];
-        sys.rhs(t + C[s] * h, &xs, &mut d);
-        k[s] = d;
     }
-    (k, xs)
+    for i in 0..n {
+        xs[i] = x[i] + h * acc[i];
+    }
 }
 
 fn error_norm(x0: &State, x1: &State, k: &[State; EXTENDED], h: f64, tol: &Tolerances) -> f64 {

@@ -16,6 +16,9 @@ pub mod dopri5;
 
 /// A system `x' = f(t, x)` with the derivative written into the caller's buffer.
 pub trait System {
+    /// The right-hand side reads only `x[..READS]`; the components after them are quadratures, whose
+    /// stage values the steppers need not form (3 of the plant's 7 components).
+    const READS: usize = crate::integrator::DIM;
     fn rhs(&self, t: f64, x: &State, dx: &mut State);
 }
 

@@ -24,12 +24,15 @@ impl Sim {
             PdMode::ZeroOrderHold => Drive::Held { voltage: self.held_voltage[j] },
             PdMode::Continuous => {
                 let g = &self.clock.active[j];
+                let seg = &self.clock.seg[j];
+                // `Segment::angle` with its rate computed once (the same arithmetic).
+                let rate = seg.rate();
                 Drive::Pd {
                     sign: self.plant.pd_sign,
                     k_p: g.k_p,
                     k_d: g.k_d,
-                    phi_r: self.clock.angle(j, t),
-                    phi_r_dot: self.clock.rate(j),
+                    phi_r: seg.a0 + rate * (t - seg.t0),
+                    phi_r_dot: rate,
                 }
             }
         }
@@ -139,6 +142,8 @@ impl Sim {
 }
 
 impl crate::ode::System for Sim {
+    /// `[y, z, vy, vz]`: the energies are integrals along the motion.
+    const READS: usize = 4;
     #[inline]
     fn rhs(&self, t: f64, x: &State, dx: &mut State) {
         Sim::rhs(self, t, x, dx)
