@@ -233,7 +233,8 @@ fn adaptive_results_converge_as_rtol_shrinks() {
         }
         assert!(errs[0] > 1e-10, "{name}: the loosest setting is not exact: {errs:?}");
         for i in 1..errs.len() {
-            let looser = errs[..i].iter().cloned().fold(f64::INFINITY, f64::min);
+            // Below 1e-12 the distances are the reference's own error (rtol 1e-13 against 1e-12).
+            let looser = errs[..i].iter().cloned().fold(f64::INFINITY, f64::min).max(1e-12);
             assert!(errs[i] <= 10.0 * looser, "{name}: rtol {} is worse than a looser one: {errs:?}", rtols[i]);
         }
         assert!(errs[5] < 1e-10, "{name}: error at rtol 1e-10: {errs:?}");

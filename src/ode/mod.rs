@@ -140,8 +140,15 @@ impl Control {
         if rejected {
             h_new = h_new.min(hs);
         }
-        // A step cut short by the constraint says nothing about how long the next may be.
-        ctl.h = if hs < h { h.max(h_new) } else { h_new };
+        // A step cut short by the constraint says how long the next may be only if its error was large
+        // enough to be measured (its growth factor is not the cap's); otherwise the proposal stands.
+        ctl.h = if hs >= h {
+            h_new
+        } else if fac > 1.0 / self.fac_max {
+            h.min(h_new)
+        } else {
+            h
+        };
         ctl.err_old = err.max(1e-4);
     }
 
