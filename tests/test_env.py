@@ -153,6 +153,29 @@ def test_action_map_is_affine_clipped_and_inverted(values):
     np.testing.assert_allclose(rhex_gym.physical_to_action(g), np.clip(a, -1, 1), atol=1e-6)
 
 
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.one_of(st.floats(-3.0, 3.0), st.sampled_from([-1.0, 1.0, -0.0, 0.0, float("nan"), float("inf")])),
+        min_size=6,
+        max_size=6,
+    )
+)
+def test_the_single_env_action_map_is_the_array_map_bit_for_bit(values):
+    # The single env maps its action in plain Python (rspaces.single_action_to_physical): the same gait as
+    # action_to_physical to the bit, and the same error for a non-finite field.
+    low, high = rspaces.action_bounds({"t_c": (0.25, 0.9), "k_d": (0.3, 2.0)})
+    try:
+        expected = rspaces.action_to_physical(np.array(values), (low, high))
+    except ActionError as e:
+        with pytest.raises(ActionError) as got:
+            rspaces.single_action_to_physical(values, low.tolist(), high.tolist())
+        assert str(got.value) == str(e)
+        return
+    got = np.array(rspaces.single_action_to_physical(values, low.tolist(), high.tolist()))
+    assert got.tobytes() == expected.tobytes(), (got, expected)
+
+
 def test_physical_action_helpers_round_trip_table3():
     env = gym.make(ENV).unwrapped
     for p in rhex_gym.presets():

@@ -260,6 +260,7 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         self._settings = settings
         self.render_mode = render_mode
         self._low, self._high = rspaces.action_bounds(action_bounds)
+        self._low_list, self._high_list = self._low.tolist(), self._high.tolist()
         self._sim = build_sim(settings, 1, 1, self._max_strides())
         self._leg_length = leg_length(self._sim)
         self.action_space = rspaces.action_space()
@@ -305,12 +306,12 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (6,):
             raise ActionError(f"action must have shape (6,); got shape {a.shape}")
-        gait = rspaces.action_to_physical(a, (self._low, self._high))
+        gait = rspaces.single_action_to_physical(a.tolist(), self._low_list, self._high_list)
         # The info as one table (a view per key would cost more than this env's step; issue 12).
-        obs, reward, terminated, truncated, table = self._sim.step_table(gait[None, :])
+        obs, reward, terminated, truncated, table = self._sim.step_table(np.array([gait]))
         np.minimum(np.maximum(obs, self._obs_low, out=obs), self._obs_high, out=obs)  # np.clip, cheaper
-        self._gait = obs[0, rspaces.GAIT_IN_OBS].astype(np.float64)
         if self._frames is not None:
+            self._gait = obs[0, rspaces.GAIT_IN_OBS].astype(np.float64)
             self._frames.add_stride(self._sim.trajectory(0))
         return (
             obs[0],

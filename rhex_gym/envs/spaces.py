@@ -108,6 +108,22 @@ def action_to_physical(
     return np.minimum(np.maximum(g, low, out=g), high, out=g)
 
 
+def single_action_to_physical(action: Sequence[float], low: Sequence[float], high: Sequence[float]) -> list[float]:
+    """:func:`action_to_physical` for one action given as six floats, with ``low``/``high`` as floats.
+
+    Plain Python, the same arithmetic in the same order, so the gait is bit-identical; for one env,
+    numpy's cost per call made its ten array operations the largest Python cost of a step (issue 12).
+    """
+    out = []
+    for name, v, lo, hi in zip(ACTION_NAMES, action, low, high):
+        if not math.isfinite(v):
+            raise ActionError(f"action.{name} = {v} must be finite")
+        v = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
+        g = lo + (v + 1.0) * 0.5 * (hi - lo)
+        out.append(lo if g < lo else (hi if g > hi else g))
+    return out
+
+
 def _preset_gait(name: str) -> np.ndarray:
     for p in presets():
         if p["name"] == name:
