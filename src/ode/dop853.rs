@@ -442,10 +442,19 @@ impl DenseStep for Step {
         3
     }
     fn at(&self, t: f64) -> State {
+        self.dense(((t - self.t0) / self.h).clamp(0.0, 1.0))
+    }
+    fn extrapolated(&self, t: f64) -> State {
+        self.dense((t - self.t0) / self.h)
+    }
+}
+
+impl Step {
+    /// The continuous extension at `th = (t - t0) / h`.
+    fn dense(&self, th: f64) -> State {
         let Some(f) = self.cont.as_ref() else {
             return self.x1;
         };
-        let th = ((t - self.t0) / self.h).clamp(0.0, 1.0);
         let mut out = [0.0; DIM];
         for i in 0..DIM {
             let mut y = 0.0;
@@ -551,6 +560,6 @@ impl Method for Dop853 {
 
     fn step_exact<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> (Step, Stats) {
         let (k, x1) = stages(sys, t, x, k1, h);
-        (finish(t, x, x1, k, h), Stats { evals: STAGES as u64, rejected: 0 })
+        (finish(t, x, x1, k, h), Stats { evals: STAGES as u64, ..Stats::default() })
     }
 }

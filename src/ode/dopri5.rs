@@ -75,7 +75,16 @@ impl DenseStep for Step {
         0
     }
     fn at(&self, t: f64) -> State {
-        let th = ((t - self.t0) / self.h).clamp(0.0, 1.0);
+        self.dense(((t - self.t0) / self.h).clamp(0.0, 1.0))
+    }
+    fn extrapolated(&self, t: f64) -> State {
+        self.dense((t - self.t0) / self.h)
+    }
+}
+
+impl Step {
+    /// The continuous extension at `th = (t - t0) / h`.
+    fn dense(&self, th: f64) -> State {
         let th1 = 1.0 - th;
         let mut out = self.x0;
         for i in 0..DIM {
@@ -168,7 +177,7 @@ impl Method for Dopri5 {
 
     fn step_exact<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> (Step, Stats) {
         let (k, x1) = stages(sys, t, x, k1, h);
-        (finish(t, x, x1, &k, h), Stats { evals: 6, rejected: 0 })
+        (finish(t, x, x1, &k, h), Stats { evals: 6, ..Stats::default() })
     }
 }
 
@@ -235,6 +244,7 @@ mod tests {
 mod kink_tests {
     use super::*;
     use crate::ode::dop853::Dop853;
+    use crate::ode::KINK_SHORT_FIRST;
 
     /// A mass pushed by a force that saturates: `z'' = min(t, T_SAT)`, a kink in the right-hand side at
     /// `t = T_SAT`, where the switching function `T_SAT - t` changes sign.
@@ -248,13 +258,15 @@ mod kink_tests {
         }
     }
 
-    /// Rejections over `[0, 1]`, the end of the first step, and the error of `z(1)` (exact:
-    /// `1 + T^3/6 + (T^2/2)(1 - T) + T(1 - T)^2/2` for `T = T_SAT`).
-    fn over_kink<M: Method>(hint: bool) -> (u64, f64, f64) {
+    /// Rejections over `[0, 1]`, the end of the first step, whether it said the kink is ahead, and the
+    /// error of `z(1)` (exact: `1 + T^3/6 + (T^2/2)(1 - T) + T(1 - T)^2/2` for `T = T_SAT`). After a step
+    /// that says the kink is ahead, the next ends on it, as the plant's look-ahead does (here the
+    /// switching function's root is known in closed form).
+    fn over_kink<M: Method>(hint: bool) -> (u64, f64, bool, f64) {
         let tol = Tolerances { rtol: 1e-10, atol: 1e-12, h_max: 1.0 };
         let mut ctl = Controller { h: 1.0, err_old: 1e-4 };
         let (mut t, mut x) = (0.0, [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
-        let (mut rejected, mut first) = (0, None);
+        let (mut rejected, mut first, mut end) = (0, None, 1.0);
         while t < 1.0 {
             let mut k1 = [0.0; DIM];
             Saturating.rhs(t, &x, &mut k1);
@@ -262,29 +274,32 @@ mod kink_tests {
                 let (g0, g1) = (T_SAT - st.t0(), T_SAT - st.t1());
                 (hint && g0 > 0.0 && g1 < 0.0).then_some(Crossing { which: 0, g0, g1 })
             };
-            let (st, stats) = M::step(&Saturating, &mut ctl, &tol, t, &x, &k1, 1.0 - t, secant);
+            let (st, stats) = M::step(&Saturating, &mut ctl, &tol, t, &x, &k1, end - t, secant);
             rejected += stats.rejected;
-            first.get_or_insert(st.t1());
-            (t, x) = (st.t1(), *st.x1());
+            first.get_or_insert((st.t1(), stats.kink_ahead));
+            (t, x) = (if st.t1() >= end - 1e-15 { end } else { st.t1() }, *st.x1());
+            end = if stats.kink_ahead { T_SAT } else { 1.0 };
         }
         let c = T_SAT;
         let exact = 1.0 + c.powi(3) / 6.0 + 0.5 * c * c * (1.0 - c) + 0.5 * c * (1.0 - c).powi(2);
-        (rejected, first.unwrap(), (x[1] - exact).abs())
+        let (t1, ahead) = first.unwrap();
+        (rejected, t1, ahead, (x[1] - exact).abs())
     }
 
     #[test]
-    fn a_rejected_step_over_a_kink_is_retried_up_to_the_kink_not_shrunk_by_its_error() {
+    fn a_rejected_step_over_a_kink_is_retried_short_of_the_kink_not_shrunk_by_its_error() {
         for (hinted, plain) in [
             (over_kink::<Dopri5>(true), over_kink::<Dopri5>(false)),
             (over_kink::<Dop853>(true), over_kink::<Dop853>(false)),
         ] {
-            // With the hint the first retry lands on the kink (the switching function is linear here),
-            // and the rest is smooth; without, the error-driven shrink stops short of the kink and the
-            // steps that cross it later are rejected again.
+            // With the hint the first retry ends 2% short of the kink (`KINK_SHORT_FIRST`; the secant is
+            // exact here, the switching function being linear) and says the kink is ahead; the next step
+            // ends on it and the rest is smooth. Without, the error-driven shrink stops further short, and
+            // the steps that cross the kink later are rejected again.
             assert_eq!(hinted.0, 1, "{hinted:?}");
-            assert!((hinted.1 - T_SAT).abs() < 1e-12, "{hinted:?}");
-            assert!(plain.0 > hinted.0 && plain.1 < T_SAT - 1e-3, "{plain:?} vs {hinted:?}");
-            assert!(hinted.2 < 1e-12 && plain.2 < 1e-8, "{hinted:?} {plain:?}");
+            assert!((hinted.1 - KINK_SHORT_FIRST * T_SAT).abs() < 1e-12 && hinted.2, "{hinted:?}");
+            assert!(plain.0 > hinted.0 && plain.1 < T_SAT - 1e-3 && !plain.2, "{plain:?} vs {hinted:?}");
+            assert!(hinted.3 < 1e-12 && plain.3 < 1e-8, "{hinted:?} {plain:?}");
         }
     }
 }

@@ -65,6 +65,8 @@ impl Default for Controller {
 pub struct Stats {
     pub evals: u64,
     pub rejected: u64,
+    /// The accepted step was a retry aimed short of a kink (see `controlled`): the kink is just ahead.
+    pub kink_ahead: bool,
 }
 
 /// An accepted step: its end, the FSAL stage, and a dense output built on demand.
@@ -80,6 +82,9 @@ pub trait DenseStep: Copy {
     fn prepare<S: System + ?Sized>(&mut self, sys: &S) -> u64;
     /// The dense output at `t` in `[t0, t0 + h]` (after `prepare`).
     fn at(&self, t: f64) -> State;
+    /// The dense output's polynomial continued past the step's end (after `prepare`); close to the end
+    /// it is as accurate as inside, while the right-hand side stays on its branch.
+    fn extrapolated(&self, t: f64) -> State;
     fn t1(&self) -> f64 {
         self.t0() + self.h()
     }
@@ -175,11 +180,16 @@ pub struct Crossing {
 /// Where to retry after a rejected attempt of `hs` across a kink: the secant through the two nearest
 /// ends past the kink when an earlier attempt crossed the same function (both on the far branch, so the
 /// estimate improves faster than the secant from the start), otherwise the secant from the step's start.
+///
+/// The retry aims short of the estimate by about its error (`KINK_SHORT_FIRST`, `KINK_SHORT_FAR`), so that
+/// it is a smooth step, accepted, whose dense output then finds the kink just ahead (`Stats::kink_ahead`):
+/// an estimate from the ends of steps across the kink is off by their error, and a retry that ends past
+/// the kink has to be redone up to it.
 fn kink_retry(c: Crossing, hs: f64, far: Option<(usize, f64, f64)>) -> Option<f64> {
-    let from_start = hs * c.g0 / (c.g0 - c.g1);
+    let from_start = KINK_SHORT_FIRST * hs * c.g0 / (c.g0 - c.g1);
     let s = match far {
         Some((w, s_f, g_f)) if w == c.which && s_f > hs && g_f != c.g1 => {
-            let s = hs - c.g1 * (s_f - hs) / (g_f - c.g1);
+            let s = KINK_SHORT_FAR * (hs - c.g1 * (s_f - hs) / (g_f - c.g1));
             if s > 0.0 && s < hs {
                 s
             } else {
@@ -190,6 +200,12 @@ fn kink_retry(c: Crossing, hs: f64, far: Option<(usize, f64, f64)>) -> Option<f6
     };
     (s > 0.0 && s < hs).then_some(s)
 }
+
+/// Fraction of the first kink estimate (the secant from the step's start) that a retry aims at: that
+/// estimate was off by 0.6% at the jogging corner (issue 12).
+pub(crate) const KINK_SHORT_FIRST: f64 = 0.98;
+/// Fraction of a far-side secant estimate that a retry aims at (off by 3e-5 of the step at jogging).
+const KINK_SHORT_FAR: f64 = 0.9999;
 
 /// The accept/reject loop the pairs share: `attempt(hs)` takes one step of `hs` (costing `evals`
 /// evaluations) and returns it with its error norm.
@@ -216,24 +232,25 @@ pub(crate) fn controlled<St>(
     let mut h = ctl.h.min(tol.h_max);
     let mut rejected = false;
     let mut far: Option<(usize, f64, f64)> = None;
+    let mut aimed = false;
     for _ in 0..MAX_REJECTS {
         let hs = Control::fit(h, limit);
         let (st, err) = attempt(hs);
         stats.evals += evals;
         if err <= 1.0 {
             control.accept(ctl, h, hs, err, rejected);
+            stats.kink_ahead = aimed && hs == h;
             return (st, stats);
         }
         stats.rejected += 1;
         rejected = true;
-        h = match kink(&st) {
-            Some(c) => {
-                let retry = kink_retry(c, hs, far);
-                far = Some((c.which, hs, c.g1));
-                retry.unwrap_or_else(|| control.reject(hs, err))
-            }
-            None => control.reject(hs, err),
-        };
+        let retry = kink(&st).and_then(|c| {
+            let r = kink_retry(c, hs, far);
+            far = Some((c.which, hs, c.g1));
+            r
+        });
+        aimed = retry.is_some();
+        h = retry.unwrap_or_else(|| control.reject(hs, err));
     }
     // Tolerance unattainable (a non-finite state): the caller's state checks end the run.
     let (st, _) = attempt(Control::fit(h, limit));

@@ -10,7 +10,7 @@
 //! stale and is recomputed.
 
 use super::flight::{first_root, illinois, ARM_MARGIN};
-use super::{Contact, Sim, Stop, StopAt, NG, ROOT_TIME_TOL};
+use super::{Contact, Sim, Stop, StopAt, Termination, NG, ROOT_TIME_TOL};
 use crate::integrator::{State, DIM};
 use crate::ode::dop853::Dop853;
 use crate::ode::dopri5::Dopri5;
@@ -24,10 +24,15 @@ use crate::params::{Integrator, PdMode, TouchdownRule};
 /// map error at rtol 1e-10 from 2e-12 to 4e-10, and the finite-difference Jacobians of the analysis
 /// (tests/control.rs, 1e-6 on the eigenvalues) see that noise; the halving stays.
 const H_MAX: f64 = 0.02;
+/// Passes of the stepping loop without progress in time or an event before it is taken for a bug.
+const MAX_STALLED_PASSES: u32 = 10_000;
 /// Re-steps allowed to converge on one saturation kink.
 const KINK_ITER: usize = 8;
 /// Safety factor on the stages' largest vertical acceleration when bounding a guard's curvature.
 const CURVATURE_SAFETY: f64 = 2.0;
+/// How far past a step aimed short of a kink its dense output is continued to find the kink, as a
+/// fraction of the step (the aim is 2% short, `ode::KINK_SHORT_FIRST`).
+const KINK_LOOKAHEAD: f64 = 0.1;
 
 /// What a contact guard does at its root inside a stance step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -97,9 +102,18 @@ impl Sim {
     fn advance_with<M: Method>(&mut self, t_end: f64, stop: StopAt) -> Stop {
         // The caller may have changed the state or the clock since the last step.
         self.fsal = None;
+        self.kink_target = None;
+        let mut stalled = 0;
         loop {
             if let Some(term) = self.status {
                 return Stop::Terminated(term);
+            }
+            // Every pass moves time on or handles an event (whose storms `check_storm` ends); passes that do
+            // neither would be a bug in the stepping, which ends this env alone rather than spinning.
+            stalled += 1;
+            if stalled > MAX_STALLED_PASSES {
+                self.status = Some(Termination::Internal);
+                continue;
             }
             if self.t >= t_end {
                 return Stop::Time;
@@ -109,6 +123,11 @@ impl Sim {
             if self.plant.pd_mode == PdMode::ZeroOrderHold {
                 target = target.min(self.tick_time(self.next_sub));
             }
+            match self.kink_target {
+                Some((tk, _)) if tk > self.t => target = target.min(tk),
+                _ => self.kink_target = None,
+            }
+            let (t_before, events_before) = (self.t, self.events_in_stride);
             let mut td1 = if self.contact.iter().any(|c| c.in_stance()) {
                 self.stance_step::<M>(target)
             } else {
@@ -116,12 +135,16 @@ impl Sim {
             };
             if self.status.is_none() && self.t >= corner {
                 self.fsal = None;
+                self.kink_target = None;
                 match self.at_corner(stop, td1) {
                     Ok(jumped) => td1 |= jumped,
                     Err(s) => return s,
                 }
             }
             td1 |= self.ticks_here();
+            if self.t > t_before || self.events_in_stride != events_before {
+                stalled = 0;
+            }
             self.check_state();
             if td1 && stop.touchdown_1 {
                 return Stop::Touchdown1;
@@ -190,8 +213,28 @@ impl Sim {
         }
     }
 
-    /// One accepted step in stance towards `target` (a corner, tick or `t_end`), cut at the first
-    /// contact event. Returns true if tripod 1 touched down.
+    /// After a step aimed short of a kink (`Stats::kink_ahead`): the kink's time and margin on the step's
+    /// dense output continued past its end, where the right-hand side is still on the step's branch.
+    fn kink_ahead<S: DenseStep>(&mut self, st: &mut S, g_end: &[f64; NG]) -> Option<(f64, usize)> {
+        self.counters.rhs_evals += st.prepare(&*self);
+        let (t0, h) = (st.t0(), st.h());
+        let far = h * (1.0 + KINK_LOOKAHEAD);
+        (2..NG)
+            .filter_map(|k| {
+                let f = |s: f64| self.switching_value(k, t0 + s, &st.extrapolated(t0 + s));
+                let (g0, g_far) = (g_end[k], f(far));
+                if (g0 > 0.0) == (g_far > 0.0) {
+                    return None;
+                }
+                let s =
+                    if g0 > 0.0 { illinois(&f, h, g0, far, g_far) } else { illinois(&|s| -f(s), h, -g0, far, -g_far) };
+                (t0 + s > st.t1()).then_some((t0 + s, k))
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
+    /// One accepted step in stance towards `target` (a corner, tick, `t_end` or a kink found ahead), cut
+    /// at the first contact event. Returns true if tripod 1 touched down.
     fn stance_step<M: Method>(&mut self, target: f64) -> bool {
         let (t0, x0) = (self.t, self.x);
         if target <= t0 {
@@ -206,6 +249,7 @@ impl Sim {
                 k
             }
         };
+        let at_kink = self.kink_target.take().filter(|&(tk, _)| tk == target);
         let tol = self.tolerances();
         let mut ctl = self.ctl;
         let (mut st, stats) = M::step(&*self, &mut ctl, &tol, t0, &x0, &k1, target - t0, |st| self.kink_crossing(st));
@@ -240,10 +284,15 @@ impl Sim {
         }
         // A re-step to a located kink ends on it up to the root's tolerance; where rounding left the margin
         // on the near side, it is taken as crossed, or the next step would re-step again by 1e-11 s.
-        if let Some(k) = kinked {
+        // So does a step that lands on a kink found ahead.
+        let landed = at_kink.filter(|_| reached && kinked.is_none()).map(|(_, k)| k);
+        if let Some(k) = kinked.or(landed) {
             if !self.crossed(k, self.guard[k], g_end[k]) {
                 g_end[k] = if self.guard[k] > 0.0 { 0.0 } else { f64::MIN_POSITIVE };
             }
+        }
+        if at_kink.is_some() && !reached && kinked.is_none() {
+            self.kink_target = at_kink; // not there yet
         }
         let roots = [self.contact_root(0, &mut st, g_end[0]), self.contact_root(1, &mut st, g_end[1])];
         let first = roots.iter().flatten().map(|r| r.s()).fold(f64::INFINITY, f64::min);
@@ -273,9 +322,14 @@ impl Sim {
             // Unless a corner, tick or t_end comes next, the right-hand side is unchanged here.
             if !reached {
                 self.fsal = Some(*st.k_end());
+                if stats.kink_ahead && kinked.is_none() {
+                    self.kink_target = self.kink_ahead(&mut st, &g_end);
+                }
             }
             return false;
         }
+        // A contact event changes the right-hand side: a kink found ahead no longer stands.
+        self.kink_target = None;
         let (t, x) = (self.t, self.x);
         let g_ev = self.guards(t, &x);
         let mut td1 = false;

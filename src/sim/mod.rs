@@ -236,6 +236,10 @@ pub struct Sim {
     /// last); dropped at every event, corner, sampled voltage and `advance` call.
     #[serde(skip)]
     fsal: Option<State>,
+    /// Where eq. (9)'s kink lies just ahead, and of which margin: the next stance step ends there (found
+    /// by `adaptive`'s look-ahead; dropped like `fsal`).
+    #[serde(skip)]
+    kink_target: Option<(f64, usize)>,
 }
 
 impl Sim {
@@ -309,6 +313,7 @@ impl Sim {
             paused_at_boundary: false,
             ctl: Controller::default(),
             fsal: None,
+            kink_target: None,
         };
         sim.sample_voltages();
         sim.refresh_guards();
