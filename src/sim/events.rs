@@ -22,7 +22,7 @@ impl Sim {
 
     pub(super) fn guards(&mut self, t: f64, x: &State) -> [f64; NG] {
         self.counters.guard_evals += NG as u64;
-        [0, 1, 2, 3].map(|k| self.switching_value(k, t, x))
+        self.switching_values(t, x)
     }
 
     /// Recomputes the guards at the current point and arms those that are positive.
