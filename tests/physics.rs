@@ -216,7 +216,7 @@ fn closed_form_flight_equals_rk_flight_to_1e12() {
 #[test]
 fn adaptive_results_converge_as_rtol_shrinks() {
     // Above rtol ~1e-9 the step cap (`sim::adaptive::H_MAX`) and the kinks' location set the error, not
-    // rtol, so the error plateaus there (about 2e-9) and is not monotone step by step; what must hold is
+    // rtol, so the error plateaus there (about 1e-9) and is not monotone step by step; what must hold is
     // that the tight settings converge on the reference and that no setting is much worse than a looser one.
     for name in ["jogging", "medium_walking"] {
         let mut c = Config::for_preset(name).unwrap();
@@ -237,8 +237,11 @@ fn adaptive_results_converge_as_rtol_shrinks() {
             let looser = errs[..i].iter().cloned().fold(f64::INFINITY, f64::min).max(1e-12);
             assert!(errs[i] <= 10.0 * looser, "{name}: rtol {} is worse than a looser one: {errs:?}", rtols[i]);
         }
-        assert!(errs[5] < 1e-10, "{name}: error at rtol 1e-10: {errs:?}");
-        assert!(errs[6].max(errs[7]) < errs[0] / 100.0, "{name}: no convergence: {errs:?}");
+        // The floor: 1e-12 to 1.4e-11 at rtol 1e-10 to 1e-12 (the kink look-ahead's steps land the heading
+        // about 1e-11 off; without it 4e-13 to 4e-12), 1e-9 to 3e-9 at the loosest setting.
+        let tight = errs[5..].iter().cloned().fold(0.0, f64::max);
+        assert!(tight < 3e-11, "{name}: error at rtol <= 1e-10: {errs:?}");
+        assert!(tight < errs[0] / 30.0, "{name}: no convergence: {errs:?}");
     }
 }
 

@@ -503,18 +503,19 @@ fn stage_state(xs: &mut State, x: &State, k: &[State; EXTENDED], s: usize, h: f6
 fn error_norm(x0: &State, x1: &State, k: &[State; EXTENDED], h: f64, tol: &Tolerances) -> f64 {
     let (mut e5, mut e3) = (0.0, 0.0);
     for i in 0..NORM_DIM {
-        let sc = tol.scale(i, x0, x1);
+        let inv_sc = 1.0 / tol.scale(i, x0, x1);
         let mut a = 0.0;
         let mut b = 0.0;
-        for s in 0..=STAGES {
+        // Stages 2-5 have no weight in the solution nor in the fifth-order estimate, stage 13 none in it.
+        for s in [0, 5, 6, 7, 8, 9, 10, 11] {
             a += E5[s] * k[s][i];
         }
-        for s in 0..STAGES {
+        for s in [0, 5, 6, 7, 8, 9, 10, 11] {
             b += A[STAGES][s] * k[s][i];
         }
         b -= BHH[0] * k[0][i] + BHH[1] * k[8][i] + BHH[2] * k[11][i];
-        e5 += (a / sc).powi(2);
-        e3 += (b / sc).powi(2);
+        e5 += (a * inv_sc).powi(2);
+        e3 += (b * inv_sc).powi(2);
     }
     if e5 == 0.0 && e3 == 0.0 {
         return 0.0;
@@ -561,5 +562,23 @@ impl Method for Dop853 {
     fn step_exact<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> (Step, Stats) {
         let (k, x1) = stages(sys, t, x, k1, h);
         (finish(t, x, x1, k, h), Stats { evals: STAGES as u64, ..Stats::default() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_error_estimate_skips_only_stages_of_zero_weight() {
+        let used = [0, 5, 6, 7, 8, 9, 10, 11];
+        for s in 0..=STAGES {
+            if !used.contains(&s) {
+                assert_eq!(E5[s], 0.0, "E5[{s}]");
+                if s < STAGES {
+                    assert_eq!(A[STAGES][s], 0.0, "b[{s}]");
+                }
+            }
+        }
     }
 }

@@ -137,9 +137,11 @@ impl Control {
 
     /// Updates the controller after accepting a step of `hs` (proposed `h`) with error norm `err`.
     pub fn accept(&self, ctl: &mut Controller, h: f64, hs: f64, err: f64, rejected: bool) {
-        let e = 1.0 / self.order;
-        let fac11 = err.max(1e-300).powf(e - self.beta * 0.75);
-        let mut fac = fac11 / ctl.err_old.powf(self.beta);
+        let e = 1.0 / self.order - self.beta * 0.75;
+        let err = err.max(1e-300);
+        // DOP853's exponent 1/8 by three square roots (a powf costs several of them).
+        let fac11 = if e == 0.125 { err.sqrt().sqrt().sqrt() } else { err.powf(e) };
+        let mut fac = if self.beta == 0.0 { fac11 } else { fac11 / ctl.err_old.powf(self.beta) };
         fac = (fac / self.safety).clamp(1.0 / self.fac_max, 1.0 / self.fac_min);
         let mut h_new = hs / fac;
         if rejected {
