@@ -136,6 +136,21 @@ fn bench_rhs(c: &mut Criterion) {
             black_box(acc)
         })
     });
+    // The states the error-controlled stepper evaluates the right-hand side at: flight is closed form, so
+    // its floor is the cost in stance (`rhex-gym perf` takes it from here).
+    let in_stance: Vec<&Sim> = snaps.iter().filter(|s| s.contact().iter().any(|c| c.in_stance())).collect();
+    g.throughput(Throughput::Elements(in_stance.len() as u64));
+    g.bench_function("eval_stance", |b| {
+        b.iter(|| {
+            let mut d = [0.0; 7];
+            let mut acc = 0.0;
+            for s in &in_stance {
+                s.rhs(black_box(s.t()), black_box(s.state()), &mut d);
+                acc += d[2];
+            }
+            black_box(acc)
+        })
+    });
     // One RK4 step of one tick per state: four RHS evaluations plus the stage arithmetic.
     for m in [Integrator::Rk2, Integrator::Rk4, Integrator::Rk5] {
         g.throughput(Throughput::Elements(n * integrator::stages(m) as u64));

@@ -372,7 +372,7 @@ def rhs_regression(rows: list[dict]) -> dict[str, Any] | None:
 def criterion_rhs(folder: pathlib.Path) -> dict[str, Any] | None:
     """ns per RHS evaluation from ``cargo bench --bench core`` (group ``rhs``), if its results are there."""
     out: dict[str, Any] = {}
-    for name in ("eval", "rk4_step"):
+    for name in ("eval", "eval_stance", "rk4_step"):
         d = folder / "rhs" / name
         try:
             est = json.loads((d / "new" / "estimates.json").read_text())
@@ -589,8 +589,11 @@ def run(quick: bool = False, reference: str | None = None, criterion: str | None
         ns, source = reg["ns_per_rhs_eval"], "rk2_rk4_regression"
     else:  # too noisy a run for the slope: the all-in cost per evaluation, an upper bound
         ns, source = raw1["ns_per_rhs_eval_all_in"], "all_in (the rk2/rk4 regression failed)"
-    if crit and "ns_per_rhs_eval_eval" in crit:
-        ns, source = crit["ns_per_rhs_eval_eval"], "criterion rhs/eval"
+    if crit and "ns_per_rhs_eval_eval_stance" in crit:
+        # The adaptive stepper evaluates the right-hand side in stance only (flight is closed form).
+        ns, source = crit["ns_per_rhs_eval_eval_stance"], "criterion rhs/eval_stance"
+    elif crit and "ns_per_rhs_eval_eval" in crit:
+        ns, source = crit["ns_per_rhs_eval_eval"], "criterion rhs/eval (flight and stance states)"
     limit = {
         "ns_per_rhs_eval": ns,
         "ns_per_rhs_eval_source": source,
