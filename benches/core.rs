@@ -124,33 +124,24 @@ fn bench_rhs(c: &mut Criterion) {
     );
     let mut g = c.benchmark_group("rhs");
     g.measurement_time(Duration::from_secs(2)).warm_up_time(Duration::from_millis(500));
-    g.throughput(Throughput::Elements(n));
-    g.bench_function("eval", |b| {
-        b.iter(|| {
-            let mut d = [0.0; 7];
-            let mut acc = 0.0;
-            for s in &snaps {
-                s.rhs(black_box(s.t()), black_box(s.state()), &mut d);
-                acc += d[2];
-            }
-            black_box(acc)
-        })
-    });
-    // The states the error-controlled stepper evaluates the right-hand side at: flight is closed form, so
-    // its floor is the cost in stance (`rhex-gym perf` takes it from here).
+    // Every tick state, and the states the error-controlled stepper evaluates the right-hand side at:
+    // flight is closed form, so its floor is the cost in stance (`rhex-gym perf` takes it from here).
+    let all: Vec<&Sim> = snaps.iter().collect();
     let in_stance: Vec<&Sim> = snaps.iter().filter(|s| s.contact().iter().any(|c| c.in_stance())).collect();
-    g.throughput(Throughput::Elements(in_stance.len() as u64));
-    g.bench_function("eval_stance", |b| {
-        b.iter(|| {
-            let mut d = [0.0; 7];
-            let mut acc = 0.0;
-            for s in &in_stance {
-                s.rhs(black_box(s.t()), black_box(s.state()), &mut d);
-                acc += d[2];
-            }
-            black_box(acc)
-        })
-    });
+    for (name, states) in [("eval", &all), ("eval_stance", &in_stance)] {
+        g.throughput(Throughput::Elements(states.len() as u64));
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut d = [0.0; 7];
+                let mut acc = 0.0;
+                for s in states.iter() {
+                    s.rhs(black_box(s.t()), black_box(s.state()), &mut d);
+                    acc += d[2];
+                }
+                black_box(acc)
+            })
+        });
+    }
     // One RK4 step of one tick per state: four RHS evaluations plus the stage arithmetic.
     for m in [Integrator::Rk2, Integrator::Rk4, Integrator::Rk5] {
         g.throughput(Throughput::Elements(n * integrator::stages(m) as u64));
