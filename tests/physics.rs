@@ -237,8 +237,8 @@ fn adaptive_results_converge_as_rtol_shrinks() {
             let looser = errs[..i].iter().cloned().fold(f64::INFINITY, f64::min).max(1e-12);
             assert!(errs[i] <= 10.0 * looser, "{name}: rtol {} is worse than a looser one: {errs:?}", rtols[i]);
         }
-        // The floor: 1e-12 to 1.4e-11 at rtol 1e-10 to 1e-12 (the kink look-ahead's steps land the heading
-        // about 1e-11 off; without it 4e-13 to 4e-12), 1e-9 to 3e-9 at the loosest setting.
+        // The floor: 1e-12 to 1.4e-11 at rtol 1e-10 to 1e-12 (the heading; erratic under small changes of
+        // the kink handling, docs/BENCHMARKS.md), 1e-9 to 3e-9 at the loosest setting.
         let tight = errs[5..].iter().cloned().fold(0.0, f64::max);
         assert!(tight < 3e-11, "{name}: error at rtol <= 1e-10: {errs:?}");
         assert!(tight < errs[0] / 30.0, "{name}: no convergence: {errs:?}");
