@@ -213,11 +213,12 @@ const KINK_SHORT_FAR: f64 = 0.9999;
 /// evaluations) and returns it with its error norm.
 ///
 /// A rejected attempt across a kink of the right-hand side (`kink` says which switching function
-/// crossed, with its values at the attempt's ends) is retried up to the kink rather than shrunk by the
-/// error: the error estimate of a step over a kink says nothing about the step size the smooth branches
-/// allow, and shrinking by it took a cascade of rejections down to a step of 1e-5 s after each clock
-/// corner (eq. 9's saturation, issue 12). The retries' ends past the kink are remembered, so that the
-/// next estimate is a secant on the far branch (`kink_retry`).
+/// crossed, with its values at the attempt's ends) is retried just short of the kink rather than shrunk
+/// by the error: the error estimate of a step over a kink says nothing about the step size the smooth
+/// branches allow, and shrinking by it took a cascade of rejections down to a step of 1e-5 s after each
+/// clock corner (eq. 9's saturation, issue 12). The retries' ends past the kink are remembered, so that
+/// the next estimate is a secant on the far branch (`kink_retry`); an accepted retry says so
+/// (`Stats::kink_ahead`), and the caller finds the kink on its dense output.
 pub(crate) fn controlled<St>(
     control: &Control,
     ctl: &mut Controller,

@@ -2,8 +2,9 @@
 //! Dormand-Prince pair in stance, closed-form flight, ticks sampled from the dense output.
 //!
 //! Steps never straddle a known discontinuity of the right-hand side: they end on clock corners (the
-//! reference rate jumps), on ticks under `zero_order_hold` (the held voltage changes) and, re-stepped to
-//! it, on eq. (9)'s saturation kink, whose time is located on the dense output. Contact events are
+//! reference rate jumps), on ticks under `zero_order_hold` (the held voltage changes) and on eq. (9)'s
+//! saturation kink, located on the dense output (of the step just short of it, continued past its end,
+//! or of a step across it, which is then redone up to it). Contact events are
 //! located on the dense output to `ROOT_TIME_TOL`; a flight tripod's foot-height guard is searched
 //! on a grid fine enough for its curvature, so a foot that dips below the ground and back inside one
 //! step is not missed. After every event, corner and sampled voltage the first-same-as-last stage is
