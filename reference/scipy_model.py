@@ -247,32 +247,29 @@ def build_events(model, tripods, pieces):
     """Terminal events of the current mode, each tagged (kind, tripod)."""
     events, tags = [], []
     zf = ZETA_FALL_FRAC * model.zeta0
-    events.append(_event(lambda t, x: x[1] - Z_FALL, -1))
-    tags.append(("fall_z", None))
+
+    def add(fn, direction, tag):
+        events.append(_event(fn, direction))
+        tags.append(tag)
+
+    def add_guard(g, armed, eps, kind, j):
+        """An armed guard fires falling through zero; an unarmed one arms rising through eps."""
+        if armed:
+            add(g, -1, (kind, j))
+        else:
+            add(lambda t, x, g=g, eps=eps: g(t, x) - eps, +1, ("arm_" + kind, j))
+
+    add(lambda t, x: x[1] - Z_FALL, -1, ("fall_z", None))
     for j, (mode, piece) in enumerate(zip(tripods, pieces)):
         if mode["stance"]:
             p = mode["p"]
-            eps = ARM_EPS * model.guard_scale
-            g = (lambda t, x, p=p, pc=piece: model.liftoff_guard(t, x, p, pc))
-            if mode["armed"]:
-                events.append(_event(g, -1))
-                tags.append(("liftoff", j))
-            else:
-                events.append(_event(lambda t, x, g=g, eps=eps: g(t, x) - eps, +1))
-                tags.append(("arm_liftoff", j))
-            events.append(_event(lambda t, x: x[1], -1))
-            tags.append(("fall_qz", j))
-            events.append(_event(lambda t, x, p=p: math.hypot(x[0] - p, x[1]) - zf, -1))
-            tags.append(("fall_zeta", j))
+            g = lambda t, x, p=p, pc=piece: model.liftoff_guard(t, x, p, pc)  # noqa: E731
+            add_guard(g, mode["armed"], ARM_EPS * model.guard_scale, "liftoff", j)
+            add(lambda t, x: x[1], -1, ("fall_qz", j))
+            add(lambda t, x, p=p: math.hypot(x[0] - p, x[1]) - zf, -1, ("fall_zeta", j))
         else:
-            eps = ARM_EPS * model.zeta0
-            s = (lambda t, x, pc=piece: model.touchdown_guard(t, x, pc))
-            if mode["armed"]:
-                events.append(_event(s, -1))
-                tags.append(("touchdown", j))
-            else:
-                events.append(_event(lambda t, x, s=s, eps=eps: s(t, x) - eps, +1))
-                tags.append(("arm_touchdown", j))
+            s = lambda t, x, pc=piece: model.touchdown_guard(t, x, pc)  # noqa: E731
+            add_guard(s, mode["armed"], ARM_EPS * model.zeta0, "touchdown", j)
     return events, tags
 
 

@@ -33,7 +33,12 @@ pub struct Segment {
 
 impl Segment {
     pub fn angle(&self, t: f64) -> f64 {
-        self.a0 + self.rate() * (t - self.t0)
+        self.angle_and_rate(t).0
+    }
+    /// The angle at `t` and the rate, with the rate's division done once (the PD law needs both).
+    pub fn angle_and_rate(&self, t: f64) -> (f64, f64) {
+        let rate = self.rate();
+        (self.a0 + rate * (t - self.t0), rate)
     }
     pub fn rate(&self) -> f64 {
         (self.a1 - self.a0) / (self.t1 - self.t0)
@@ -92,6 +97,11 @@ impl Clock {
 
     pub fn rate(&self, j: usize) -> f64 {
         self.seg[j].rate()
+    }
+
+    /// Tripod `j`'s reference angle at `t` and its rate (eq. 8's phi_r and phi_r dot).
+    pub fn reference(&self, j: usize, t: f64) -> (f64, f64) {
+        self.seg[j].angle_and_rate(t)
     }
 
     /// The next corner of either tripod's reference.

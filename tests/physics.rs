@@ -7,18 +7,8 @@ use _rhex::sim::{Contact, Stop, StopAt};
 use _rhex::stride::{run_strides, summarise, RunEnd};
 use _rhex::Sim;
 
-fn slip_config(touchdown: TouchdownRule) -> Config {
-    let mut c = Config::for_preset("jogging").unwrap();
-    c.plant.torque = TorqueModel::Off;
-    c.plant.touchdown = touchdown;
-    c.plant.touchdown_angle = -0.3;
-    c.robot.c = 0.0;
-    // A stiffer leg and a faster start keep this (unstable, as SLIPs are) gait up for a few strides.
-    c.robot.k = 6000.0;
-    c.initial.speed = Some(1.6);
-    c.initial.heading = 0.0;
-    c
-}
+mod common;
+use common::slip_config;
 
 #[test]
 fn conservative_limit_conserves_energy_through_stance_flight_and_events() {

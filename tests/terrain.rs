@@ -5,12 +5,15 @@
 
 use _rhex::batch::{env_seed, Batch};
 use _rhex::env::RobotEnv;
-use _rhex::params::{preset, Config, Integrator, LiftoffRule, TorqueModel, TouchdownRule, PAPER_GAITS};
+use _rhex::params::{preset, Config, Integrator, LiftoffRule, TouchdownRule, PAPER_GAITS};
 use _rhex::sim::{Contact, Sample, Stop, StopAt};
 use _rhex::stride::run_strides;
 use _rhex::task::{Range, TaskSpec};
 use _rhex::terrain::{Terrain, TerrainKind, TerrainSpec};
 use _rhex::Sim;
+
+mod common;
+use common::slip_config;
 
 /// Everything a run leaves behind, as bits: the trajectory samples, the final state and the counters.
 fn fingerprint(sim: &Sim) -> Vec<u64> {
@@ -76,15 +79,8 @@ fn a_step_of_height_zero_changes_nothing() {
 
 /// The classic SLIP (no damping, no hip torque, fixed touchdown angle): the conservative limit.
 fn slip() -> Config {
-    let mut c = Config::for_preset("jogging").unwrap();
-    c.plant.torque = TorqueModel::Off;
-    c.plant.touchdown = TouchdownRule::FixedAngle;
-    c.plant.touchdown_angle = -0.3;
+    let mut c = slip_config(TouchdownRule::FixedAngle);
     c.plant.lo_rule = LiftoffRule::LegForce;
-    c.robot.c = 0.0;
-    c.robot.k = 6000.0;
-    c.initial.speed = Some(1.6);
-    c.initial.heading = 0.0;
     c
 }
 

@@ -141,11 +141,11 @@ pub fn step_recovery(setup: &MapSetup, orbit: &Orbit, h: f64) -> StepRecovery {
         ground: vec![],
     };
     if let Some(sim) = sim {
-        let t_end =
-            sim.record.as_ref().and_then(|rec| rec.first()).map_or(0.0, |s| s.t) + PATH_STRIDES as f64 * setup.gait.t_c;
-        let samples = sim.record.clone().unwrap_or_default();
+        let samples = sim.record.as_deref().unwrap_or_default();
+        let t0 = samples.first().map_or(0.0, |s| s.t);
+        let t_end = t0 + PATH_STRIDES as f64 * setup.gait.t_c;
         for s in samples.iter().step_by(SAMPLE_EVERY).take_while(|s| s.t <= t_end) {
-            r.t.push(s.t - samples[0].t);
+            r.t.push(s.t - t0);
             r.y.push(s.y);
             r.z.push(s.z);
             r.ground.push(sim.terrain.height(s.y));

@@ -500,17 +500,20 @@ fn stage_state(xs: &mut State, x: &State, k: &[State; EXTENDED], s: usize, h: f6
     }
 }
 
+/// The stages with weight in the solution and the fifth-order error estimate: stages 2-5 have none in
+/// either, stage 13 none in the estimate.
+const WEIGHTED: [usize; 8] = [0, 5, 6, 7, 8, 9, 10, 11];
+
 fn error_norm(x0: &State, x1: &State, k: &[State; EXTENDED], h: f64, tol: &Tolerances) -> f64 {
     let (mut e5, mut e3) = (0.0, 0.0);
     for i in 0..NORM_DIM {
         let inv_sc = 1.0 / tol.scale(i, x0, x1);
         let mut a = 0.0;
         let mut b = 0.0;
-        // Stages 2-5 have no weight in the solution nor in the fifth-order estimate, stage 13 none in it.
-        for s in [0, 5, 6, 7, 8, 9, 10, 11] {
+        for s in WEIGHTED {
             a += E5[s] * k[s][i];
         }
-        for s in [0, 5, 6, 7, 8, 9, 10, 11] {
+        for s in WEIGHTED {
             b += A[STAGES][s] * k[s][i];
         }
         b -= BHH[0] * k[0][i] + BHH[1] * k[8][i] + BHH[2] * k[11][i];
@@ -571,9 +574,8 @@ mod tests {
 
     #[test]
     fn the_error_estimate_skips_only_stages_of_zero_weight() {
-        let used = [0, 5, 6, 7, 8, 9, 10, 11];
         for s in 0..=STAGES {
-            if !used.contains(&s) {
+            if !WEIGHTED.contains(&s) {
                 assert_eq!(E5[s], 0.0, "E5[{s}]");
                 if s < STAGES {
                     assert_eq!(A[STAGES][s], 0.0, "b[{s}]");

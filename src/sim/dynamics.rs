@@ -24,16 +24,8 @@ impl Sim {
             PdMode::ZeroOrderHold => Drive::Held { voltage: self.held_voltage[j] },
             PdMode::Continuous => {
                 let g = &self.clock.active[j];
-                let seg = &self.clock.seg[j];
-                // `Segment::angle` with its rate computed once (the same arithmetic).
-                let rate = seg.rate();
-                Drive::Pd {
-                    sign: self.plant.pd_sign,
-                    k_p: g.k_p,
-                    k_d: g.k_d,
-                    phi_r: seg.a0 + rate * (t - seg.t0),
-                    phi_r_dot: rate,
-                }
+                let (phi_r, phi_r_dot) = self.clock.reference(j, t);
+                Drive::Pd { sign: self.plant.pd_sign, k_p: g.k_p, k_d: g.k_d, phi_r, phi_r_dot }
             }
         }
     }
@@ -111,17 +103,14 @@ impl Sim {
 
     /// The saturation margin from a stance leg's angle and rate (`saturation_margin`).
     fn margin_of(&self, j: usize, t: f64, leg: &StanceLeg) -> f64 {
+        self.motor.supply_voltage - self.pd_voltage_of(j, t, leg).abs()
+    }
+
+    /// Eq. (8)'s PD voltage for tripod `j`'s leg at `t`, from its gains and clock reference.
+    fn pd_voltage_of(&self, j: usize, t: f64, leg: &StanceLeg) -> f64 {
         let g = &self.clock.active[j];
-        let v = pd_voltage(
-            self.plant.pd_sign,
-            g.k_p,
-            g.k_d,
-            self.clock.angle(j, t),
-            self.clock.rate(j),
-            leg.phi,
-            leg.phi_dot,
-        );
-        self.motor.supply_voltage - v.abs()
+        let (phi_r, phi_r_dot) = self.clock.reference(j, t);
+        pd_voltage(self.plant.pd_sign, g.k_p, g.k_d, phi_r, phi_r_dot, leg.phi, leg.phi_dot)
     }
 
     /// Every switching value at `(t, x)`: per tripod its contact guard, then per tripod its saturation
@@ -155,17 +144,8 @@ impl Sim {
             self.held_voltage[j] = match self.contact[j] {
                 Contact::Flight { .. } => 0.0,
                 Contact::Stance { foot_y, foot_z, .. } => {
-                    let g = &self.clock.active[j];
                     let leg = stance(&self.robot, &self.motor, Drive::Off, [foot_y, foot_z], &self.x[..4]);
-                    pd_voltage(
-                        self.plant.pd_sign,
-                        g.k_p,
-                        g.k_d,
-                        self.clock.angle(j, self.t),
-                        self.clock.rate(j),
-                        leg.phi,
-                        leg.phi_dot,
-                    )
+                    self.pd_voltage_of(j, self.t, &leg)
                 }
             };
         }
