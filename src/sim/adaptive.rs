@@ -35,6 +35,16 @@ const CURVATURE_SAFETY: f64 = 2.0;
 /// fraction of the step (the aim is 2% short, `ode::KINK_SHORT_FIRST`).
 const KINK_LOOKAHEAD: f64 = 0.1;
 
+/// The root of `f` in `[a, b]`, where it changes sign from `fa` to `fb` either way (saturation margins
+/// cross both ways): Illinois on the side that starts positive; returns the far side.
+fn crossing_root(f: &impl Fn(f64) -> f64, a: f64, fa: f64, b: f64, fb: f64) -> f64 {
+    if fa > 0.0 {
+        illinois(f, a, fa, b, fb)
+    } else {
+        illinois(&|s| -f(s), a, -fa, b, -fb)
+    }
+}
+
 /// What a contact guard does at its root inside a stance step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Root {
@@ -157,13 +167,7 @@ impl Sim {
     fn root_on_step<S: DenseStep>(&self, k: usize, st: &S, g_end: f64) -> f64 {
         let t0 = st.t0();
         let f = |s: f64| self.switching_value(k, t0 + s, &st.at(t0 + s));
-        let g0 = self.guard[k];
-        // Saturation margins cross either way: search on the side that starts positive.
-        if g0 > 0.0 {
-            illinois(&f, 0.0, g0, st.h(), g_end)
-        } else {
-            illinois(&|s| -f(s), 0.0, -g0, st.h(), -g_end)
-        }
+        crossing_root(&f, 0.0, self.guard[k], st.h(), g_end)
     }
 
     /// The saturation margin of eq. (9) that changed sign over a (rejected) step, if one did (the one whose
@@ -227,8 +231,7 @@ impl Sim {
                 if (g0 > 0.0) == (g_far > 0.0) {
                     return None;
                 }
-                let s =
-                    if g0 > 0.0 { illinois(&f, h, g0, far, g_far) } else { illinois(&|s| -f(s), h, -g0, far, -g_far) };
+                let s = crossing_root(&f, h, g0, far, g_far);
                 (t0 + s > st.t1()).then_some((t0 + s, k))
             })
             .min_by(|a, b| a.0.total_cmp(&b.0))
