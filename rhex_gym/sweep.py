@@ -271,6 +271,38 @@ def _inject_fault(spec: dict[str, Any], trial_dir: pathlib.Path, num_timesteps: 
         time.sleep(1.0)
 
 
+# Each attempt of a trial appends a line (pid, node, the stride it resumed from) to this file in the trial
+# folder. The results count attempts and nodes from it, not from Tune's result.json: when Tune restarts a
+# failed trial it copies result.json back from the storage folder, which can be older than the driver's copy
+# (it syncs in the background), so the lines a killed attempt reported can be lost there.
+ATTEMPTS = "attempts.jsonl"
+
+
+def _record_attempt(trial_dir: pathlib.Path, info: dict[str, Any]) -> None:
+    line = (json.dumps({**info, "started": time.time()}) + "\n").encode()
+    fd = os.open(trial_dir / ATTEMPTS, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o644)
+    try:
+        end = os.lseek(fd, 0, os.SEEK_END)
+        if end and os.pread(fd, 1, end - 1) != b"\n":
+            line = b"\n" + line  # after a torn last line, this one still starts on its own
+        os.write(fd, line)  # one short O_APPEND write: whole, or (after a crash) a partial last line
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def attempt_log(trial_dir: str | pathlib.Path) -> list[dict[str, Any]]:
+    """The attempts a trial has started, oldest first (a partly written last line is skipped)."""
+    p = pathlib.Path(trial_dir) / ATTEMPTS
+    out = []
+    for line in p.read_text().splitlines() if p.exists() else []:
+        try:
+            out.append(json.loads(line))
+        except ValueError:
+            pass
+    return out
+
+
 def _reported_timesteps(text: str) -> set[int]:
     """The strides of the complete lines of a result.json that the driver may still be writing."""
     out = set()
@@ -364,6 +396,7 @@ def run_trial(config: dict[str, Any], spec: dict[str, Any]) -> None:
     cpus = max(1, int(spec["cpus"]))
     info = {"node_id": ray.get_runtime_context().get_node_id(), "pid": os.getpid(),
             "resumed_from": -1 if resumed_from is None else resumed_from}
+    _record_attempt(trial_dir, info)
     cmd = [sys.executable, "-m", "rhex_gym.cli", "train", "--out", str(run), "--no-progress", "--threads", str(cpus)]
     cmd += ["--resume"] if resumed_from is not None else ["--config", str(train_cfg), "--seed", str(seed)]
     fault_at = max(spec.get("kill_after", 0), spec.get("hold_after", 0))
@@ -469,6 +502,7 @@ def summarise(grid, cfg: SweepConfig, exp: pathlib.Path) -> dict[str, Any]:
         m = result.metrics or {}
         conf = dict(result.config or {})
         history = _history(result)
+        attempts = attempt_log(result.path)
         row = {
             "trial": pathlib.Path(result.path).name,
             "params": {k: v for k, v in conf.items() if k != "seed"},
@@ -479,8 +513,9 @@ def summarise(grid, cfg: SweepConfig, exp: pathlib.Path) -> dict[str, Any]:
             "mean_episode_return": _finite(m.get("mean_episode_return")),
             "mean_episode_length": _finite(m.get("mean_episode_length")),
             "episodes": m.get("episodes"),
-            "attempts": len({h.get("pid") for h in history}) if history else 0,
-            "nodes": sorted({h["node_id"] for h in history if h.get("node_id")}),
+            "attempts": len(attempts),
+            "nodes": sorted({a["node_id"] for a in attempts} | {h["node_id"] for h in history if h.get("node_id")}),
+            "resumed_from": [a["resumed_from"] for a in attempts],
             "policy_sha256": m.get("policy_sha256") or None,
             "error": str(result.error).splitlines()[0] if result.error else None,
         }
@@ -535,11 +570,11 @@ def _write_csv(path: pathlib.Path, rows: list[dict[str, Any]]) -> None:
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(["trial", *keys, "seed", "status", "num_timesteps", "mean_episode_return", "mean_episode_length",
-                "episodes", "attempts", "nodes", "policy_sha256"])
+                "episodes", "attempts", "nodes", "policy_sha256", "resumed_from"])
     for r in rows:
         w.writerow([r["trial"], *[r["params"].get(k) for k in keys], r["seed"], r["status"], r["num_timesteps"],
                     r["mean_episode_return"], r["mean_episode_length"], r["episodes"], r["attempts"],
-                    " ".join(r["nodes"]), r["policy_sha256"]])
+                    " ".join(r["nodes"]), r["policy_sha256"], " ".join(map(str, r["resumed_from"]))])
     write_atomic(path, buf.getvalue())
 
 

@@ -319,6 +319,19 @@ def test_remote_config_error_arrives_as_rhex_gym_config_error(cluster):
 
 # -- sweeps ------------------------------------------------------------------------------------------------
 
+
+def test_the_attempt_log_keeps_whole_lines_and_skips_a_torn_last_one(tmp_path):
+    from rhex_gym import sweep
+
+    sweep._record_attempt(tmp_path, {"pid": 1, "node_id": "a", "resumed_from": -1})
+    sweep._record_attempt(tmp_path, {"pid": 2, "node_id": "b", "resumed_from": 1024})
+    with open(tmp_path / sweep.ATTEMPTS, "a") as f:
+        f.write('{"pid": 3, "node_')  # a crash mid-write
+    assert [(a["pid"], a["resumed_from"]) for a in sweep.attempt_log(tmp_path)] == [(1, -1), (2, 1024)]
+    sweep._record_attempt(tmp_path, {"pid": 4, "node_id": "a", "resumed_from": 2048})
+    assert [a["pid"] for a in sweep.attempt_log(tmp_path)] == [1, 2, 4]
+    assert sweep.attempt_log(tmp_path / "nowhere") == []
+
 SWEEP = {
     "train": str(ROOT / "configs" / "ppo.yaml"),
     # The kill and interrupt tests inject their fault at the 1024-stride checkpoint (RHEX_GYM_SWEEP_*_AFTER), so
@@ -400,6 +413,7 @@ def test_sweep_runs_every_trial_on_both_nodes(straight, cluster):
     res = _results(exp)
     assert len(res["trials"]) == 4 and all(t["status"] == "done" for t in res["trials"])
     assert all(t["num_timesteps"] == 4096 and t["policy_sha256"] for t in res["trials"])
+    assert all(t["attempts"] == 1 and t["resumed_from"] == [-1] for t in res["trials"]), res["trials"]
     nodes = {n for t in res["trials"] for n in t["nodes"]}
     assert nodes == {n["NodeID"] for n in ray.nodes() if n["Alive"]} and len(nodes) == 2
     # different points and seeds train different policies
@@ -417,6 +431,8 @@ def test_a_killed_trial_worker_is_retried_from_its_checkpoint(straight, cluster)
     """Every trial's first attempt kills its own Ray worker after its 1024-stride checkpoint (the sweep's fault
     injection, so the failure lands at a known point whatever the machine's speed); each is retried from that
     checkpoint and trains the same policy as the uninterrupted sweep."""
+    from rhex_gym import sweep
+
     tmp, ref, _ = straight
     exp = tmp / "killed"
     env = dict(cluster.env, RHEX_GYM_SWEEP_KILL_AFTER="1024")
@@ -424,12 +440,13 @@ def test_a_killed_trial_worker_is_retried_from_its_checkpoint(straight, cluster)
                          timeout=600, cwd=tmp)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     res = _results(exp)
-    lines = _result_lines(exp)
-    first = [r for r in lines if r.get("resumed_from") == -1]
-    retried = [r for r in lines if r.get("resumed_from", -1) > 0]
-    assert first and max(r["num_timesteps"] for r in first) < 4096, "a first attempt ran to the end"
-    assert retried and min(r["resumed_from"] for r in retried) >= 1024, "no trial was resumed from its checkpoint"
-    assert all(t["attempts"] == 2 for t in res["trials"]), [t["attempts"] for t in res["trials"]]
+    # Each attempt records itself in the trial folder (Tune's result.json can lose a killed attempt's lines when
+    # Tune restores it from the storage copy on the retry, so it is no record of attempts).
+    for t in res["trials"]:
+        log = sweep.attempt_log(exp / t["trial"])
+        assert [a["resumed_from"] for a in log] == [-1, 1024], (t["trial"], log)
+        assert len({a["pid"] for a in log}) == 2, "the retry ran in the killed worker"
+        assert t["attempts"] == 2 and t["resumed_from"] == [-1, 1024], t
     a, b = _by_point(_results(ref)), _by_point(res)
     assert a.keys() == b.keys()
     for k in a:
