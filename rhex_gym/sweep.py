@@ -495,6 +495,19 @@ def _history(result) -> list[dict[str, Any]]:
     return [] if df is None else df.to_dict("records")
 
 
+def _attempts_from_history(history: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Attempts as the distinct pids of the reported results: the fallback where there is no attempt log (a
+    trial folder on remote storage). It misses attempts whose lines Tune's restore lost."""
+    out: dict[int, dict[str, Any]] = {}
+    for h in history:
+        if h.get("pid") is not None and math.isfinite(h["pid"]) and int(h["pid"]) not in out:
+            rf = h.get("resumed_from")
+            node = h.get("node_id")
+            out[int(h["pid"])] = {"pid": int(h["pid"]), "node_id": node if isinstance(node, str) else None,
+                                  "resumed_from": int(rf) if rf is not None and math.isfinite(rf) else None}
+    return list(out.values())
+
+
 def summarise(grid, cfg: SweepConfig, exp: pathlib.Path) -> dict[str, Any]:
     """The results table (one row per trial), the best config and the learning curves."""
     rows, curves = [], {}
@@ -502,7 +515,7 @@ def summarise(grid, cfg: SweepConfig, exp: pathlib.Path) -> dict[str, Any]:
         m = result.metrics or {}
         conf = dict(result.config or {})
         history = _history(result)
-        attempts = attempt_log(result.path)
+        attempts = attempt_log(result.path) or _attempts_from_history(history)
         row = {
             "trial": pathlib.Path(result.path).name,
             "params": {k: v for k, v in conf.items() if k != "seed"},
@@ -514,8 +527,9 @@ def summarise(grid, cfg: SweepConfig, exp: pathlib.Path) -> dict[str, Any]:
             "mean_episode_length": _finite(m.get("mean_episode_length")),
             "episodes": m.get("episodes"),
             "attempts": len(attempts),
-            "nodes": sorted({a["node_id"] for a in attempts} | {h["node_id"] for h in history if h.get("node_id")}),
-            "resumed_from": [a["resumed_from"] for a in attempts],
+            "nodes": sorted({a["node_id"] for a in attempts if a.get("node_id")}
+                            | {h["node_id"] for h in history if h.get("node_id")}),
+            "resumed_from": [a.get("resumed_from") for a in attempts],
             "policy_sha256": m.get("policy_sha256") or None,
             "error": str(result.error).splitlines()[0] if result.error else None,
         }

@@ -332,6 +332,19 @@ def test_the_attempt_log_keeps_whole_lines_and_skips_a_torn_last_one(tmp_path):
     assert [a["pid"] for a in sweep.attempt_log(tmp_path)] == [1, 2, 4]
     assert sweep.attempt_log(tmp_path / "nowhere") == []
 
+
+def test_attempts_fall_back_on_the_pids_of_the_history():
+    from rhex_gym import sweep
+
+    nan = float("nan")
+    history = [{"pid": np.int64(7), "node_id": "a", "resumed_from": np.int64(-1)},
+               {"pid": np.int64(7), "node_id": "a", "resumed_from": np.int64(-1)},
+               {"pid": np.float64(9), "node_id": nan, "resumed_from": np.float64(1024)},
+               {"pid": nan, "node_id": "b", "resumed_from": nan}]
+    got = sweep._attempts_from_history(history)
+    assert got == [{"pid": 7, "node_id": "a", "resumed_from": -1}, {"pid": 9, "node_id": None, "resumed_from": 1024}]
+    assert json.loads(json.dumps(got)) == got  # plain Python values, for sweep_results.json
+
 SWEEP = {
     "train": str(ROOT / "configs" / "ppo.yaml"),
     # The kill and interrupt tests inject their fault at the 1024-stride checkpoint (RHEX_GYM_SWEEP_*_AFTER), so
