@@ -39,7 +39,7 @@ def gait_table(config=None, strides: int = 100, lo_rule: str | None = None) -> l
 
 
 def analyze(gait: str | None = None, lo_rule: str | None = None, config=None) -> dict:
-    """Periodic gait (settle, then Newton to 1e-9), eigenvalues of DP, recovery from the paper's
+    """Periodic gait (settle, then Newton to a residual of 1e-10), eigenvalues of DP, recovery from the paper's
     perturbations. Keys as ``rhex-gym analyze --json``."""
     return json.loads(_rhex.analyze_json(config, gait, lo_rule))
 
