@@ -6,7 +6,7 @@ use _rhex::analysis::eigen::{eigen, jacobian, EIGEN_FD_STEP};
 use _rhex::analysis::map::{distance, MapSetup};
 use _rhex::analysis::periodic::find_orbit;
 use _rhex::analysis::recovery::{perturbed, recover, Perturbation};
-use _rhex::params::{Config, TorqueModel, TouchdownRule, PAPER_GAITS};
+use _rhex::params::{Config, PdMode, TorqueModel, TouchdownRule, PAPER_GAITS};
 use _rhex::sim::Tripod2;
 use _rhex::stride::next_stride;
 use _rhex::Sim;
@@ -197,4 +197,14 @@ fn a_stall_from_integration_error_is_retried_tighter_or_explained_never_a_spurio
         assert!(a.note.contains("integration error"), "{}", a.note);
         assert!(!a.note.contains("period 12"), "{}", a.note);
     }
+}
+
+#[test]
+fn zero_order_hold_analysis_says_its_map_jumps() {
+    let mut cfg = Config::for_preset("jogging").unwrap();
+    let plain = _rhex::analysis::analyze(&cfg, "jogging");
+    assert!(!plain.note.contains("zero_order_hold"), "{}", plain.note);
+    cfg.plant.pd_mode = PdMode::ZeroOrderHold;
+    let zoh = _rhex::analysis::analyze(&cfg, "jogging");
+    assert!(zoh.note.contains("pd_mode = zero_order_hold"), "{}", zoh.note);
 }

@@ -13,7 +13,7 @@ pub mod terrain;
 
 use serde::Serialize;
 
-use crate::params::{preset, Config};
+use crate::params::{preset, Config, PdMode};
 pub use eigen::{Eigen, EIGEN_FD_STEP};
 pub use map::MapSetup;
 pub use periodic::{find_orbit, Orbit};
@@ -104,5 +104,12 @@ pub fn analyze(cfg: &Config, name: &str) -> Analysis {
         Err(e) => a.note = format!("eigenvalues: a perturbed stride failed ({})", e.name()),
     }
     a.recovery = paper_perturbations().into_iter().map(|p| recover(&setup, &orbit, p)).collect();
+    if cfg.plant.pd_mode == PdMode::ZeroOrderHold {
+        // The orbit is a fixed point of a map with jumps: say so rather than let the numbers stand alone.
+        let zoh = "pd_mode = zero_order_hold: the stride map jumps where an event crosses a sampling instant, so \
+                   the finite-difference eigenvalues may not describe the orbit and a run can leave it for another \
+                   one nearby (analyse with pd_mode = continuous)";
+        a.note = if a.note.is_empty() { zoh.to_string() } else { format!("{}; {zoh}", a.note) };
+    }
     a
 }
