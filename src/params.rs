@@ -353,6 +353,11 @@ pub struct Plant {
     pub atol: f64,
     /// Events allowed in one stride before it is cut as an event storm (default `64`).
     pub max_events_per_stride: u32,
+    /// Steps (accepted and rejected) of `dop853`/`dopri5` allowed in one stride before it is cut as a
+    /// `step_budget` truncation (default `100000`; a stride takes 20-150, plus one per tick under
+    /// `zero_order_hold`). A plant too stiff for an explicit stepper (a motor of near-zero resistance,
+    /// say) would otherwise crawl for minutes inside one call.
+    pub max_steps_per_stride: u32,
     /// A COM height below this is a fall, m (default `0.02`).
     pub min_height: f64,
     /// A stance leg shorter than this fraction of zeta_0 is a fall (default `0.3`).
@@ -383,6 +388,7 @@ impl Default for Plant {
             rtol: 1e-10,
             atol: 1e-12,
             max_events_per_stride: 64,
+            max_steps_per_stride: 100_000,
             min_height: 0.02,
             min_leg_fraction: 0.3,
         }
@@ -503,6 +509,7 @@ impl Config {
         check_range("plant.rtol", p.rtol, 1e-14, 1e-3, false, false)?;
         check_range("plant.atol", p.atol, 1e-16, 1e-3, false, false)?;
         check_range("plant.max_events_per_stride", p.max_events_per_stride as f64, 4.0, 1e6, false, false)?;
+        check_range("plant.max_steps_per_stride", p.max_steps_per_stride as f64, 100.0, 1e9, false, false)?;
         check_range("plant.min_height", p.min_height, 0.0, 10.0, false, false)?;
         if p.min_height >= r.leg_length {
             return Err(SimError::Config(format!(

@@ -201,3 +201,30 @@ fn restored_states_run_or_are_refused_never_panic_or_hang() {
     eprintln!("restore fuzz: {cases} cases, {ran} restored and ran a stride, {refused} refused with an error");
     assert!(ran > cases / 20 && refused > cases / 20, "the mutations must exercise both paths");
 }
+
+/// A motor of near-zero resistance and a huge torque constant makes stance too stiff for an explicit
+/// stepper: without a budget one stride took 10^9 evaluations and minutes inside one call (a review
+/// found it through `BatchSim.step`). The stride is cut as `step_budget`, a truncation.
+#[test]
+fn a_plant_too_stiff_for_the_stepper_is_cut_by_the_step_budget() {
+    let mut c = Config::for_preset("jogging").unwrap();
+    c.motor.armature_resistance = 0.001;
+    c.motor.torque_constant = 10.0;
+    c.motor.speed_constant = 0.0;
+    c.plant.max_steps_per_stride = 5_000;
+    let stiff = Gait { t_c: 5.0, duty: 0.98, phi_s: 0.01, phi_o: -std::f64::consts::FRAC_PI_2, k_p: 0.0, k_d: 90.83 };
+    let mut sim = Sim::new(&c).unwrap();
+    sim.command(stiff).unwrap();
+    let (_, end) = run_strides(&mut sim, 3);
+    assert_eq!(end, RunEnd::Terminated(Termination::StepBudget), "{end:?}");
+    assert!(!Termination::StepBudget.is_terminal(), "a numerical limit truncates, it does not terminate");
+    let steps = sim.counters().steps + sim.counters().rejected_steps;
+    assert!(steps <= 3 * 5_001, "{steps} steps");
+    // The paper's gaits stay far inside the default budget.
+    for name in ["slow_walking", "jogging", "running"] {
+        let mut sim = Sim::new(&Config::for_preset(name).unwrap()).unwrap();
+        let (strides, end) = run_strides(&mut sim, 3);
+        assert_eq!((strides.len(), end), (3, RunEnd::Completed), "{name}");
+        assert!(sim.counters().steps < 3 * 1_000, "{name}: {} steps", sim.counters().steps);
+    }
+}

@@ -65,6 +65,15 @@ impl Sim {
         Tolerances { rtol: self.plant.rtol, atol: self.plant.atol, h_max: H_MAX }
     }
 
+    /// Counts steps of this stride; past `plant.max_steps_per_stride` the stride ends as `step_budget`.
+    fn count_step(&mut self, n: u64) {
+        let n = u32::try_from(n).unwrap_or(u32::MAX);
+        self.steps_in_stride = self.steps_in_stride.saturating_add(n);
+        if self.steps_in_stride > self.plant.max_steps_per_stride && self.status.is_none() {
+            self.status = Some(Termination::StepBudget);
+        }
+    }
+
     /// Time of tick `n` (ticks at `anchor + n / control_rate`).
     pub(super) fn tick_time(&self, n: u64) -> f64 {
         self.anchor + n as f64 / self.plant.control_rate
@@ -261,6 +270,7 @@ impl Sim {
         self.counters.rhs_evals += stats.evals;
         self.counters.rejected_steps += stats.rejected;
         self.counters.steps += 1;
+        self.count_step(1 + stats.rejected);
         let mut reached = st.h() >= target - t0;
         let mut g_end = self.guards(st.t1(), st.x1());
         // Eq. (9)'s kink: the stages beyond it saw the other branch, so the step is redone up to it.
@@ -282,6 +292,7 @@ impl Sim {
             let (re, stats) = M::step_exact(&*self, t0, &x0, &k1, kink);
             self.counters.rhs_evals += stats.evals;
             self.counters.steps += 1;
+            self.count_step(1);
             st = re;
             reached = false;
             g_end = self.guards(st.t1(), st.x1());

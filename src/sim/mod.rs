@@ -82,6 +82,9 @@ pub enum Termination {
     /// A bug caught at the boundary (a Rust panic inside one env's step); the env is ended alone.
     /// (Code 5 was a time limit, which `truncated` alone now reports, as Gymnasium's TimeLimit does.)
     Internal = 6,
+    /// More than `plant.max_steps_per_stride` steps of the error-controlled stepper in one stride: a
+    /// plant too stiff for it (a truncation, not a failure).
+    StepBudget = 7,
 }
 
 impl Termination {
@@ -92,12 +95,13 @@ impl Termination {
             Termination::NonFinite => "non_finite",
             Termination::EventStorm => "event_storm",
             Termination::Internal => "internal",
+            Termination::StepBudget => "step_budget",
         }
     }
 
     /// An absorbing failure (`terminated`) rather than a cut episode (`truncated`).
     pub fn is_terminal(self) -> bool {
-        !matches!(self, Termination::EventStorm)
+        !matches!(self, Termination::EventStorm | Termination::StepBudget)
     }
 
     /// The code of an episode's end in `info["reason"]`: 0 while it runs.
@@ -225,6 +229,9 @@ pub struct Sim {
     pub(crate) counters: Counters,
     pub(crate) status: Option<Termination>,
     pub(crate) events_in_stride: u32,
+    /// Steps of the error-controlled stepper since the stride began (`plant.max_steps_per_stride`).
+    #[serde(default)]
+    pub(crate) steps_in_stride: u32,
     pub(crate) last_touchdown: Option<Touchdown>,
     pub(crate) record: Option<Vec<Sample>>,
     /// Stopped exactly at a stride boundary, before the clock rolled over it.
@@ -308,6 +315,7 @@ impl Sim {
             counters: Counters::default(),
             status: None,
             events_in_stride: 0,
+            steps_in_stride: 0,
             last_touchdown: None,
             record: None,
             paused_at_boundary: false,

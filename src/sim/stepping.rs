@@ -25,6 +25,7 @@ impl Sim {
         self.paused_at_boundary = false;
         if self.clock.roll(self.t).stride_boundary {
             self.events_in_stride = 0;
+            self.steps_in_stride = 0;
         }
         Ok(self.settle_jumps())
     }
