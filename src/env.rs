@@ -31,6 +31,10 @@ pub const OBS_LIMIT: f64 = 1e6;
 /// An env stride (boundary to boundary) longer than this many clock periods is cut (the stride map's
 /// touchdown-to-touchdown timeout is `stride::MAX_STRIDE_PERIODS`).
 pub const ENV_STRIDE_TIMEOUT_PERIODS: f64 = 10.0;
+/// `set_com`'s bounds: m of travel, m of height, m/s of speed.
+pub const SET_STATE_MAX_Y: f64 = 1e6;
+pub const SET_STATE_MAX_Z: f64 = 1e3;
+pub const SET_STATE_MAX_SPEED: f64 = 100.0;
 
 /// Plant parameters in force for the episode.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -340,23 +344,24 @@ impl RobotEnv {
         r
     }
 
-    /// Sets components of the COM state (`y`, `z`, `vy`, `vz`), each checked before any is written.
+    /// Sets components of the COM state (`y`, `z`, `vy`, `vz`), each checked before any is written: |y| <=
+    /// 1e6 m, 0 < z <= 1e3 m, |vy|, |vz| <= 100 m/s.
     pub fn set_com(&mut self, values: &[(String, f64)]) -> Result<()> {
         let mut x = self.sim.x;
         for (key, val) in values {
-            if !val.is_finite() {
-                return Err(SimError::Config(format!("state.{key} = {val} must be finite")));
-            }
-            match key.as_str() {
-                "y" => x[0] = *val,
-                "z" if *val > 0.0 => x[1] = *val,
-                "z" => return Err(SimError::Config(format!("state.z = {val} is outside the allowed range (0, inf)"))),
-                "vy" => x[2] = *val,
-                "vz" => x[3] = *val,
+            // Bounds far outside any stride, which keep the stepper's arithmetic meaningful: a speed of
+            // 1e12 m/s is finite but left no time step to take (the env ended as `internal`).
+            let (i, lo, hi, lo_open) = match key.as_str() {
+                "y" => (0, -SET_STATE_MAX_Y, SET_STATE_MAX_Y, false),
+                "z" => (1, 0.0, SET_STATE_MAX_Z, true),
+                "vy" => (2, -SET_STATE_MAX_SPEED, SET_STATE_MAX_SPEED, false),
+                "vz" => (3, -SET_STATE_MAX_SPEED, SET_STATE_MAX_SPEED, false),
                 other => {
                     return Err(SimError::Config(format!("unknown state key {other:?}; allowed: y, z, vy, vz")));
                 }
-            }
+            };
+            check_range(&format!("state.{key}"), *val, lo, hi, lo_open, false)?;
+            x[i] = *val;
         }
         self.sim.x = x;
         Ok(())

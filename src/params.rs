@@ -462,7 +462,10 @@ pub struct Config {
 
 impl Config {
     pub fn from_toml_str(s: &str) -> Result<Config> {
-        let c: Config = toml::from_str(s).map_err(|e| SimError::Config(e.to_string().trim().to_string()))?;
+        let err = |e: &dyn std::fmt::Display| SimError::Config(e.to_string().trim().to_string());
+        let table: toml::Table = toml::from_str(s).map_err(|e| err(&e))?;
+        crate::schema::check_tables::<Config>("config", &serde_json::to_value(&table).map_err(|e| err(&e))?)?;
+        let c: Config = toml::from_str(s).map_err(|e| err(&e))?;
         c.validate()?;
         Ok(c)
     }
@@ -523,7 +526,9 @@ impl Config {
             check_range("initial.speed", v, 0.0, 20.0, false, false)?;
         }
         check_range("initial.heading", self.initial.heading, -PI / 2.0, PI / 2.0, true, true)?;
-        check_range("initial.phase", self.initial.phase, -(g.t_c - g.t_s()), g.t_s(), false, true)?;
+        // The range follows the gait: within tripod 1's cycle, around its slow sweep.
+        let phase = format!("initial.phase (gait t_c = {}, duty = {})", g.t_c, g.duty);
+        check_range(&phase, self.initial.phase, -(g.t_c - g.t_s()), g.t_s(), false, true)?;
         self.terrain.validate(r.leg_length)?;
         Ok(())
     }

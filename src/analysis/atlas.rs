@@ -81,5 +81,9 @@ pub fn cell(base: &Config, xn: &str, x: f64, yn: &str, y: f64) -> Result<Cell> {
 
 /// Many cells in parallel on the current rayon pool (one result per `(x, y)`, in order).
 pub fn cells(base: &Config, xn: &str, yn: &str, points: &[(f64, f64)]) -> Result<Vec<Cell>> {
+    if xn == yn {
+        // The y value would overwrite the x value in every cell.
+        return Err(SimError::Config(format!("the atlas axes must be two different gait fields, got {xn} twice")));
+    }
     points.par_iter().map(|(x, y)| cell(base, xn, *x, yn, *y)).collect()
 }

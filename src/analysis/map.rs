@@ -5,6 +5,7 @@
 //! (`touchdown = "fixed_angle"` and `torque = "off"`, the classic SLIP), `tau` is dropped: the
 //! dynamics are then autonomous and `tau` would only add a trivial eigenvalue 1.
 
+use crate::error::{check_range, SimError};
 use crate::params::{Config, Gait, TorqueModel, TouchdownRule};
 use crate::sim::{Counters, Sim, Touchdown, Tripod2};
 use crate::stride::{next_stride, RunEnd};
@@ -53,6 +54,32 @@ impl MapSetup {
             x.push(p);
         }
         x
+    }
+
+    /// Checks a section state given from outside (a caller's `x`): its length, and each coordinate
+    /// finite and within bounds no touchdown exceeds (v in [0, 20] m/s as `initial.speed`, delta in
+    /// (-pi/2, pi/2), |tau| <= t_c, |p_rel| <= zeta_0), so a stride from it is meaningful.
+    pub fn check_section(&self, x: &[f64]) -> Result<(), SimError> {
+        let labels = self.labels(if self.clock_driven() { 4 } else { 3 });
+        let n = labels.len();
+        if x.len() != n - 1 && x.len() != n {
+            let (short, long) = (labels[..n - 1].join(", "), labels.join(", "));
+            return Err(SimError::Config(format!(
+                "x has {} coordinates; a section state is ({short}), or ({long}) with tripod 2 in stance",
+                x.len()
+            )));
+        }
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        for (i, (&v, &name)) in x.iter().zip(&labels).enumerate() {
+            let field = format!("x[{i}] ({name})");
+            match name {
+                "v" => check_range(&field, v, 0.0, 20.0, false, false)?,
+                "delta" => check_range(&field, v, -half_pi, half_pi, true, true)?,
+                "tau" => check_range(&field, v, -self.gait.t_c, self.gait.t_c, false, false)?,
+                _ => check_range(&field, v, -self.cfg.robot.leg_length, self.cfg.robot.leg_length, false, false)?,
+            }
+        }
+        Ok(())
     }
 
     /// Does the section state `x` have tripod 2 in stance?

@@ -99,9 +99,10 @@ pub fn section_trajectory<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let (cfg, _) = resolve(config, gait, lo_rule)?;
     let setup = MapSetup::new(&cfg);
-    if x.len() < 3 || x.len() > 4 || x.iter().any(|v| !v.is_finite()) {
-        return Err(ConfigError::new_err(format!("x = {x:?} must be 3 or 4 finite section coordinates")));
+    if !setup.clock_driven() {
+        return Err(ConfigError::new_err("section_trajectory needs a clock-driven plant (x = v, delta, tau[, p_rel])"));
     }
+    setup.check_section(&x).map_err(to_py)?;
     let t2 = x.get(3).map_or(Tripod2::Flight, |p| Tripod2::Stance(*p));
     let mut sim = crate::Sim::at_touchdown(&setup.cfg, setup.gait, x[0], x[1], x[2], t2).map_err(to_py)?;
     sim.record = Some(vec![sim.sample()]);

@@ -169,11 +169,11 @@ fn domain_dict<'py>(py: Python<'py>, p: &DomainParams) -> PyResult<Bound<'py, Py
     Ok(d)
 }
 
-fn index_of(batch: &Batch, i: usize) -> PyResult<usize> {
-    if i >= batch.len() {
-        return Err(ConfigError::new_err(format!("index = {i} is outside the allowed range [0, {})", batch.len())));
+fn index_of(batch: &Batch, i: i64) -> PyResult<usize> {
+    match usize::try_from(i) {
+        Ok(u) if u < batch.len() => Ok(u),
+        _ => Err(ConfigError::new_err(format!("index = {i} is outside the allowed range [0, {})", batch.len()))),
     }
-    Ok(i)
 }
 
 impl PyBatchSim {
@@ -372,7 +372,7 @@ impl PyBatchSim {
 
     /// The ground of env `index` over `[y0, y1]` (at most 100 m): its treads as rows `(start, end,
     /// height)`, m.
-    fn ground<'py>(&self, py: Python<'py>, index: usize, y0: f64, y1: f64) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn ground<'py>(&self, py: Python<'py>, index: i64, y0: f64, y1: f64) -> PyResult<Bound<'py, PyArray2<f64>>> {
         if !(y0.is_finite() && y1.is_finite() && y0 < y1 && y1 - y0 <= 100.0) {
             return Err(ConfigError::new_err(format!(
                 "ground: [y0, y1] = [{y0}, {y1}] must be finite with y0 < y1 <= y0 + 100"
@@ -385,12 +385,16 @@ impl PyBatchSim {
     }
 
     /// Sets the COM state of env `index` (keys among `y`, `z`, `vy`, `vz`).
-    fn set_state(&self, py: Python<'_>, index: usize, state: &Bound<'_, PyDict>) -> PyResult<()> {
+    fn set_state(&self, py: Python<'_>, index: i64, state: &Bound<'_, PyDict>) -> PyResult<()> {
         let mut batch = self.lock(py);
         let i = index_of(&batch, index)?;
         let mut values = Vec::with_capacity(state.len());
         for (k, v) in state.iter() {
-            values.push((k.extract::<String>()?, v.extract::<f64>()?));
+            let key: String =
+                k.extract().map_err(|_| ConfigError::new_err(format!("state key {k:?} must be a string")))?;
+            let val: f64 =
+                v.extract().map_err(|_| ConfigError::new_err(format!("state.{key} = {v:?} must be a number")))?;
+            values.push((key, val));
         }
         batch.envs[i].set_com(&values).map_err(to_py)
     }
@@ -409,7 +413,7 @@ impl PyBatchSim {
     }
 
     /// The domain parameters in force in env `index` (`get_params` is the same).
-    fn get_domain<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
+    fn get_domain<'py>(&self, py: Python<'py>, index: i64) -> PyResult<Bound<'py, PyDict>> {
         let batch = self.lock(py);
         let i = index_of(&batch, index)?;
         domain_dict(py, &batch.envs[i].domain)
@@ -418,7 +422,7 @@ impl PyBatchSim {
     /// Fixes plant parameters of env `index` for its following episodes (overrides randomisation).
     /// `None` clears the override.
     #[pyo3(signature = (index, params=None))]
-    fn set_domain(&self, py: Python<'_>, index: usize, params: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+    fn set_domain(&self, py: Python<'_>, index: i64, params: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
         let mut batch = self.lock(py);
         let i = index_of(&batch, index)?;
         let env = &mut batch.envs[i];
@@ -430,22 +434,22 @@ impl PyBatchSim {
     }
 
     /// The first name of `get_domain`.
-    fn get_params<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
+    fn get_params<'py>(&self, py: Python<'py>, index: i64) -> PyResult<Bound<'py, PyDict>> {
         self.get_domain(py, index)
     }
 
     /// The first name of `set_domain`.
     #[pyo3(signature = (index, params=None))]
-    fn set_params(&self, py: Python<'_>, index: usize, params: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+    fn set_params(&self, py: Python<'_>, index: i64, params: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
         self.set_domain(py, index, params)
     }
 
     /// Starts (or with `enabled=False` stops) trajectory capture at the control rate for `indices`.
     #[pyo3(signature = (indices, enabled=true))]
-    fn capture(&self, py: Python<'_>, indices: Vec<usize>, enabled: bool) -> PyResult<()> {
+    fn capture(&self, py: Python<'_>, indices: Vec<i64>, enabled: bool) -> PyResult<()> {
         let mut batch = self.lock(py);
+        let indices = indices.into_iter().map(|i| index_of(&batch, i)).collect::<PyResult<Vec<usize>>>()?;
         for i in indices {
-            let i = index_of(&batch, i)?;
             batch.envs[i].sim.record = if enabled { Some(Vec::new()) } else { None };
         }
         Ok(())
@@ -454,7 +458,7 @@ impl PyBatchSim {
     /// The captured trajectory of env `index` since capture started (or the last call with
     /// `clear=True`): `t`, `y`, `z`, `vy`, `vz`, `power` (N,), `phi`, `zeta`, `stance`, `tau` (N, 2).
     #[pyo3(signature = (index, clear=true))]
-    fn trajectory<'py>(&self, py: Python<'py>, index: usize, clear: bool) -> PyResult<Bound<'py, PyDict>> {
+    fn trajectory<'py>(&self, py: Python<'py>, index: i64, clear: bool) -> PyResult<Bound<'py, PyDict>> {
         let mut batch = self.lock(py);
         let i = index_of(&batch, index)?;
         let rec = &mut batch.envs[i].sim.record;

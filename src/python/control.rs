@@ -76,6 +76,8 @@ pub fn linear_design_json(
     let cfg = config_from(config)?;
     let u = Gait::from_array(gait);
     u.validate("gait").map_err(to_py)?;
+    let setup = MapSetup { cfg, gait: u };
+    setup.check_section(&x).map_err(to_py)?;
     if (q.len() != x.len() && q.len() != x.len() + 6) || r.len() != 6 {
         return Err(ConfigError::new_err(format!(
             "q has {} weights for a {}-dimensional section state (give {} or, with the gait in force, {}) \
@@ -93,7 +95,6 @@ pub fn linear_design_json(
     if r.contains(&0.0) {
         return Err(ConfigError::new_err("r: every input weight must be > 0".to_string()));
     }
-    let setup = MapSetup { cfg, gait: u };
     let out = py.detach(|| -> Result<serde_json::Value, SimError> {
         // A stride that fails is the integration's failure; a gain that cannot be designed is the inputs'.
         let lin = linearise(&setup, &x)

@@ -4,7 +4,7 @@
 use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString};
+use pyo3::types::{PyDict, PyFloat, PyList, PyString, PyTuple};
 
 use super::errors::ConfigError;
 use crate::params::Config;
@@ -23,14 +23,50 @@ fn to_json(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<String> {
             obj.get_type().name()?
         )));
     };
+    if let Some((path, v)) = non_finite(&value, what)? {
+        return Err(ConfigError::new_err(format!("{path} = {v} must be finite")));
+    }
     let json = py.import("json")?;
     json.call_method1("dumps", (value,))
         .and_then(|s| s.extract::<String>())
         .map_err(|e| ConfigError::new_err(format!("{what} is not serialisable: {e}")))
 }
 
+/// The first non-finite float in nested dicts and lists, with its key path (JSON has no NaN, so
+/// serde's own message would only point at a column of the dumped text).
+fn non_finite(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<Option<(String, f64)>> {
+    if let Ok(d) = obj.cast::<PyDict>() {
+        for (k, v) in d.iter() {
+            if let Some(hit) = non_finite(&v, &format!("{path}.{k}"))? {
+                return Ok(Some(hit));
+            }
+        }
+    } else if let Ok(l) = obj.cast::<PyList>() {
+        for (i, v) in l.iter().enumerate() {
+            if let Some(hit) = non_finite(&v, &format!("{path}[{i}]"))? {
+                return Ok(Some(hit));
+            }
+        }
+    } else if let Ok(t) = obj.cast::<PyTuple>() {
+        for (i, v) in t.iter().enumerate() {
+            if let Some(hit) = non_finite(&v, &format!("{path}[{i}]"))? {
+                return Ok(Some(hit));
+            }
+        }
+    } else if let Ok(f) = obj.cast::<PyFloat>() {
+        let v = f.value();
+        if !v.is_finite() {
+            return Ok(Some((path.to_string(), v)));
+        }
+    }
+    Ok(None)
+}
+
 /// Parses JSON into a core type; the error names the path of the offending key (e.g. `robot.k`).
-fn parse<T: serde::de::DeserializeOwned>(what: &str, s: &str) -> PyResult<T> {
+fn parse<T: serde::de::DeserializeOwned + serde::Serialize + Default>(what: &str, s: &str) -> PyResult<T> {
+    if let Ok(v) = serde_json::from_str::<serde_json::Value>(s) {
+        crate::schema::check_tables::<T>(what, &v).map_err(super::errors::to_py)?;
+    }
     let de = &mut serde_json::Deserializer::from_str(s);
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
