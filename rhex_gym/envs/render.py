@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from rhex_gym._rhex import ConfigError
+from rhex_gym.envs import inputs
 
 BACKGROUND = (236, 241, 246)
 GROUND = (126, 104, 84)
@@ -45,15 +45,17 @@ def boundary_leg_angles(gait: np.ndarray) -> tuple[float, float]:
     return phi_1, phi_2
 
 
+def render_size(width: Any, height: Any) -> tuple[int, int]:
+    """The frame size ``(width, height)``: ints in [16, 4096] pixels."""
+    return inputs.integer("width", width, 16, 4096), inputs.integer("height", height, 16, 4096)
+
+
 class RobotRenderer:
     """Draws frames of ``width`` x ``height`` pixels. The view spans up to ``4.5 * leg_length``
     horizontally and at least ``2.5 * leg_length`` above the ground (a flight leg can point straight up)."""
 
     def __init__(self, width: int = 480, height: int = 320, leg_length: float = 0.17):
-        if not (16 <= int(width) <= 4096 and 16 <= int(height) <= 4096):
-            raise ConfigError(f"render size {width} x {height} must be within [16, 4096] pixels")
-        self.width = int(width)
-        self.height = int(height)
+        self.width, self.height = render_size(width, height)
         self.leg_length = float(leg_length)
         self.ground_px = int(round(0.8 * self.height))  # image row of z = 0
         self.scale = min(self.width / 4.5, self.ground_px / 2.5) / self.leg_length  # px per m

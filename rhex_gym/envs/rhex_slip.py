@@ -10,9 +10,10 @@ import gymnasium as gym
 import numpy as np
 
 from rhex_gym._rhex import ActionError, BatchSim, ConfigError
+from rhex_gym.envs import inputs
 from rhex_gym.envs import spaces as rspaces
 from rhex_gym.envs.front import EnvFront
-from rhex_gym.envs.render import Frames, RobotRenderer, pose_from_state
+from rhex_gym.envs.render import Frames, RobotRenderer, pose_from_state, render_size
 from rhex_gym.envs.settings import (  # noqa: F401 - re-exported, their first home
     CORE_MAX_STRIDES,
     DOMAIN_KEYS,
@@ -257,6 +258,7 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         settings = {k_: v for k_, v in locals().items() if k_ not in ("self", "__class__")}
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError(f"render_mode = {render_mode!r}; allowed: {self.metadata['render_modes']}")
+        render_size(width, height)  # checked without a render mode too, so that a bad value shows at once
         self._settings = settings
         self.render_mode = render_mode
         self._low, self._high = rspaces.action_bounds(action_bounds)
@@ -279,6 +281,8 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     # -- Gymnasium API ---------------------------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        seed = inputs.seed("seed", seed)  # NumPy's ints too (Gymnasium takes only Python's)
+        core_options = inputs.reset_options(options)
         super().reset(seed=seed)
         if self._pending_task is not None:
             self._apply_task()
@@ -291,7 +295,7 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         else:
             core_seed = None  # continue the core's own stream
         self._core_seeded = True
-        obs, info = self._sim.reset(seed=core_seed, options=dict(options) if options else None)
+        obs, info = self._sim.reset(seed=core_seed, options=core_options)
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
         self._gait = obs[0, rspaces.GAIT_IN_OBS].astype(np.float64)
         if self._frames is not None:
@@ -303,7 +307,7 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         return obs[0], {k_: float(v[0]) for k_, v in info.items()}
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64)
+        a = rspaces.float_actions(action)
         if a.shape != (6,):
             raise ActionError(f"action must have shape (6,); got shape {a.shape}")
         gait = rspaces.single_action_to_physical(a.tolist(), self._low_list, self._high_list)

@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from rhex_gym._rhex import BatchSim, ConfigError, limits
+from rhex_gym.envs import inputs
 
 # The single env leaves truncation to Gymnasium's TimeLimit, which gymnasium.make adds with its own
 # max_episode_steps (an env cannot see it); its core's stride limit is set to the maximum so that it
@@ -45,27 +46,29 @@ TASK_KWARGS = (
 DOMAIN_KEYS: tuple[str, ...] = tuple(limits()["domain_keys"])
 
 
-def _range(name: str, value: Any, symmetric: bool = False) -> list[float]:
-    """A kwarg given as a number or a ``(lo, hi)`` pair, as the core's ``[lo, hi]``; with ``symmetric`` a
-    number ``m`` is the magnitude ``[-m, m]``, otherwise a fixed value ``[v, v]``."""
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        v = float(value)
-        return [-abs(v), abs(v)] if symmetric else [v, v]
-    try:
-        lo, hi = (float(x) for x in value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{name} = {value!r} must be a number or a (lo, hi) pair") from None
-    return [lo, hi]
-
-
 def _lo_rule_weights(value: Any) -> dict[str, float] | None:
     if value is None:
         return None
     if isinstance(value, str):
         return {value: 1.0}
     if isinstance(value, Mapping):
-        return {str(k): float(v) for k, v in value.items()}
+        return {str(k): inputs.number(f"lo_rule[{k!r}]", v) for k, v in value.items()}
     raise ConfigError(f"lo_rule = {value!r} must be None, a rule name or a dict of weights by rule name")
+
+
+def _terrain(value: Any) -> dict[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ConfigError(
+            f"terrain = {value!r} must be None or a dict (a [terrain] table: kind = flat, step, stairs or "
+            "random_steps, and its keys)"
+        )
+    return dict(value)
+
+
+def _gait_name(value: Any) -> str:
+    if not isinstance(value, str):
+        raise ConfigError(f"initial_gait = {value!r} must be a preset name (a str)")
+    return value
 
 
 def task_dict(settings: Mapping[str, Any], max_strides: int = CORE_MAX_STRIDES) -> dict[str, Any]:
@@ -74,35 +77,35 @@ def task_dict(settings: Mapping[str, Any], max_strides: int = CORE_MAX_STRIDES) 
     domain: dict[str, Any] = {}
     for key in ("c", "k", "mass", "supply_voltage", "clock_jitter", "terrain_height_std", "terrain_patch_length"):
         if s[key] is not None:
-            domain[key] = _range(key, s[key])
+            domain[key] = inputs.number_or_pair(key, s[key])
     rule = _lo_rule_weights(s["lo_rule"])
     if rule is not None:
         domain["lo_rule"] = rule
     # The terrain options go to the core only when set (its defaults: the plant's ground, no sensor).
     terrain: dict[str, Any] = {}
     if s["terrain"] is not None:
-        terrain["terrain"] = dict(s["terrain"])
-    if s["terrain_sensor"]:
+        terrain["terrain"] = _terrain(s["terrain"])
+    if inputs.flag("terrain_sensor", s["terrain_sensor"]):
         terrain["terrain_sensor"] = True
     return {
-        "target_speed": _range("target_speed", s["target_speed"]),
-        "speed_weight": float(s["speed_weight"]),
-        "stability_weight": float(s["stability_weight"]),
-        "energy_weight": float(s["energy_weight"]),
-        "survive_bonus": float(s["survive_bonus"]),
-        "fall_height": float(s["fall_height"]),
+        "target_speed": inputs.number_or_pair("target_speed", s["target_speed"]),
+        "speed_weight": inputs.number("speed_weight", s["speed_weight"]),
+        "stability_weight": inputs.number("stability_weight", s["stability_weight"]),
+        "energy_weight": inputs.number("energy_weight", s["energy_weight"]),
+        "survive_bonus": inputs.number("survive_bonus", s["survive_bonus"]),
+        "fall_height": inputs.number("fall_height", s["fall_height"]),
         "max_strides": int(max_strides),
         "perturbation": {
-            "probability": float(s["perturbation_probability"]),
-            "speed": _range("perturbation_speed", s["perturbation_speed"], symmetric=True),
-            "heading": _range("perturbation_heading", s["perturbation_heading"], symmetric=True),
-            "phase": _range("perturbation_phase", s["perturbation_phase"], symmetric=True),
+            "probability": inputs.number("perturbation_probability", s["perturbation_probability"]),
+            "speed": inputs.number_or_pair("perturbation_speed", s["perturbation_speed"], symmetric=True),
+            "heading": inputs.number_or_pair("perturbation_heading", s["perturbation_heading"], symmetric=True),
+            "phase": inputs.number_or_pair("perturbation_phase", s["perturbation_phase"], symmetric=True),
         },
         "domain": domain,
-        "initial_gait": str(s["initial_gait"]),
-        "initial_speed": _range("initial_speed", s["initial_speed"]),
-        "initial_heading": _range("initial_heading", s["initial_heading"]),
-        "initial_phase": _range("initial_phase", s["initial_phase"]),
+        "initial_gait": _gait_name(s["initial_gait"]),
+        "initial_speed": inputs.number_or_pair("initial_speed", s["initial_speed"]),
+        "initial_heading": inputs.number_or_pair("initial_heading", s["initial_heading"]),
+        "initial_phase": inputs.number_or_pair("initial_phase", s["initial_phase"]),
         **terrain,
     }
 

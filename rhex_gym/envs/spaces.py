@@ -16,6 +16,7 @@ from gymnasium import spaces
 
 from rhex_gym._rhex import ActionError, BatchSim, ConfigError, limits, presets, task_defaults_json
 from rhex_gym._rhex import observation_bounds as core_observation_bounds
+from rhex_gym.envs import inputs
 
 #: The six action fields, in action order (the core's gait order).
 ACTION_NAMES: tuple[str, ...] = ("t_c", "duty", "phi_s", "phi_o", "k_p", "k_d")
@@ -61,11 +62,14 @@ def action_bounds(bounds: Mapping[str, Sequence[float]] | None = None) -> tuple[
     must have ``lo < hi`` and lie inside what the core accepts.
     """
     merged = dict(DEFAULT_ACTION_BOUNDS)
+    if bounds is not None and not isinstance(bounds, Mapping):
+        raise ConfigError(
+            f"action_bounds = {bounds!r} must be None or a dict of (lo, hi) pairs by field ({', '.join(ACTION_NAMES)})"
+        )
     for name, rng in (bounds or {}).items():
         if name not in merged:
             raise ConfigError(f"action_bounds: unknown field {name!r}; allowed: {', '.join(ACTION_NAMES)}")
-        lo, hi = (float(v) for v in rng)
-        merged[name] = (lo, hi)
+        merged[name] = inputs.pair(f"action_bounds.{name}", rng)
     low = np.empty(6)
     high = np.empty(6)
     for i, name in enumerate(ACTION_NAMES):
@@ -83,6 +87,24 @@ def _bounds_arrays(bounds: Mapping[str, Sequence[float]] | tuple[np.ndarray, np.
     return action_bounds(bounds)  # type: ignore[arg-type]
 
 
+def float_actions(action: Any, name: str = "action") -> np.ndarray:
+    """``action`` as a float64 array in native byte order: ints or floats of any width and byte order
+    (a big-endian array too); strings, complex numbers and bools raise :class:`rhex_gym.ActionError`
+    naming the dtype (NumPy would parse a string, drop an imaginary part, read a bool as 0 or 1)."""
+    try:
+        a = np.asarray(action)
+    except (ValueError, TypeError):  # a ragged list
+        raise ActionError(f"{name} must be an array of numbers; got {type(action).__name__} {action!r}") from None
+    if a.dtype.kind in "fiu":
+        return a.astype(np.float64, copy=False)
+    if a.dtype.kind == "O":  # e.g. a list holding None, which becomes NaN and fails the finite check
+        try:
+            return a.astype(np.float64)
+        except (ValueError, TypeError):
+            pass
+    raise ActionError(f"{name} must hold ints or floats (any width or byte order); got dtype {a.dtype}")
+
+
 def action_to_physical(
     action: Any, bounds: Mapping[str, Sequence[float]] | tuple[np.ndarray, np.ndarray] | None = None
 ) -> np.ndarray:
@@ -92,7 +114,7 @@ def action_to_physical(
     NaN or inf raises :class:`rhex_gym.ActionError`.
     """
     low, high = _bounds_arrays(bounds)
-    a = np.asarray(action, dtype=np.float64)
+    a = float_actions(action)
     if a.shape[-1:] != (6,) or a.ndim not in (1, 2):
         raise ActionError(f"action must have shape (6,) or (N, 6); got shape {a.shape}")
     bad = ~np.isfinite(a)
@@ -141,7 +163,11 @@ def physical_gait(gait: GaitLike) -> np.ndarray:
         missing = [k for k in ACTION_NAMES if k not in gait]
         if missing:
             raise ActionError(f"gait is missing {', '.join(missing)}; a gait has {', '.join(ACTION_NAMES)}")
-        return np.array([float(gait[k]) for k in ACTION_NAMES], dtype=np.float64)
+        values = [inputs.real(gait[k]) for k in ACTION_NAMES]
+        for k, v in zip(ACTION_NAMES, values):
+            if v is None:
+                raise ActionError(f"gait.{k} = {gait[k]!r} must be a number (int or float)")
+        return np.array(values, dtype=np.float64)
     g = np.asarray(gait, dtype=np.float64)
     if g.shape[-1:] != (6,) or g.ndim not in (1, 2):
         raise ActionError(f"gait must have shape (6,) or (N, 6); got shape {g.shape}")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numbers
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -9,9 +11,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from rhex_gym._rhex import ActionError, BatchSim, ConfigError
+from rhex_gym.envs import inputs
 from rhex_gym.envs import spaces as rspaces
 from rhex_gym.envs.front import EnvFront
-from rhex_gym.envs.render import Frames, RobotRenderer, pose_from_state
+from rhex_gym.envs.render import Frames, RobotRenderer, pose_from_state, render_size
 from rhex_gym.envs.rhex_slip import (
     CORE_MAX_STRIDES,
     RHexSLIPEnv,
@@ -25,9 +28,21 @@ from rhex_gym.envs.rhex_slip import (
 def _episode_limit(value: int | None) -> int | None:
     if value is None:
         return None
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+        raise ConfigError(f"max_episode_steps = {value!r} must be None or an int in [1, {CORE_MAX_STRIDES}]")
     if not (1 <= int(value) <= CORE_MAX_STRIDES):
         raise ConfigError(f"max_episode_steps = {value} must be None or in [1, {CORE_MAX_STRIDES}]")
     return int(value)
+
+
+def _autoreset_mode(value: Any) -> AutoresetMode:
+    if isinstance(value, AutoresetMode):
+        return value
+    try:
+        return AutoresetMode(value)
+    except ValueError:
+        allowed = ", ".join(f"{m.value!r} (AutoresetMode.{m.name})" for m in AutoresetMode)
+        raise ConfigError(f"autoreset_mode = {value!r}; allowed: {allowed}") from None
 
 
 class RHexSLIPVectorEnv(EnvFront, VectorEnv):
@@ -68,19 +83,20 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
         **kwargs: Any,
     ):
         self._settings = env_settings(**kwargs)
-        mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
+        mode = _autoreset_mode(autoreset_mode)
         if mode != AutoresetMode.NEXT_STEP:
             from rhex_gym.rllib import check_autoreset
 
             check_autoreset(mode)  # RLlib needs NEXT_STEP: an error there, not corrupted episode ends
-        self.num_envs = int(num_envs)
+        self.num_envs = inputs.integer("num_envs", num_envs)  # the core checks the range
         self._max_episode_steps = _episode_limit(max_episode_steps)
         self.autoreset_mode = mode
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         self.render_mode = self._settings["render_mode"]
         if self.render_mode is not None and self.render_mode not in self.metadata["render_modes"]:
             raise ConfigError(f"render_mode = {self.render_mode!r}; allowed: {self.metadata['render_modes']}")
-        self._num_threads = num_threads
+        self._num_threads = None if num_threads is None else inputs.integer("num_threads", num_threads)
+        render_size(self._settings["width"], self._settings["height"])
         self._low, self._high = rspaces.action_bounds(self._settings["action_bounds"])
         self._sim = build_sim(self._settings, self.num_envs, self._num_threads, self._max_strides())
         self._leg_length = leg_length(self._sim)
@@ -120,27 +136,26 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
     # -- Gymnasium API ---------------------------------------------------------------------------------
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
-        options = dict(options or {})
+        options = dict(inputs.reset_options(options) or {})
         mask = options.pop("reset_mask", None)
         if mask is not None:
             if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
                 raise ConfigError(f"options['reset_mask'] must be a bool numpy array of shape ({self.num_envs},)")
             if not mask.any():
                 raise ConfigError("options['reset_mask'] must select at least one env")
-        if seed is None or isinstance(seed, int):
+        if seed is None or isinstance(seed, (numbers.Integral, np.bool_)):
+            seed = inputs.seed("seed", seed)
             super().reset(seed=seed)
             seeds: list[int | None] = [None if seed is None else seed + i for i in range(self.num_envs)]
         else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ConfigError(f"seed: a list of {len(seeds)} seeds for num_envs = {self.num_envs}")
+            seeds = inputs.seed_list(seed, self.num_envs)
         if mask is None:
             self.apply_pending_task()
         obs, info = self._reset_envs(seeds, mask, options)
         return obs, self._vector_info(info, mask)
 
     def step(self, actions):
-        a = np.asarray(actions, dtype=np.float64)
+        a = rspaces.float_actions(actions, "actions")
         if a.shape != (self.num_envs, 6):
             raise ActionError(f"actions must have shape ({self.num_envs}, 6); got shape {a.shape}")
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
@@ -299,22 +314,26 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
 
     # -- Domain (actions in physical units and the task: EnvFront) --------------------------------------
 
-    def _indices(self, indices: Any) -> list[int]:
+    def _indices(self, indices: Any, method: str) -> list[int]:
+        n = self.num_envs
         if indices is None:
-            return list(range(self.num_envs))
-        if isinstance(indices, (int, np.integer)):
-            return [int(indices)]
-        return [int(i) for i in indices]
+            return list(range(n))
+        many = isinstance(indices, (Sequence, np.ndarray)) and not isinstance(indices, (str, bytes))
+        if not many and not isinstance(indices, numbers.Integral):
+            raise ConfigError(f"{method}: indices = {indices!r} must be None, an env index or a list of them")
+        return [
+            inputs.integer(f"{method}: env index", i, 0, n - 1) for i in (list(indices) if many else [indices])
+        ]
 
     def get_domain(self, indices: Any = None) -> list[dict[str, Any]]:
         """The domain parameters in force in each env of ``indices`` (all if None)."""
-        return [dict(self._sim.get_domain(i)) for i in self._indices(indices)]
+        return [dict(self._sim.get_domain(i)) for i in self._indices(indices, "get_domain")]
 
     def set_domain(self, indices: Any = None, **params: Any) -> None:
         """Fixes domain parameters of the envs of ``indices`` (all if None) for their following episodes:
         those given to their values, the others to those of each env's current episode.
         ``set_domain()`` restores the per-episode randomisation."""
-        for i in self._indices(indices):
+        for i in self._indices(indices, "set_domain"):
             if not params:
                 self._domain_override[i] = None
                 self._sim.set_domain(i, None)
