@@ -198,6 +198,10 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     `random_steps` ground, seeded from the env's stream, with the height std and the mean tread length
     (treads uniform in [0.5, 1.5] of it) drawn per episode like (b).
 
+    A number is any real number (NumPy scalars too, not a bool or a string); a range a number or a
+    `(lo, hi)` list, tuple or array. A kwarg, seed or reset option of the wrong type or value raises
+    `rhex_gym.ConfigError` naming it, its value and what is allowed.
+
     `reset(options=...)` overrides, for that episode only, any of `c`, `k`, `mass`, `supply_voltage`,
     `lo_rule` (a name), `clock_jitter` and `target_speed` (the other domain parameters keep the previous
     episode's values). `set_domain(**params)` fixes domain parameters for all following episodes

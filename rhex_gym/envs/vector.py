@@ -64,7 +64,9 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
       allotment): threads of the BatchSim's pool. Results never depend on it.
 
     Env ``i`` of ``reset(seed=s)`` equals ``RHexSLIPEnv`` reset with ``seed=s + i``, step for step; a list
-    seeds each env (None: not reseeded). ``info`` is a dict of ``(num_envs,)`` arrays with Gymnasium's
+    (tuple, array) of ``num_envs`` seeds seeds each env (None: not reseeded). Seeds are ints >= 0
+    (NumPy's too); ``num_envs``, ``max_episode_steps`` and ``num_threads`` are ints; anything else
+    raises ``rhex_gym.ConfigError`` naming it. ``info`` is a dict of ``(num_envs,)`` arrays with Gymnasium's
     ``_key`` masks. ``reset(options=...)`` takes the single env's options and ``reset_mask``.
     """
 
