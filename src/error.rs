@@ -32,7 +32,7 @@ pub fn check_range(field: &str, value: f64, lo: f64, hi: f64, open_lo: bool, ope
 
 /// A number as a message shows it: exponent form where the plain one runs to many digits (1e300, 1e-14).
 pub fn readable(v: f64) -> String {
-    if v != 0.0 && v.is_finite() && !(1e-5..1e15).contains(&v.abs()) {
+    if v != 0.0 && v.is_finite() && !(1e-5..1e9).contains(&v.abs()) {
         format!("{v:e}")
     } else {
         format!("{v}")

@@ -385,8 +385,10 @@ def test_threads_sharing_one_batch_are_serialised():
 
 def test_a_diverging_state_leaves_no_nan_in_the_reward_or_info():
     # Found by the restore fuzz: a finite but absurd speed overflows the stride's energy and distance.
-    sim = BatchSim(2, seed=0)
-    sim.set_state(1, {"vy": 1e300})
+    # (`set_state` refuses it now; a restored state is validated as a state, not against these bounds.)
+    state = _state(BatchSim(2, seed=0))
+    state[0][1]["sim"]["x"][2] = 1e300
+    sim = _restored(state)
     obs, rew, term, trunc, info = sim.step(np.tile(JOG, (2, 1)))
     assert np.isfinite(obs).all() and np.isfinite(rew).all()
     assert all(np.isfinite(v).all() for v in info.values())

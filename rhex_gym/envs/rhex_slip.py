@@ -147,7 +147,8 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     stride limit of 10^9, so it never cuts an episode first, and `info["reason"]` stays 0. The vector
     envs' core truncates by the same rule (`task.max_strides`), so they report a time limit exactly as
     this env does. The core also truncates a stride with more than `plant.max_events_per_stride`
-    contact events (4, event_storm).
+    contact events (4, event_storm), and one that takes the error-controlled stepper more than
+    `plant.max_steps_per_stride` steps (7, step_budget: a plant too stiff for an explicit stepper).
 
     ## Arguments
     ```python

@@ -1,6 +1,6 @@
 //! Events: guards armed, fired and settled; the run's state checks.
 
-use super::{Contact, Sim, Termination, Touchdown, NG};
+use super::{Contact, Sim, Termination, Touchdown, DIVERGED_POSITION, DIVERGED_SPEED, NG};
 use crate::integrator::State;
 use crate::params::TouchdownRule;
 
@@ -137,7 +137,11 @@ impl Sim {
         if self.status.is_some() {
             return;
         }
-        if !self.x.iter().all(|v| v.is_finite()) {
+        // Diverged: non-finite, or so far beyond any stride (1e9 m, 1e6 m/s) that the stepper's arithmetic
+        // no longer resolves a step (a restored 1e12 m/s ended as `internal` by the stall guard).
+        let bounded = self.x[..2].iter().all(|v| v.abs() <= DIVERGED_POSITION)
+            && self.x[2..4].iter().all(|v| v.abs() <= DIVERGED_SPEED);
+        if !(bounded && self.x.iter().all(|v| v.is_finite())) {
             self.status = Some(Termination::NonFinite);
             return;
         }

@@ -67,6 +67,11 @@ impl Contact {
     }
 }
 
+/// A COM this far from the origin, m, has diverged (`Termination::NonFinite`).
+pub const DIVERGED_POSITION: f64 = 1e9;
+/// A COM this fast, m/s, has diverged (`Termination::NonFinite`).
+pub const DIVERGED_SPEED: f64 = 1e6;
+
 /// Why a robot's episode ended for good: its code is `info["reason"]` (0: it has not ended). The
 /// plant sets the first four; `Internal` is set by the env, never by the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -75,7 +80,7 @@ pub enum Termination {
     Fall = 1,
     /// A stance leg became impossible (hip at or below the foot, or shorter than `min_leg_fraction`).
     LegGeometry = 2,
-    /// The state became non-finite.
+    /// The state became non-finite, or diverged past `DIVERGED_POSITION` / `DIVERGED_SPEED`.
     NonFinite = 3,
     /// More than `plant.max_events_per_stride` events in one stride (a truncation, not a failure).
     EventStorm = 4,
