@@ -23,7 +23,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """Runs a command; returns the exit code: 0, 2 for bad input (a flag argparse refuses, with its usage,
+    or a ``RhexError``, on one line), 130 on Ctrl-C."""
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:  # argparse's error (code 2) or --help (0), as a code like a ConfigError's
+        return e.code if isinstance(e.code, int) else 2
     try:
         return int(args.run(args) or 0)
     except RhexError as e:

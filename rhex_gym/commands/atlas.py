@@ -12,6 +12,7 @@ import pathlib
 from rhex_gym import analysis
 from rhex_gym.analysis import Axis
 from rhex_gym.commands import add_plant_options
+from rhex_gym.commands.flags import THREADS, THREADS_HELP
 
 HELP = "sweep two gait parameters and map stable periodic gaits (period, speed, |eigenvalue|)"
 
@@ -23,7 +24,8 @@ def add_parser(sub) -> None:
     p.add_argument("--gait", help="base preset for the other parameters (default: the config's gait, or jogging "
                    "without --config)")
     add_plant_options(p)
-    p.add_argument("--threads", type=int, help="worker threads (default: the CPUs this process may use)")
+    p.add_argument("--threads", type=THREADS,
+                   help=f"worker threads, {THREADS_HELP} (default: the CPUs this process may use)")
     p.add_argument("--out", help="JSON result file (default atlas_<gait>.json); resumed if it matches")
     p.add_argument("--plot", metavar="DIR", help="write the heat map PNG into DIR")
     p.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",

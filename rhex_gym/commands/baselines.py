@@ -10,8 +10,10 @@ import io
 import pathlib
 import time
 
+from rhex_gym.commands.flags import MAX_ENVS, MAX_EPISODE_STRIDES, MAX_SEED, THREADS, THREADS_HELP, int_in, names
 from rhex_gym.io import write_atomic, write_json
 from rhex_gym.rl.baselines import domain_path, parse_range, run
+from rhex_gym.rl.config import CONDITIONS
 
 HELP = "open-loop baselines (Table 3 gaits, best gait per target speed, random) under three conditions"
 DEFAULT_CONDITIONS = ("nominal", "perturbed", "perturbed_dr")
@@ -23,17 +25,20 @@ def add_parser(sub) -> None:
     p = sub.add_parser("baselines", aliases=["benchmark"], help=HELP, description=HELP)
     p.add_argument("--domain", help="domain randomisation spec (default configs/domain_default.yaml if present, "
                    "else the built-in copy of it)")
-    p.add_argument("--conditions", default=",".join(DEFAULT_CONDITIONS),
+    p.add_argument("--conditions", type=names(CONDITIONS, "conditions"), default=",".join(DEFAULT_CONDITIONS),
                    help="comma-separated: nominal, perturbed, perturbed_dr, strong, rough (default the first three)")
-    p.add_argument("--episodes", type=int, default=32, help="episodes per policy and condition (default 32)")
-    p.add_argument("--strides", type=int, default=200, help="strides per episode (default 200)")
-    p.add_argument("--seed", type=int, default=10_000, help="first episode seed (episode i: seed + i)")
+    p.add_argument("--episodes", type=int_in(1, MAX_ENVS), default=32,
+                   help=f"episodes per policy and condition, 1-{MAX_ENVS} (default 32)")
+    p.add_argument("--strides", type=int_in(1, MAX_EPISODE_STRIDES), default=200,
+                   help="strides per episode, >= 1 (default 200)")
+    p.add_argument("--seed", type=int_in(0, MAX_SEED), default=10_000,
+                   help="first episode seed, >= 0 (episode i: seed + i)")
     p.add_argument("--target-speed", default="0.3:0.7", help="target speed range lo:hi, m/s (default 0.3:0.7, "
                    "around the Table 3 gaits' model speeds 0.33-0.58)")
     p.add_argument("--out", default="results/benchmark", help="output dir for JSON, CSV and plot")
     p.add_argument("--no-plot", action="store_true")
     p.add_argument("--no-progress", action="store_true")
-    p.add_argument("--threads", type=int, default=1, help="core threads (default 1)")
+    p.add_argument("--threads", type=THREADS, default=1, help=f"core threads, {THREADS_HELP} (default 1)")
     p.add_argument("--policy", action="append", default=[], metavar="SPEC",
                    help="also evaluate this baseline (repeatable): control:lqr, control:library, gait:NAME")
     p.set_defaults(run=main)
@@ -106,13 +111,9 @@ def plot(rows: list[dict], conditions, out) -> pathlib.Path:
 
 
 def main(args) -> int:
-    from rhex_gym import ConfigError
-    from rhex_gym.rl.config import CONDITIONS, load_domain
+    from rhex_gym.rl.config import load_domain
 
-    conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
-    bad = [c for c in conditions if c not in CONDITIONS]
-    if bad:
-        raise ConfigError(f"unknown conditions {bad}; allowed: {', '.join(CONDITIONS)}")
+    conditions = args.conditions
     dpath = domain_path(args.domain)
     domain = load_domain(dpath)
     target = parse_range(args.target_speed)

@@ -6,6 +6,7 @@ import json
 import sys
 
 from rhex_gym import claims, readings
+from rhex_gym.commands.flags import ATTRACTOR_STRIDES, int_in
 from rhex_gym.io import write_json
 
 HELP = "the paper's checkable claims, each judged reproduced / partly / not on the model"
@@ -25,7 +26,8 @@ def add_parser(sub) -> None:
         action="store_true",
         help="judge every reading of rhex_gym.readings on top of --config, and print the table",
     )
-    p.add_argument("--strides", type=int, default=6000, help="strides of the Sec. 3.2 long run (default 6000)")
+    p.add_argument("--strides", type=int_in(*ATTRACTOR_STRIDES), default=6000,
+                   help="strides of the Sec. 3.2 long run, {}-{} (default 6000)".format(*ATTRACTOR_STRIDES))
     p.add_argument("--json", action="store_true", help="print JSON (schema rhex-gym.claims/1)")
     p.add_argument("--out", help="also write the JSON to this file (atomically)")
     p.set_defaults(run=main)

@@ -11,6 +11,17 @@ from __future__ import annotations
 import pathlib
 import time
 
+from rhex_gym.commands.flags import (
+    MAX_ENVS,
+    MAX_EPISODE_STRIDES,
+    MAX_SEED,
+    TARGET_SPEED,
+    THREADS,
+    THREADS_HELP,
+    floats_in,
+    int_in,
+    names,
+)
 from rhex_gym.io import write_json
 from rhex_gym.rl.config import CONDITIONS
 
@@ -23,18 +34,23 @@ def add_parser(sub) -> None:
     p = sub.add_parser("evaluate", help=HELP, description=HELP)
     p.add_argument("models", nargs="+", metavar="MODEL",
                    help="run directory of rhex-gym train, gait:NAME, control:lqr or control:library")
-    p.add_argument("--conditions", default=",".join(DEFAULT_CONDITIONS),
+    p.add_argument("--conditions", type=names(CONDITIONS, "conditions"), default=",".join(DEFAULT_CONDITIONS),
                    help=f"comma-separated (default {','.join(DEFAULT_CONDITIONS)}; also: rough)")
     p.add_argument("--domain", help="domain spec (default: the run's own, else configs/domain_default.yaml)")
-    p.add_argument("--episodes", type=int, default=64, help="episodes per condition (default 64)")
-    p.add_argument("--strides", type=int, default=200, help="strides per episode (default 200)")
-    p.add_argument("--seed", type=int, default=20_000, help="first episode seed (default 20000; training used others)")
+    p.add_argument("--episodes", type=int_in(1, MAX_ENVS), default=64,
+                   help=f"episodes per condition, 1-{MAX_ENVS} (default 64)")
+    p.add_argument("--strides", type=int_in(1, MAX_EPISODE_STRIDES), default=200,
+                   help="strides per episode, >= 1 (default 200)")
+    p.add_argument("--seed", type=int_in(0, MAX_SEED), default=20_000,
+                   help="first episode seed, >= 0 (default 20000; training used others)")
     p.add_argument("--target-speed", default=None, help="lo:hi (default: the run's training range, else 0.3:0.7)")
-    p.add_argument("--eigen-targets", default="0.6,0.8", help="target speeds for the eigenvalues ('' to skip)")
+    p.add_argument("--eigen-targets", type=floats_in(*TARGET_SPEED), default="0.6,0.8",
+                   help=f"target speeds for the eigenvalues, m/s, each in [{TARGET_SPEED[0]:g}, {TARGET_SPEED[1]:g}] "
+                   "('' to skip)")
     p.add_argument("--out", default="results/evaluate", help="output dir (evaluate.json)")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--no-plot", action="store_true")
-    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--threads", type=THREADS, default=1, help=f"core threads, {THREADS_HELP} (default 1)")
     p.set_defaults(run=main)
 
 
@@ -134,7 +150,7 @@ def main(args) -> int:
     from rhex_gym.rl.compare import check_conditions, compare, eigen_comparison, load_models
     from rhex_gym.rl.config import load_domain
 
-    conditions = check_conditions([c.strip() for c in args.conditions.split(",") if c.strip()])
+    conditions = check_conditions(args.conditions)
     t0 = time.monotonic()
     models = load_models(args.models)
     info0 = models[0][2]
@@ -151,8 +167,7 @@ def main(args) -> int:
         print(f"across {len(models)} models (sd: sample standard deviation across models; the best gait is one "
               "deterministic schedule, evaluated once on the same seeds):")
         print(format_summary(summary, conditions))
-    targets = [float(t) for t in args.eigen_targets.split(",") if t.strip()] if args.eigen_targets else []
-    eig = eigen_comparison(models, schedule, targets, args.threads)
+    eig = eigen_comparison(models, schedule, args.eigen_targets, args.threads)
     if eig:
         print("closed-loop stride-map eigenvalues (finite differences at the periodic gait; nominal plant, no "
               "perturbations):")

@@ -6,6 +6,7 @@ import json
 
 from rhex_gym.analysis import gait_table
 from rhex_gym.commands import add_plant_options
+from rhex_gym.commands.flags import GAITS_STRIDES, int_in
 
 HELP = "simulate every preset gait (Table 3) from a nearby start and report what it is"
 
@@ -13,7 +14,8 @@ HELP = "simulate every preset gait (Table 3) from a nearby start and report what
 def add_parser(sub) -> None:
     p = sub.add_parser("gaits", help=HELP, description=HELP)
     add_plant_options(p)
-    p.add_argument("--strides", type=int, default=100, help="strides per gait (default 100)")
+    p.add_argument("--strides", type=int_in(*GAITS_STRIDES), default=100,
+                   help=f"strides per gait, {GAITS_STRIDES[0]}-{GAITS_STRIDES[1]} (default 100)")
     p.add_argument("--json", action="store_true", help="print a JSON list instead of a table")
     p.set_defaults(run=main)
 

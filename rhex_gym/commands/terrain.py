@@ -6,8 +6,9 @@ from __future__ import annotations
 import json
 import pathlib
 
-from rhex_gym import ConfigError, analysis
+from rhex_gym import analysis
 from rhex_gym.commands import add_plant_options
+from rhex_gym.commands.flags import THREADS, THREADS_HELP
 
 HELP = "dP/dh, the largest survivable step down and up, and the recovery after a step, per Table 3 gait"
 SCHEMA = "rhex-gym.terrain/1"
@@ -20,7 +21,8 @@ def add_parser(sub) -> None:
     p.add_argument("--tolerance", type=float, default=1e-4, help="bisection tolerance of the step height, m")
     p.add_argument("--recovery-step", type=float, default=-0.03,
                    help="the step of the recovery figure, m (negative: down; default -0.03)")
-    p.add_argument("--threads", type=int, default=None, help="threads (one gait each; default: all cores)")
+    p.add_argument("--threads", type=THREADS, default=None,
+                   help=f"threads, {THREADS_HELP} (one gait each; default: all cores)")
     p.add_argument("--json", action="store_true", help=f"print the result as JSON (schema {SCHEMA})")
     p.add_argument("--plot", metavar="DIR", help="write the recovery figure terrain_recovery.png into DIR")
     p.set_defaults(run=main)
@@ -63,8 +65,6 @@ def format_report(r: dict) -> str:
 
 def main(args) -> int:
     gaits = list(analysis.PAPER_GAITS) if args.gait == "all" else [args.gait]
-    if args.threads is not None and args.threads < 1:
-        raise ConfigError(f"--threads = {args.threads} is outside the allowed range [1, 1024]")
     r = analysis.terrain(gaits, args.lo_rule, args.config, args.tolerance, args.recovery_step, args.threads)
     if args.json:
         print(json.dumps(r, indent=2))

@@ -1,0 +1,82 @@
+"""argparse types for the commands' flags: a bad value is argparse's error (usage, then ``argument --flag:
+VALUE is outside the allowed range [lo, hi]``, exit code 2, as a ``ConfigError`` is) before any work starts.
+
+The ranges are the core's where the value goes to the core (tests/test_cli_errors.py checks them against
+it): a value the core would reject, or could not even convert (a negative or 20-digit thread count), is
+refused here with the flag's name rather than the core's name for it."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+# src/batch.rs, check_sizes: threads of a BatchSim, analysis or atlas pool; envs of a batch (an episode each).
+MAX_THREADS = 1024
+MAX_ENVS = 1 << 20
+MAX_SEED = 2**64 - 1  # the core's seeds are u64 (episode i: seed + i)
+MAX_TRAIN_SEED = 2**32 - 1  # SB3 seeds NumPy's global RNG, which takes 32 bits
+MAX_EPISODE_STRIDES = 10**9  # task.max_strides (rhex_gym.envs.settings.CORE_MAX_STRIDES)
+GAITS_STRIDES = (1, 1_000_000)  # src/python/functions.rs, gait_table_json
+ATTRACTOR_STRIDES = (10, 10_000_000)  # src/python/analysis.rs, attractor_json
+TARGET_SPEED = (0.0, 10.0)  # task.target_speed, m/s (rhex_gym._rhex.limits())
+
+
+def _range(lo: float, hi: float) -> str:
+    def show(v: float) -> str:
+        return str(v) if isinstance(v, int) else f"{v:g}"
+
+    return f"[{show(lo)}, inf)" if hi == math.inf else f"[{show(lo)}, {show(hi)}]"
+
+
+def int_in(lo: int, hi: float = math.inf):
+    """An integer flag in [lo, hi]."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{v} is outside the allowed range {_range(lo, hi)}")
+        return v
+
+    return parse
+
+
+THREADS = int_in(1, MAX_THREADS)
+THREADS_HELP = f"1-{MAX_THREADS}"
+
+
+def names(allowed: tuple[str, ...], what: str):
+    """A comma-separated list of at least one of ``allowed`` (spaces around the commas ignored)."""
+
+    def parse(text: str) -> list[str]:
+        out = [c.strip() for c in text.split(",") if c.strip()]
+        if not out:
+            raise argparse.ArgumentTypeError(f"{text!r} names no {what}; allowed: {', '.join(allowed)}")
+        bad = [c for c in out if c not in allowed]
+        if bad:
+            raise argparse.ArgumentTypeError(f"unknown {what} {bad}; allowed: {', '.join(allowed)}")
+        return out
+
+    return parse
+
+
+def floats_in(lo: float, hi: float):
+    """A comma-separated list of finite numbers in [lo, hi]; '' is the empty list."""
+
+    def parse(text: str) -> list[float]:
+        out = []
+        for part in (t.strip() for t in text.split(",")):
+            if not part:
+                continue
+            try:
+                v = float(part)
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"{part!r} is not a number") from None
+            if not (math.isfinite(v) and lo <= v <= hi):
+                raise argparse.ArgumentTypeError(f"{part} is outside the allowed range {_range(lo, hi)}")
+            out.append(v)
+        return out
+
+    return parse
