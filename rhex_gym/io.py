@@ -1,4 +1,6 @@
-"""Result files are written atomically: a temp file in the same folder, fsync, then rename."""
+"""Files in and out. Result files are written atomically: a temp file in the same folder, fsync, then
+rename. Files a user names (configs, run directories, resume files) are read with errors that name the
+file: a missing, unreadable or undecodable file is a ``ConfigError``, never a traceback."""
 
 from __future__ import annotations
 
@@ -7,6 +9,37 @@ import os
 import pathlib
 import tempfile
 from typing import Any
+
+
+def read_text(path: str | os.PathLike) -> str:
+    """The UTF-8 text of ``path``; a file that is missing, a directory, unreadable or not UTF-8 is a
+    ``ConfigError`` naming it."""
+    from rhex_gym import ConfigError
+
+    p = pathlib.Path(path)
+    try:
+        return p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{p}: no such file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{p}: is a directory, not a file") from None
+    except OSError as e:
+        raise ConfigError(f"{p}: cannot be read: {e.strerror or e}") from None
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{p}: not UTF-8 text (byte {e.start}: {e.reason})") from None
+
+
+def read_json(path: str | os.PathLike) -> Any:
+    """The JSON document in ``path`` (as :func:`read_text`; malformed JSON is a ``ConfigError`` naming the
+    file and the place)."""
+    from rhex_gym import ConfigError
+
+    try:
+        return json.loads(read_text(path))
+    except json.JSONDecodeError as e:
+        raise ConfigError(f"{path}: not valid JSON: {e}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid JSON: nested too deeply") from None
 
 
 def write_atomic(path: str | os.PathLike, data: bytes | str) -> pathlib.Path:

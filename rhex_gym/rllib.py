@@ -25,7 +25,6 @@ The supported way (tested in ``tests/test_ray.py``; ``examples/rllib_ppo.py`` tr
 
 from __future__ import annotations
 
-import json
 import pathlib
 import sys
 from typing import Any
@@ -154,7 +153,11 @@ def load_run(run_dir: str | pathlib.Path):
     except ImportError:
         raise ConfigError("evaluating an RLlib checkpoint needs the ray extra: pip install 'rhex-gym[ray]'") from None
     run = pathlib.Path(run_dir).resolve()  # RLModule.from_checkpoint reads a relative path as a bad URI
-    meta = json.loads((run / RUN_FILE).read_text())
+    from rhex_gym.io import read_json
+
+    meta = read_json(run / RUN_FILE)
+    if not isinstance(meta, dict) or not isinstance(meta.get("checkpoint"), str):
+        raise ConfigError(f"{run / RUN_FILE}: must be a JSON object whose checkpoint is a folder name")
     path = run / meta["checkpoint"] / COMPONENT_LEARNER_GROUP / COMPONENT_LEARNER / COMPONENT_RL_MODULE
     path = path / DEFAULT_MODULE_ID
     if not path.exists():

@@ -42,16 +42,15 @@ def load_model(spec: str):
         import torch
     except ImportError:
         raise ConfigError("evaluating a trained model needs the sb3 extra: pip install 'rhex-gym[sb3]'") from None
-    import yaml
-
     from rhex_gym.rl import checkpoint as ck
     from rhex_gym.rl.config import CONDITIONS as ALL_CONDITIONS
-    from rhex_gym.rl.config import DOMAIN_KEYS, PERTURBATION_KEYS, ROUGH_KEYS, parse_train_config
+    from rhex_gym.rl.config import DOMAIN_KEYS, PERTURBATION_KEYS, ROUGH_KEYS
     from rhex_gym.rl.policies import SB3Policy
+    from rhex_gym.rl.training import run_config
 
     torch.set_num_threads(1)
     model, vecnorm, rec = ck.load_policy(run)
-    cfg = parse_train_config(yaml.safe_load((run / "config.yaml").read_text()), base_dir=run)
+    cfg = run_config(run)
     # The task of training without its condition: evaluation sets the condition.
     skip = (*DOMAIN_KEYS, *PERTURBATION_KEYS, *ROUGH_KEYS)
     env_kwargs = {k: v for k, v in cfg.env_kwargs.items() if k not in skip}
