@@ -30,9 +30,11 @@ from typing import Any
 import numpy as np
 
 from rhex_gym import ConfigError
-from rhex_gym.io import write_atomic, write_json
+from rhex_gym.io import read_json, write_atomic, write_json
+from rhex_gym.rl.config import ALGOS
 
 CHECKPOINT = "checkpoint.json"
+LOG = "log.json"
 FORMAT = 2
 
 
@@ -209,20 +211,47 @@ def write(run_dir: str | pathlib.Path, snap: dict[str, Any], meta: dict[str, Any
         for name in old["files"].values():
             if name not in files.values():
                 (run / name).unlink(missing_ok=True)
-    log_path = run / "log.json"
-    log = json.loads(log_path.read_text()) if log_path.exists() else []
+    log = read_log(run)
     log.append({k: v for k, v in record.items() if k not in ("files", "sha256")})
-    write_json(log_path, log)
+    write_json(run / LOG, log)
     return record
 
 
+def read_log(run_dir: str | pathlib.Path) -> list[Any]:
+    """The run's ``log.json`` (empty if there is none yet); a damaged one is a ``ConfigError`` naming it."""
+    p = pathlib.Path(run_dir) / LOG
+    log = read_json(p) if p.exists() else []
+    if not isinstance(log, list):
+        raise ConfigError(f"{p}: must be a JSON list (one record per checkpoint)")
+    return log
+
+
 def read(run_dir: str | pathlib.Path) -> dict[str, Any]:
+    """The run's checkpoint record (``checkpoint.json``), its fields checked: the file has no checksum
+    of its own, so a damaged one is a ``ConfigError`` naming it and the field."""
     p = pathlib.Path(run_dir) / CHECKPOINT
     if not p.exists():
         raise ConfigError(f"{run_dir}: no checkpoint ({CHECKPOINT}) to resume from")
-    rec = json.loads(p.read_text())
+    rec = read_json(p)
+    if not isinstance(rec, dict):
+        raise ConfigError(f"{p}: must be a JSON object (the checkpoint record)")
     if rec.get("format") != FORMAT:
-        raise ConfigError(f"{p}: checkpoint format {rec.get('format')} is not {FORMAT}")
+        raise ConfigError(f"{p}: checkpoint format {rec.get('format')!r} is not {FORMAT}")
+    n = rec.get("num_timesteps")
+    if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+        raise ConfigError(f"{p}: num_timesteps = {n!r} must be an integer >= 0")
+    files, sums = rec.get("files"), rec.get("sha256")
+    if not isinstance(files, dict) or not {"model", "state"} <= set(files) <= {"model", "state", "replay"} \
+            or not all(isinstance(v, str) for v in files.values()):
+        raise ConfigError(f"{p}: files = {files!r} must map model, state (and replay) to file names")
+    if not isinstance(sums, dict) or set(sums) != set(files) or not all(
+            isinstance(v, str) and len(v) == 64 and all(c in "0123456789abcdef" for c in v) for v in sums.values()):
+        raise ConfigError(f"{p}: sha256 = {sums!r} must map each of files' keys to a SHA-256 (64 hex digits)")
+    seed = rec.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
+        raise ConfigError(f"{p}: seed = {seed!r} is outside the allowed range [0, 4294967295]")
+    if rec.get("algo", "ppo") not in ALGOS:
+        raise ConfigError(f"{p}: algo = {rec.get('algo')!r}; allowed: {', '.join(ALGOS)}")
     return rec
 
 
@@ -233,7 +262,10 @@ def load_bytes(run_dir: str | pathlib.Path, rec: dict[str, Any]) -> dict[str, by
     for key, name in rec["files"].items():
         if pathlib.Path(name).name != name:
             raise ConfigError(f"{run / CHECKPOINT}: file name {name!r} must not leave the run directory")
-        data = (run / name).read_bytes()
+        try:
+            data = (run / name).read_bytes()
+        except OSError as e:
+            raise ConfigError(f"{run / name} (named by {CHECKPOINT}): cannot be read: {e.strerror or e}") from None
         if _sha(data) != rec["sha256"][key]:
             raise ConfigError(f"{run / name}: checksum does not match {CHECKPOINT}")
         out[key] = data

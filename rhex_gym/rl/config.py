@@ -103,19 +103,37 @@ def _no_code(where: str, value: Any) -> None:
 
 
 def load_yaml(path: str | pathlib.Path) -> dict[str, Any]:
+    """The mapping in a YAML file; a missing, unreadable or malformed file is a ``ConfigError`` naming it."""
+    from rhex_gym.io import read_text
+
     p = pathlib.Path(path)
+    text = read_text(p)
     try:
-        data = yaml.safe_load(p.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{p}: no such file") from None
-    except yaml.YAMLError as e:
+        data = yaml.safe_load(text)
+    except yaml.MarkedYAMLError as e:  # on one line: what is wrong, and where
+        where = f" (line {e.problem_mark.line + 1}, column {e.problem_mark.column + 1})" if e.problem_mark else ""
+        raise ConfigError(f"{p}: not valid YAML: {e.problem or e.context}{where}") from None
+    except (yaml.YAMLError, ValueError, RecursionError) as e:  # ValueError: a date such as 2001-02-30
         raise ConfigError(f"{p}: not valid YAML: {e}") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: the top level must be a mapping")
     return data
 
 
-def _number(where: str, v: Any, integer: bool = False, lo: float = -math.inf) -> float | int:
+def _interval(lo: float, hi: float, lo_open: bool = False, hi_open: bool = False) -> str:
+    def show(v: float) -> str:
+        return "inf" if v == math.inf else "-inf" if v == -math.inf else f"{v:g}"
+
+    left = "(" if lo_open or lo == -math.inf else "["
+    right = ")" if hi_open or hi == math.inf else "]"
+    return f"{left}{show(lo)}, {show(hi)}{right}"
+
+
+def _number(where: str, v: Any, integer: bool = False, lo: float = -math.inf, hi: float = math.inf,
+            lo_open: bool = False, hi_open: bool = False) -> float | int:
+    """``v`` as a finite number (an int with ``integer``) in the interval from ``lo`` to ``hi``; else a
+    ``ConfigError`` naming ``where``, the value (as given) and the allowed range."""
+    given = v
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         # YAML reads 1e6 (no dot) as a string; accept numeric strings without eval.
         if isinstance(v, str):
@@ -125,11 +143,14 @@ def _number(where: str, v: Any, integer: bool = False, lo: float = -math.inf) ->
                 raise ConfigError(f"{where} = {v!r} must be a number") from None
         else:
             raise ConfigError(f"{where} = {v!r} must be a number")
-    if not math.isfinite(v) or v < lo:
-        raise ConfigError(f"{where} = {v!r} must be finite and >= {lo}")
+    if not integer and isinstance(v, int):
+        v = float(v) if abs(v) < 2**1000 else math.inf  # (an int may be too large for a float)
+    finite = isinstance(v, int) or math.isfinite(v)
+    if not finite or v < lo or v > hi or (lo_open and v == lo) or (hi_open and v == hi):
+        raise ConfigError(f"{where} = {given!r} is outside the allowed range {_interval(lo, hi, lo_open, hi_open)}")
     if integer:
-        if float(v) != int(v):
-            raise ConfigError(f"{where} = {v!r} must be an integer")
+        if isinstance(v, float) and not v.is_integer():
+            raise ConfigError(f"{where} = {given!r} must be an integer")
         return int(v)
     return float(v)
 
@@ -245,6 +266,152 @@ def parse_residual(spec: Any) -> dict[str, Any] | None:
     return {"base": base, "scale": float(scale)}
 
 
+# -- algorithm hyperparameters -----------------------------------------------------------------------
+# Every other key of the env-id section is a keyword argument of SB3's PPO or SAC constructor. Each is
+# checked here, by name, type and range, before anything is built (a sweep checks its points the same way),
+# so that a typo or a bad value is a ConfigError naming the key rather than SB3's TypeError or assert deep
+# inside training. tests/test_cli_errors.py checks the tables against SB3's constructor signatures.
+
+
+def _real(lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False, hi_open: bool = False,
+          none: bool = False):
+    def check(where: str, v: Any) -> float | None:
+        return None if v is None and none else _number(where, v, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open)
+
+    return check
+
+
+def _whole(lo: int, hi: float = math.inf):
+    return lambda where, v: _number(where, v, integer=True, lo=lo, hi=hi)
+
+
+def _flag(where: str, v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise ConfigError(f"{where} = {v!r} must be true or false")
+    return v
+
+
+def _auto_or(number, initial: bool = False):
+    """SAC's ``ent_coef`` and ``target_entropy``: ``auto`` or a number; ``ent_coef`` also ``auto_<initial
+    value>`` (learned from that value, > 0)."""
+
+    def check(where: str, v: Any) -> float | str:
+        if v == "auto":
+            return v
+        if initial and isinstance(v, str) and v.startswith("auto_"):
+            _number(f"{where} (initial value of {v!r})", v[5:], lo=0.0, lo_open=True)
+            return v
+        try:
+            return number(where, v)
+        except ConfigError as e:
+            if not isinstance(v, str):
+                raise
+            allowed = "auto, auto_<initial value > 0> or a number" if initial else "auto or a number"
+            raise ConfigError(f"{where} = {v!r}; allowed: {allowed}") from e
+
+    return check
+
+
+def _train_freq(where: str, v: Any) -> int | tuple[int, str]:
+    """SAC's ``train_freq``: an int (steps) or ``[n, step|episode]``."""
+    if isinstance(v, list):
+        if len(v) != 2 or v[1] not in ("step", "episode"):
+            raise ConfigError(f"{where} = {v!r} must be an integer or [n, step|episode]")
+        return (_number(f"{where}[0]", v[0], integer=True, lo=1), v[1])  # type: ignore[return-value]
+    return _number(where, v, integer=True, lo=1)  # type: ignore[return-value]
+
+
+def _replay_buffer_kwargs(where: str, v: Any) -> dict[str, Any] | None:
+    if v is None:
+        return None
+    if not isinstance(v, Mapping) or any(k != "handle_timeout_termination" for k in v):
+        raise ConfigError(f"{where} = {v!r}: only {{handle_timeout_termination: true|false}} (SB3 sets the rest)")
+    return {k: _flag(f"{where}.{k}", x) for k, x in v.items()}
+
+
+_COMMON_HYPERPARAMETERS = {
+    "learning_rate": _real(0.0, lo_open=True),
+    "gamma": _real(0.0, 1.0),
+    "batch_size": _whole(1),
+    "use_sde": _flag,
+    "sde_sample_freq": _whole(-1),
+    "stats_window_size": _whole(1),
+}
+HYPERPARAMETERS: dict[str, dict[str, Any]] = {
+    "ppo": {
+        **_COMMON_HYPERPARAMETERS,
+        "n_steps": _whole(1),
+        "n_epochs": _whole(1),
+        "gae_lambda": _real(0.0, 1.0),
+        "clip_range": _real(0.0, lo_open=True),
+        "clip_range_vf": _real(0.0, lo_open=True, none=True),
+        "normalize_advantage": _flag,
+        "ent_coef": _real(),
+        "vf_coef": _real(0.0),
+        "max_grad_norm": _real(0.0, lo_open=True),
+        "target_kl": _real(0.0, lo_open=True, none=True),
+    },
+    "sac": {
+        **_COMMON_HYPERPARAMETERS,
+        "buffer_size": _whole(1),
+        "learning_starts": _whole(0),
+        "tau": _real(0.0, 1.0),
+        "train_freq": _train_freq,
+        "gradient_steps": _whole(-1),
+        "replay_buffer_kwargs": _replay_buffer_kwargs,
+        "optimize_memory_usage": _flag,
+        "n_steps": _whole(1),
+        "ent_coef": _auto_or(_real(0.0), initial=True),
+        "target_update_interval": _whole(1),
+        "target_entropy": _auto_or(_real()),
+        "use_sde_at_warmup": _flag,
+    },
+}
+# SB3 constructor arguments a config does not set: the trainer sets them (or the keys of ZOO_KEYS), or they
+# take Python objects (classes, noise processes) that a YAML file cannot hold.
+NOT_HYPERPARAMETERS = ("policy", "env", "seed", "device", "verbose", "tensorboard_log", "policy_kwargs",
+                       "_init_setup_model", "rollout_buffer_class", "rollout_buffer_kwargs", "replay_buffer_class",
+                       "action_noise")
+
+
+# VecNormalize's keyword arguments (``normalize: {...}``), checked as the algorithm's are.
+VECNORMALIZE_CHECKS = {"norm_obs": _flag, "norm_reward": _flag, "clip_obs": _real(0.0, lo_open=True),
+                       "clip_reward": _real(0.0, lo_open=True), "gamma": _real(0.0, 1.0),
+                       "epsilon": _real(0.0, lo_open=True)}
+
+
+def parse_hyperparameters(algo: str, given: Mapping[str, Any], n_envs: int, where: str = ENV_ID) -> dict[str, Any]:
+    """The algorithm's keyword arguments of a config's env-id section (its keys outside ZOO_KEYS), each
+    checked by name, type and range; errors name the key, the value and what is allowed."""
+    table = HYPERPARAMETERS[algo]
+    out: dict[str, Any] = {}
+    for k, v in given.items():
+        if k in NOT_HYPERPARAMETERS:
+            raise ConfigError(f"{where}.{k}: not a hyperparameter a config sets (rhex-gym train sets it, or it "
+                              "takes a Python object)")
+        if k not in table:
+            raise ConfigError(f"{where}: unknown hyperparameter {k!r} for {algo}; allowed: "
+                              f"{', '.join(sorted(table))} (and {', '.join(ZOO_KEYS)})")
+        out[k] = table[k](f"{where}.{k}", v)
+    # What SB3 asserts on construction, checked here so that it is an error naming the keys.
+    if algo == "ppo" and out.get("normalize_advantage", True):
+        if out.get("batch_size", 64) < 2:
+            raise ConfigError(f"{where}.batch_size = {out['batch_size']} is outside the allowed range [2, inf) "
+                              "(advantage normalisation needs 2 samples; normalize_advantage: false allows 1)")
+        if out.get("n_steps", 2048) * n_envs < 2:
+            raise ConfigError(f"{where}.n_steps = {out['n_steps']} with n_envs = {n_envs}: n_steps * n_envs must be "
+                              ">= 2 (advantage normalisation needs 2 samples)")
+    if algo == "sac":
+        tf = out.get("train_freq")
+        if isinstance(tf, tuple) and tf[1] == "episode" and n_envs != 1:
+            raise ConfigError(f"{where}.train_freq = {list(tf)} counts episodes, which needs n_envs = 1 (not {n_envs})")
+        handle = (out.get("replay_buffer_kwargs") or {}).get("handle_timeout_termination", True)
+        if out.get("optimize_memory_usage") and handle:
+            raise ConfigError(f"{where}.optimize_memory_usage = true needs "
+                              "replay_buffer_kwargs: {handle_timeout_termination: false} (SB3's replay buffer)")
+    return out
+
+
 def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: pathlib.Path | None = None,
                        source: str = "") -> TrainConfig:
     """Parses the mapping of a training config file (already loaded); errors name the key."""
@@ -280,7 +447,7 @@ def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: 
         bad = [k for k in norm if k not in VECNORMALIZE_KEYS]
         if bad:
             raise ConfigError(f"{env_id}.normalize: unknown keys {bad}; allowed: {', '.join(VECNORMALIZE_KEYS)}")
-        cfg.normalize = dict(norm)
+        cfg.normalize = {k: VECNORMALIZE_CHECKS[k](f"{env_id}.normalize.{k}", v) for k, v in norm.items()}
     else:
         raise ConfigError(f"{env_id}.normalize = {norm!r} must be true/false or a mapping of VecNormalize kwargs")
     pk = zoo.get("policy_kwargs") or {}
@@ -290,13 +457,8 @@ def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: 
     if "activation_fn" in pk and pk["activation_fn"] not in ACTIVATIONS:
         raise ConfigError(f"{env_id}.policy_kwargs.activation_fn = {pk['activation_fn']!r}; allowed: {ACTIVATIONS}")
     cfg.policy_kwargs = pk
-    cfg.algo_kwargs = {k: v for k, v in zoo.items() if k not in ZOO_KEYS}
-    for k, v in cfg.algo_kwargs.items():
-        if isinstance(v, str):
-            try:
-                cfg.algo_kwargs[k] = float(v)  # "3e-4"
-            except ValueError:
-                pass
+    cfg.algo_kwargs = parse_hyperparameters(cfg.algo, {k: v for k, v in zoo.items() if k not in ZOO_KEYS},
+                                            cfg.n_envs, env_id)
     steps = rx.get("max_episode_steps", MAX_EPISODE_STEPS)
     cfg.max_episode_steps = _number("rhex_gym.max_episode_steps", steps, True, 1)  # type: ignore[assignment]
     cfg.checkpoint_every = _number("rhex_gym.checkpoint_every", rx.get("checkpoint_every", 100_000), True, 1)  # type: ignore[assignment]
@@ -338,8 +500,18 @@ def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: 
 
 
 def load_train_config(path: str | pathlib.Path, env_id: str = ENV_ID) -> TrainConfig:
+    """The training config in a YAML file; an error names the file and the key."""
     p = pathlib.Path(path)
-    return parse_train_config(load_yaml(p), env_id, base_dir=p.parent, source=str(p))
+    return parse_train_config_of(p, load_yaml(p), env_id, base_dir=p.parent)
+
+
+def parse_train_config_of(path: pathlib.Path, data: Mapping[str, Any], env_id: str = ENV_ID,
+                          base_dir: pathlib.Path | None = None) -> TrainConfig:
+    """:func:`parse_train_config` of the contents of file ``path``, its errors prefixed with the file."""
+    try:
+        return parse_train_config(data, env_id, base_dir=base_dir, source=str(path))
+    except ConfigError as e:
+        raise (e if str(e).startswith(f"{path}:") else ConfigError(f"{path}: {e}")) from None
 
 
 def zoo_config(cfg: TrainConfig, env_id: str = ENV_ID) -> dict[str, Any]:

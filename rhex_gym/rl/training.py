@@ -37,11 +37,12 @@ def build_env(cfg, seed: int):
 
 
 def run_config(run_dir: str | pathlib.Path):
-    """The training config a run directory was started with (its ``config.yaml``)."""
-    from rhex_gym.rl.config import parse_train_config
+    """The training config a run directory was started with (its ``config.yaml``); a missing or damaged
+    file is a ``ConfigError`` naming it."""
+    from rhex_gym.rl.config import load_yaml, parse_train_config_of
 
     path = pathlib.Path(run_dir) / "config.yaml"
-    return parse_train_config(yaml.safe_load(path.read_text()), base_dir=run_dir, source=str(path))
+    return parse_train_config_of(path, load_yaml(path), base_dir=pathlib.Path(run_dir))
 
 
 def new_run(config: str, seed: int, out: str | None = None):
@@ -72,10 +73,12 @@ def new_run(config: str, seed: int, out: str | None = None):
 
 
 def existing_run(run_dir: str | pathlib.Path):
-    """``(cfg, rec)`` of a run directory to resume: its config and its last checkpoint's record."""
+    """``(cfg, rec)`` of a run directory to resume: its config and its last checkpoint's record (its
+    files, checked now rather than at the first checkpoint of the resumed run)."""
     from rhex_gym.rl import checkpoint as ck
 
     rec = ck.read(pathlib.Path(run_dir))
+    ck.read_log(run_dir)
     return run_config(run_dir), rec
 
 
