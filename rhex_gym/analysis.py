@@ -144,11 +144,50 @@ def atlas_start(x: Axis, y: Axis, gait=None, lo_rule=None, config=None, out=None
               "cells": [], "rows_done": 0, "seconds": 0.0}
     path = pathlib.Path(out) if out else None
     if path and path.exists():
-        old = json.loads(path.read_text())
+        from rhex_gym.io import read_json
+
+        old = read_json(path)
+        if not isinstance(old, dict):
+            raise _rhex.ConfigError(f"{path}: not an atlas result (a JSON object) to resume; remove it or pick "
+                                    "another --out")
         same = all(old.get(k) == result[k] for k in ("axes", "gait", "lo_rule", "config"))
         if same:
+            _check_resumed(path, old, result, x.n, y.n)
             result = old
     return result, path
+
+
+def _check_resumed(path: pathlib.Path, old: dict, new: dict, nx: int, ny: int) -> None:
+    """A result file to resume holds what the atlas wrote: its axes' values, ``rows_done`` finished rows of
+    ``nx`` cells in order, and the time so far; anything else (a damaged or edited file) is a ConfigError
+    naming the file and the field."""
+
+    def bad(field: str, what: str):
+        return _rhex.ConfigError(f"{path}: {field} {what}; remove the file or pick another --out to start over")
+
+    for k in ("x", "y"):
+        if old.get(k) != new[k]:
+            raise bad(k, f"= {old.get(k)!r} does not match its axes {new['axes']}")
+    rows = old.get("rows_done")
+    if isinstance(rows, bool) or not isinstance(rows, int) or not 0 <= rows <= ny:
+        raise bad("rows_done", f"= {rows!r} is outside the allowed range [0, {ny}]")
+    secs = old.get("seconds")
+    if isinstance(secs, bool) or not isinstance(secs, (int, float)) or not (math.isfinite(secs) and secs >= 0):
+        raise bad("seconds", f"= {secs!r} must be a finite number >= 0")
+    cells = old.get("cells")
+    if not isinstance(cells, list) or len(cells) != rows * nx:
+        n = len(cells) if isinstance(cells, list) else cells
+        raise bad("cells", f"has {n!r} entries; {rows} finished rows of {nx} make {rows * nx}")
+    for k, c in enumerate(cells):
+        if not isinstance(c, dict) or c.get("i") != k % nx or c.get("j") != k // nx:
+            raise bad(f"cells[{k}]", f"must be the cell i = {k % nx}, j = {k // nx}")
+        for flag in ("periodic", "stable"):
+            if not isinstance(c.get(flag), bool):
+                raise bad(f"cells[{k}].{flag}", f"= {c.get(flag)!r} must be true or false")
+        for key in ("period_strides", "mean_speed", "max_abs_eigenvalue"):
+            v = c.get(key)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
+                raise bad(f"cells[{k}].{key}", f"= {v!r} must be a number or null")
 
 
 def naive_speed_clock(t_c, c: float = 0.3):
