@@ -7,6 +7,7 @@ import pathlib
 
 from rhex_gym import analysis, presets
 from rhex_gym.commands import add_plant_options
+from rhex_gym.commands.flags import out_dir
 
 HELP = "periodic gait, stride-map eigenvalues and perturbation recovery of a gait"
 
@@ -16,7 +17,7 @@ def add_parser(sub) -> None:
     p.add_argument("--gait", help="preset name, or 'all' for the paper's four gaits (default: the config's gait)")
     add_plant_options(p)
     p.add_argument("--json", action="store_true", help="print the result as JSON (a list for --gait all)")
-    p.add_argument("--plot", metavar="DIR", help="write Figs. 9-11 as PNG into DIR")
+    p.add_argument("--plot", type=out_dir, metavar="DIR", help="write Figs. 9-11 as PNG into DIR")
     p.set_defaults(run=main)
 
 

@@ -12,7 +12,7 @@ import pathlib
 from rhex_gym import analysis
 from rhex_gym.analysis import Axis
 from rhex_gym.commands import add_plant_options
-from rhex_gym.commands.flags import THREADS, THREADS_HELP
+from rhex_gym.commands.flags import THREADS, THREADS_HELP, out_dir, out_file
 
 HELP = "sweep two gait parameters and map stable periodic gaits (period, speed, |eigenvalue|)"
 
@@ -26,8 +26,8 @@ def add_parser(sub) -> None:
     add_plant_options(p)
     p.add_argument("--threads", type=THREADS,
                    help=f"worker threads, {THREADS_HELP} (default: the CPUs this process may use)")
-    p.add_argument("--out", help="JSON result file (default atlas_<gait>.json); resumed if it matches")
-    p.add_argument("--plot", metavar="DIR", help="write the heat map PNG into DIR")
+    p.add_argument("--out", type=out_file, help="JSON result file (default atlas_<gait>.json); resumed if it matches")
+    p.add_argument("--plot", type=out_dir, metavar="DIR", help="write the heat map PNG into DIR")
     p.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",
                    help="rows as Ray tasks on the cluster at ADDRESS (default: a local Ray); pays only on a "
                    "cluster with more cores than this machine: on one machine the thread pool is faster, and for "

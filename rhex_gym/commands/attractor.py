@@ -7,7 +7,7 @@ import pathlib
 
 from rhex_gym import analysis
 from rhex_gym.commands import add_plant_options
-from rhex_gym.commands.flags import ATTRACTOR_STRIDES, int_in
+from rhex_gym.commands.flags import ATTRACTOR_STRIDES, int_in, out_dir
 from rhex_gym.io import write_json
 
 HELP = "long-run attractor of a gait and liftoff rule: periodic, quasi-periodic or chaotic"
@@ -20,7 +20,7 @@ def add_parser(sub) -> None:
                    help="strides to simulate, {}-{} (default 6000, as Fig. 12)".format(*ATTRACTOR_STRIDES))
     add_plant_options(p, "the config's; leg_force, as Fig. 12, without --config")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.add_argument("--plot", metavar="DIR", help="write Fig. 12 and the touchdown sequence into DIR")
+    p.add_argument("--plot", type=out_dir, metavar="DIR", help="write Fig. 12 and the touchdown sequence into DIR")
     p.set_defaults(run=main)
 
 

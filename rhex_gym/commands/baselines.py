@@ -10,7 +10,16 @@ import io
 import pathlib
 import time
 
-from rhex_gym.commands.flags import MAX_ENVS, MAX_EPISODE_STRIDES, MAX_SEED, THREADS, THREADS_HELP, int_in, names
+from rhex_gym.commands.flags import (
+    MAX_ENVS,
+    MAX_EPISODE_STRIDES,
+    MAX_SEED,
+    THREADS,
+    THREADS_HELP,
+    int_in,
+    names,
+    out_dir,
+)
 from rhex_gym.io import write_atomic, write_json
 from rhex_gym.rl.baselines import domain_path, parse_range, run
 from rhex_gym.rl.config import CONDITIONS
@@ -35,7 +44,7 @@ def add_parser(sub) -> None:
                    help="first episode seed, >= 0 (episode i: seed + i)")
     p.add_argument("--target-speed", default="0.3:0.7", help="target speed range lo:hi, m/s (default 0.3:0.7, "
                    "around the Table 3 gaits' model speeds 0.33-0.58)")
-    p.add_argument("--out", default="results/benchmark", help="output dir for JSON, CSV and plot")
+    p.add_argument("--out", type=out_dir, default="results/benchmark", help="output dir for JSON, CSV and plot")
     p.add_argument("--no-plot", action="store_true")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--threads", type=THREADS, default=1, help=f"core threads, {THREADS_HELP} (default 1)")

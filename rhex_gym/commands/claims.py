@@ -6,7 +6,7 @@ import json
 import sys
 
 from rhex_gym import claims, readings
-from rhex_gym.commands.flags import ATTRACTOR_STRIDES, int_in
+from rhex_gym.commands.flags import ATTRACTOR_STRIDES, int_in, out_file
 from rhex_gym.io import write_json
 
 HELP = "the paper's checkable claims, each judged reproduced / partly / not on the model"
@@ -29,7 +29,7 @@ def add_parser(sub) -> None:
     p.add_argument("--strides", type=int_in(*ATTRACTOR_STRIDES), default=6000,
                    help="strides of the Sec. 3.2 long run, {}-{} (default 6000)".format(*ATTRACTOR_STRIDES))
     p.add_argument("--json", action="store_true", help="print JSON (schema rhex-gym.claims/1)")
-    p.add_argument("--out", help="also write the JSON to this file (atomically)")
+    p.add_argument("--out", type=out_file, help="also write the JSON to this file (atomically)")
     p.set_defaults(run=main)
 
 

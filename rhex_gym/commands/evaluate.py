@@ -21,6 +21,7 @@ from rhex_gym.commands.flags import (
     floats_in,
     int_in,
     names,
+    out_dir,
 )
 from rhex_gym.io import write_json
 from rhex_gym.rl.config import CONDITIONS
@@ -47,7 +48,7 @@ def add_parser(sub) -> None:
     p.add_argument("--eigen-targets", type=floats_in(*TARGET_SPEED), default="0.6,0.8",
                    help=f"target speeds for the eigenvalues, m/s, each in [{TARGET_SPEED[0]:g}, {TARGET_SPEED[1]:g}] "
                    "('' to skip)")
-    p.add_argument("--out", default="results/evaluate", help="output dir (evaluate.json)")
+    p.add_argument("--out", type=out_dir, default="results/evaluate", help="output dir (evaluate.json)")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--no-plot", action="store_true")
     p.add_argument("--threads", type=THREADS, default=1, help=f"core threads, {THREADS_HELP} (default 1)")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import pathlib
 
 # src/batch.rs, check_sizes: threads of a BatchSim, analysis or atlas pool; envs of a batch (an episode each).
 MAX_THREADS = 1024
@@ -80,3 +81,33 @@ def floats_in(lo: float, hi: float):
         return out
 
     return parse
+
+
+def _under_a_file(p: pathlib.Path) -> pathlib.Path | None:
+    """The first existing folder-or-file above ``p``, if it is a file (nothing can be created under it)."""
+    for a in p.parents:
+        if a.exists():
+            return None if a.is_dir() else a
+    return None
+
+
+def out_dir(text: str) -> str:
+    """A folder to write into (created if missing): not an existing file, nor under one."""
+    p = pathlib.Path(text)
+    if p.exists() and not p.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a file, not a folder")
+    f = _under_a_file(p)
+    if f is not None:
+        raise argparse.ArgumentTypeError(f"{text!r} cannot be created: {str(f)!r} is a file")
+    return text
+
+
+def out_file(text: str) -> str:
+    """A file to write (its folder created if missing): not an existing folder, nor under a file."""
+    p = pathlib.Path(text)
+    if p.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder, not a file")
+    f = _under_a_file(p)
+    if f is not None:
+        raise argparse.ArgumentTypeError(f"{text!r} cannot be created: {str(f)!r} is a file")
+    return text

@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 import pathlib
 
-from rhex_gym import control
+from rhex_gym import ConfigError, control, presets
+from rhex_gym.commands.flags import names, out_dir
 from rhex_gym.io import write_json
 
 HELP = "gait library over speed (continuation in t_c from Table 3 seeds) with the LQR design at each speed"
@@ -15,12 +16,13 @@ def add_parser(sub) -> None:
     p = sub.add_parser("library", help=HELP, description=HELP)
     p.add_argument("--speeds", default="0.3:1.2:19", help="lo:hi:n or a list, m/s (default 0.3:1.2:19)")
     p.add_argument(
-        "--seeds", default=",".join(control.LIBRARY_SEEDS), help="seed presets (default slow_walking,jogging)"
+        "--seeds", type=names(tuple(g["name"] for g in presets()), "seed presets"),
+        default=",".join(control.LIBRARY_SEEDS), help="seed presets (default slow_walking,jogging)"
     )
     p.add_argument("--config", help="plant config TOML")
     p.add_argument("--no-design", action="store_true", help="skip the linear design (A, B, LQR) at each speed")
     p.add_argument("--json", action="store_true", help="print JSON")
-    p.add_argument("--plot", metavar="DIR", help="write library.png (and library.json) into DIR")
+    p.add_argument("--plot", type=out_dir, metavar="DIR", help="write library.png (and library.json) into DIR")
     p.set_defaults(run=main)
 
 
@@ -113,7 +115,9 @@ def plot(doc: dict, out: pathlib.Path) -> pathlib.Path:
 
 def main(args) -> int:
     speeds = control.parse_speeds(args.speeds)
-    seeds = [s.strip() for s in args.seeds.split(",") if s.strip()]
+    if not speeds:
+        raise ConfigError(f"--speeds = {args.speeds!r} gives no speed (lo:hi:n needs n >= 1)")
+    seeds = args.seeds
     doc = run(speeds, seeds, args.config, design=not args.no_design)
     print(json.dumps(doc, indent=2) if args.json else format_table(doc))
     if args.plot:

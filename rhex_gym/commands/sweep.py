@@ -7,6 +7,7 @@ from __future__ import annotations
 import pathlib
 
 from rhex_gym import ConfigError
+from rhex_gym.commands.flags import out_dir
 
 HELP = "Ray Tune sweep over train: hyperparameters x seeds, retried and resumable trials (needs the ray extra)"
 
@@ -16,7 +17,7 @@ def add_parser(sub) -> None:
     p.add_argument("--config", required=True, help="sweep YAML (e.g. configs/sweep_ppo.yaml)")
     p.add_argument("--address", help="join a running Ray cluster (HOST:PORT); default: start a local Ray "
                    "sized to the CPUs this process may use")
-    p.add_argument("--out", help="experiment folder (default: the config's out)")
+    p.add_argument("--out", type=out_dir, help="experiment folder (default: the config's out)")
     p.add_argument("--resume", action="store_true", help="continue the sweep in the experiment folder: finished "
                    "trials stay, the others restart from their last checkpoint")
     p.add_argument("--quiet", action="store_true", help="no Tune status table while running")

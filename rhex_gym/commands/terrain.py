@@ -8,7 +8,7 @@ import pathlib
 
 from rhex_gym import analysis
 from rhex_gym.commands import add_plant_options
-from rhex_gym.commands.flags import THREADS, THREADS_HELP
+from rhex_gym.commands.flags import THREADS, THREADS_HELP, out_dir
 
 HELP = "dP/dh, the largest survivable step down and up, and the recovery after a step, per Table 3 gait"
 SCHEMA = "rhex-gym.terrain/1"
@@ -24,7 +24,8 @@ def add_parser(sub) -> None:
     p.add_argument("--threads", type=THREADS, default=None,
                    help=f"threads, {THREADS_HELP} (one gait each; default: all cores)")
     p.add_argument("--json", action="store_true", help=f"print the result as JSON (schema {SCHEMA})")
-    p.add_argument("--plot", metavar="DIR", help="write the recovery figure terrain_recovery.png into DIR")
+    p.add_argument("--plot", type=out_dir, metavar="DIR",
+                   help="write the recovery figure terrain_recovery.png into DIR")
     p.set_defaults(run=main)
 
 

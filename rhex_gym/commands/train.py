@@ -10,7 +10,7 @@ import pathlib
 import sys
 
 from rhex_gym import ConfigError
-from rhex_gym.commands.flags import MAX_TRAIN_SEED, THREADS, THREADS_HELP, int_in
+from rhex_gym.commands.flags import MAX_TRAIN_SEED, THREADS, THREADS_HELP, int_in, out_dir, out_file
 from rhex_gym.io import write_atomic
 
 HELP = "train a PPO/SAC stride controller on RHexSLIP-v0 from a YAML config (needs the sb3 extra)"
@@ -19,17 +19,18 @@ HELP = "train a PPO/SAC stride controller on RHexSLIP-v0 from a YAML config (nee
 def add_parser(sub) -> None:
     p = sub.add_parser("train", help=HELP, description=HELP)
     p.add_argument("--config", help="rl-zoo3-style YAML keyed by env id (e.g. configs/ppo.yaml)")
-    p.add_argument("--out", help="run directory (default runs/<config name>-seed<seed>)")
+    p.add_argument("--out", type=out_dir, help="run directory (default runs/<config name>-seed<seed>)")
     p.add_argument("--seed", type=int_in(0, MAX_TRAIN_SEED), default=0,
                    help=f"training seed, 0-{MAX_TRAIN_SEED} (default 0)")
     p.add_argument("--resume", action="store_true", help="continue from the run directory's last checkpoint")
     p.add_argument("--timesteps", type=int_in(1), help="override n_timesteps, >= 1 (the total, counted across resumes)")
     p.add_argument("--checkpoint-every", type=int_in(1), help="override rhex_gym.checkpoint_every (timesteps, >= 1)")
-    p.add_argument("--tensorboard", metavar="DIR", help="TensorBoard log dir (needs tensorboard installed)")
+    p.add_argument("--tensorboard", type=out_dir, metavar="DIR",
+                   help="TensorBoard log dir (needs tensorboard installed)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--threads", type=THREADS, default=1, help=f"torch threads, {THREADS_HELP} (default 1)")
-    p.add_argument("--export-zoo", metavar="FILE", help="write the config as an rl-zoo3 hyperparameter file "
-                   "(env kwargs expanded) and exit")
+    p.add_argument("--export-zoo", type=out_file, metavar="FILE",
+                   help="write the config as an rl-zoo3 hyperparameter file (env kwargs expanded) and exit")
     p.add_argument("--interrupt-at", type=int, help=argparse_suppress())
     p.set_defaults(run=main)
 
