@@ -51,8 +51,8 @@ from typing import Any
 import yaml
 
 from rhex_gym import ConfigError
-from rhex_gym.io import write_atomic, write_json
-from rhex_gym.rl.config import ENV_ID, load_yaml, parse_train_config
+from rhex_gym.io import read_text, write_atomic, write_json
+from rhex_gym.rl.config import ENV_ID, integer_hyperparameter, load_yaml, parse_train_config
 
 SWEEP_KEYS = ("train", "out", "timesteps", "checkpoint_every", "seeds", "search", "num_samples", "search_seed",
               "overrides", "resources", "max_failures", "metric", "mode")
@@ -181,13 +181,25 @@ def load_sweep_config(path: str | pathlib.Path) -> SweepConfig:
         if not dp.is_absolute():
             dp = train_path.parent / dp
         try:
-            cfg.domain = (dp.name, dp.read_text())
-        except FileNotFoundError:
-            raise ConfigError(f"{train_path}: rhex_gym.domain = {dom!r}: no such file {dp}") from None
+            cfg.domain = (dp.name, read_text(dp))
+        except ConfigError as e:
+            raise ConfigError(f"{train_path}: rhex_gym.domain = {dom!r}: {e}") from None
         base["rhex_gym"]["domain"] = dp.name
+    _check_integer_draws(cfg)
     for point in _corners(cfg):
         _check_point(cfg, point, train_path)
     return cfg
+
+
+def _check_integer_draws(cfg: SweepConfig) -> None:
+    """A continuous draw (uniform, loguniform) of an integer hyperparameter would fail in its trial, not at
+    the corners checked up front: refused here (randint, grid or choice draw integers)."""
+    algo = str((cfg.base.get("rhex_gym") or {}).get("algo", "ppo")).lower()
+    for key, spec in cfg.search.items():
+        kind = next(iter(spec))
+        if kind in ("uniform", "loguniform") and integer_hyperparameter(algo, key):
+            raise ConfigError(f"{cfg.source}: search.{key}.{kind}: {key} is an integer; draw it with randint "
+                              "(or grid, choice)")
 
 
 def _corners(cfg: SweepConfig) -> list[dict[str, Any]]:

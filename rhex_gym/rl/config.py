@@ -282,7 +282,16 @@ def _real(lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False, hi
 
 
 def _whole(lo: int, hi: float = math.inf):
-    return lambda where, v: _number(where, v, integer=True, lo=lo, hi=hi)
+    def check(where: str, v: Any) -> int:
+        return _number(where, v, integer=True, lo=lo, hi=hi)  # type: ignore[return-value]
+
+    check.integer = True  # type: ignore[attr-defined]  # (a sweep draws it with randint, not uniform)
+    return check
+
+
+def integer_hyperparameter(algo: str, key: str) -> bool:
+    """Whether ``key`` is one of the algorithm's integer hyperparameters."""
+    return getattr(HYPERPARAMETERS.get(algo, {}).get(key), "integer", False)
 
 
 def _flag(where: str, v: Any) -> bool:
