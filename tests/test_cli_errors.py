@@ -74,6 +74,24 @@ def test_a_bad_flag_is_refused_naming_it(capsys, tmp_path, argv, names):
     assert not (tmp_path / "out").exists()  # refused before anything ran
 
 
+def test_an_output_path_that_cannot_be_written_is_refused_up_front(capsys, tmp_path):
+    (tmp_path / "file").write_text("")
+    folder, file, under = str(tmp_path), str(tmp_path / "file"), str(tmp_path / "file" / "sub")
+    refused(capsys, ["baselines", "--out", file], "--out", file, "is a file, not a folder")
+    refused(capsys, ["evaluate", "gait:jogging", "--out", under], "--out", "cannot be created", "is a file")
+    refused(capsys, ["train", "--config", "x.yaml", "--export-zoo", folder], "--export-zoo", "is a folder, not a file")
+    refused(capsys, ["atlas", *SMALL_ATLAS, "--out", folder], "--out", "is a folder, not a file")
+    refused(capsys, ["analyze", "--plot", file], "--plot", "is a file, not a folder")
+    refused(capsys, ["claims", "--out", under], "--out", "cannot be created")
+    assert (tmp_path / "file").read_text() == ""
+
+
+def test_library_flags_name_no_silent_empty_result(capsys):
+    refused(capsys, ["library", "--seeds", ""], "--seeds", "names no seed presets", "jogging")
+    refused(capsys, ["library", "--seeds", "jogging,bogus"], "--seeds", "bogus")
+    refused(capsys, ["library", "--speeds", "0.3:1.2:0", "--no-design"], "--speeds", "'0.3:1.2:0'", "n >= 1")
+
+
 def test_flag_ranges_are_the_cores():
     """The flags refuse what the core would: the core's own checks name the same bounds."""
     from rhex_gym._rhex import limits
@@ -244,9 +262,14 @@ def test_sweep_points_are_checked_as_train_checks_them(tmp_path):
         ({"n_steps": {"grid": [0]}}, r"n_steps = 0 is outside the allowed range \[1, inf\)"),
         ({"bogus_hparam": {"grid": [1]}}, r"unknown hyperparameter 'bogus_hparam' for ppo"),
         ({"gamma": {"uniform": [0.9, 1.5]}}, r"gamma = 1.5 is outside the allowed range \[0, 1\]"),
+        ({"n_epochs": {"uniform": [2, 8]}}, r"search.n_epochs.uniform: n_epochs is an integer; draw it with randint"),
     ]:
         with pytest.raises(ConfigError, match=match):
             load_sweep_config(sweep(search))
+    assert load_sweep_config(sweep({"n_epochs": {"randint": [2, 8]}, "gamma": {"uniform": [0.9, 0.99]}})).search
+    (tmp_path / "domain_default.yaml").write_bytes(b"\xff\xfe")
+    with pytest.raises(ConfigError, match=r"rhex_gym.domain = 'domain_default.yaml': .*domain_default.yaml: not UTF-8"):
+        load_sweep_config(sweep({}))
 
 
 # -- run directories: checkpoint.json, config.yaml, log.json ----------------------------------------------
