@@ -190,6 +190,14 @@ BAD_HYPERPARAMETERS = [
     ("sac", {"train_freq": [1, "episode"]}, "needs n_envs = 1"),
     ("sac", {"replay_buffer_kwargs": {"device": "cuda"}}, "replay_buffer_kwargs"),
     ("sac", {"optimize_memory_usage": True}, "handle_timeout_termination: false"),
+    ("ppo", {"policy_kwargs": {"foo": 1}}, "policy_kwargs: unknown keys ['foo']"),
+    ("ppo", {"policy_kwargs": {"clip_mean": 2.0}}, "unknown keys ['clip_mean']"),  # SAC's, not PPO's
+    ("ppo", {"policy_kwargs": {"use_sde": True}}, "policy_kwargs: ['use_sde'] are not set by a config"),
+    ("ppo", {"policy_kwargs": {"net_arch": [64, 0]}}, "policy_kwargs.net_arch[1] = 0 is outside the allowed range"),
+    ("ppo", {"policy_kwargs": {"net_arch": {"pi": [8], "qf": [8]}}}, "net_arch: unknown keys ['qf']"),
+    ("ppo", {"policy_kwargs": {"log_std_init": "abc"}}, "policy_kwargs.log_std_init = 'abc' must be a number"),
+    ("ppo", {"policy_kwargs": {"optimizer_kwargs": {"eps": 0}}}, "optimizer_kwargs.eps = 0 is outside the allowed"),
+    ("sac", {"policy_kwargs": {"n_critics": 0}}, "policy_kwargs.n_critics = 0 is outside the allowed range [1, inf)"),
 ]
 
 
@@ -220,6 +228,11 @@ def test_hyperparameter_tables_match_sb3():
         assert set(params) <= set(table) | set(C.NOT_HYPERPARAMETERS), set(params) - set(table)
         defaults = {k: params[k].default for k in table}
         assert C.parse_hyperparameters(algo, defaults, n_envs=2) == defaults
+        policy = cls.policy_aliases["MlpPolicy"]
+        params = {k: p for k, p in inspect.signature(policy.__init__).parameters.items() if k != "self"}
+        table = C.POLICY_KWARGS[algo]
+        assert set(table) <= set(params), set(table) - set(params)
+        assert set(params) <= set(table) | set(C.NOT_POLICY_KWARGS), set(params) - set(table)
 
 
 def test_checked_hyperparameters_build_the_model(tmp_path):
@@ -229,18 +242,24 @@ def test_checked_hyperparameters_build_the_model(tmp_path):
 
     cases = {
         "ppo": {"n_steps": "16", "batch_size": 16, "learning_rate": "1e-3", "clip_range_vf": 0.2, "target_kl": 0.05,
-                "normalize": {"clip_obs": 5.0}},
+                "normalize": {"clip_obs": 5.0},
+                "policy_kwargs": {"net_arch": {"pi": [8], "vf": [16]}, "activation_fn": "relu", "ortho_init": False,
+                                  "optimizer_kwargs": {"betas": [0.8, 0.9], "eps": 1e-6}}},
         "sac": {"train_freq": [2, "step"], "ent_coef": "auto_0.2", "target_entropy": -3, "buffer_size": "1e3",
                 "learning_starts": 0, "replay_buffer_kwargs": {"handle_timeout_termination": False},
-                "optimize_memory_usage": True},
+                "optimize_memory_usage": True, "policy_kwargs": {"net_arch": {"pi": [8], "qf": [8]}, "n_critics": 1}},
     }
     for algo, section in cases.items():
         cfg = C.load_train_config(_cfg(tmp_path, section, algo, name=f"{algo}.yaml"))
         cls = sb3.PPO if algo == "ppo" else sb3.SAC
-        model = cls(cfg.policy, build_env(cfg, 0), seed=0, device="cpu", **cfg.algo_kwargs)
-        assert model.learning_rate == cfg.algo_kwargs["learning_rate"] if "learning_rate" in section else True
-        if algo == "sac":
+        model = cls(cfg.policy, build_env(cfg, 0), seed=0, device="cpu", policy_kwargs=C.sb3_policy_kwargs(cfg),
+                    **cfg.algo_kwargs)
+        if algo == "ppo":
+            assert (model.n_steps, model.learning_rate, model.target_kl) == (16, 1e-3, 0.05)
+            assert model.policy.optimizer.defaults["betas"] == (0.8, 0.9)
+        else:
             assert tuple(model.train_freq) == (2, sb3.common.type_aliases.TrainFrequencyUnit.STEP)
+            assert model.buffer_size == 1000 and model.replay_buffer.handle_timeout_termination is False
 
 
 def test_sweep_points_are_checked_as_train_checks_them(tmp_path):

@@ -383,6 +383,67 @@ NOT_HYPERPARAMETERS = ("policy", "env", "seed", "device", "verbose", "tensorboar
                        "action_noise")
 
 
+def _net_arch(heads: tuple[str, str]):
+    """``net_arch``: hidden layer widths (a list; [] for none), or a mapping of the two heads' lists."""
+
+    def layers(where: str, v: Any) -> list[int]:
+        if not isinstance(v, list):
+            raise ConfigError(f"{where} = {v!r} must be a list of layer widths (e.g. [64, 64])")
+        return [_number(f"{where}[{i}]", n, integer=True, lo=1) for i, n in enumerate(v)]  # type: ignore[misc]
+
+    def check(where: str, v: Any) -> list[int] | dict[str, list[int]]:
+        if isinstance(v, Mapping):
+            bad = [k for k in v if k not in heads]
+            if bad:
+                raise ConfigError(f"{where}: unknown keys {bad}; allowed: {', '.join(heads)}")
+            return {k: layers(f"{where}.{k}", x) for k, x in v.items()}
+        return layers(where, v)
+
+    return check
+
+
+def _betas(where: str, v: Any) -> tuple[float, float]:
+    if not isinstance(v, list) or len(v) != 2:
+        raise ConfigError(f"{where} = {v!r} must be [beta1, beta2]")
+    return tuple(_number(f"{where}[{i}]", b, lo=0.0, hi=1.0, hi_open=True) for i, b in enumerate(v))  # type: ignore[return-value]
+
+
+def _mapping_of(checks: Mapping[str, Any], note: str = ""):
+    def check(where: str, v: Any) -> dict[str, Any]:
+        if not isinstance(v, Mapping):
+            raise ConfigError(f"{where} = {v!r} must be a mapping")
+        bad = [k for k in v if k not in checks]
+        if bad:
+            raise ConfigError(f"{where}: unknown keys {bad}; allowed: {', '.join(checks)}{note}")
+        return {k: checks[k](f"{where}.{k}", x) for k, x in v.items()}
+
+    return check
+
+
+def _activation(where: str, v: Any) -> str:
+    if v not in ACTIVATIONS:
+        raise ConfigError(f"{where} = {v!r}; allowed: {', '.join(ACTIVATIONS)}")
+    return v
+
+
+# Adam's keyword arguments (SB3's default optimiser) in policy_kwargs.optimizer_kwargs.
+_ADAM = {"betas": _betas, "eps": _real(0.0, lo_open=True), "weight_decay": _real(0.0), "amsgrad": _flag}
+_COMMON_POLICY_KWARGS = {"activation_fn": _activation, "log_std_init": _real(), "use_expln": _flag,
+                         "share_features_extractor": _flag, "normalize_images": _flag,
+                         "optimizer_kwargs": _mapping_of(_ADAM, " (Adam's)")}
+# policy_kwargs of each algorithm's MlpPolicy (SB3's ActorCriticPolicy, SACPolicy), checked as the
+# hyperparameters are; the policy's other arguments are the algorithm's (spaces, schedule, use_sde) or
+# Python classes (features extractor, optimiser).
+POLICY_KWARGS: dict[str, dict[str, Any]] = {
+    "ppo": {**_COMMON_POLICY_KWARGS, "net_arch": _net_arch(("pi", "vf")), "ortho_init": _flag, "full_std": _flag,
+            "squash_output": _flag},
+    "sac": {**_COMMON_POLICY_KWARGS, "net_arch": _net_arch(("pi", "qf")), "clip_mean": _real(0.0, lo_open=True),
+            "n_critics": _whole(1)},
+}
+NOT_POLICY_KWARGS = ("observation_space", "action_space", "lr_schedule", "use_sde", "features_extractor_class",
+                     "features_extractor_kwargs", "optimizer_class")
+
+
 # VecNormalize's keyword arguments (``normalize: {...}``), checked as the algorithm's are.
 VECNORMALIZE_CHECKS = {"norm_obs": _flag, "norm_reward": _flag, "clip_obs": _real(0.0, lo_open=True),
                        "clip_reward": _real(0.0, lo_open=True), "gamma": _real(0.0, 1.0),
@@ -462,10 +523,12 @@ def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: 
     pk = zoo.get("policy_kwargs") or {}
     if not isinstance(pk, Mapping):
         raise ConfigError(f"{env_id}.policy_kwargs = {pk!r} must be a mapping")
-    pk = dict(pk)
-    if "activation_fn" in pk and pk["activation_fn"] not in ACTIVATIONS:
-        raise ConfigError(f"{env_id}.policy_kwargs.activation_fn = {pk['activation_fn']!r}; allowed: {ACTIVATIONS}")
-    cfg.policy_kwargs = pk
+    bad = [k for k in pk if k in NOT_POLICY_KWARGS]
+    if bad:
+        raise ConfigError(f"{env_id}.policy_kwargs: {bad} are not set by a config (the algorithm sets them, or "
+                          "they take Python classes)")
+    cfg.policy_kwargs = _mapping_of(POLICY_KWARGS[cfg.algo], f" for {cfg.algo}'s MlpPolicy")(
+        f"{env_id}.policy_kwargs", pk)
     cfg.algo_kwargs = parse_hyperparameters(cfg.algo, {k: v for k, v in zoo.items() if k not in ZOO_KEYS},
                                             cfg.n_envs, env_id)
     steps = rx.get("max_episode_steps", MAX_EPISODE_STEPS)
