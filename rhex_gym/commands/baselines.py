@@ -10,16 +10,7 @@ import io
 import pathlib
 import time
 
-from rhex_gym.commands.flags import (
-    MAX_ENVS,
-    MAX_EPISODE_STRIDES,
-    MAX_SEED,
-    THREADS,
-    THREADS_HELP,
-    int_in,
-    names,
-    out_dir,
-)
+from rhex_gym.commands.flags import THREADS, THREADS_HELP, add_episode_options, names, out_dir
 from rhex_gym.io import write_atomic, write_json
 from rhex_gym.rl.baselines import domain_path, parse_range, run
 from rhex_gym.rl.config import CONDITIONS
@@ -36,12 +27,7 @@ def add_parser(sub) -> None:
                    "else the built-in copy of it)")
     p.add_argument("--conditions", type=names(CONDITIONS, "conditions"), default=",".join(DEFAULT_CONDITIONS),
                    help="comma-separated: nominal, perturbed, perturbed_dr, strong, rough (default the first three)")
-    p.add_argument("--episodes", type=int_in(1, MAX_ENVS), default=32,
-                   help=f"episodes per policy and condition, 1-{MAX_ENVS} (default 32)")
-    p.add_argument("--strides", type=int_in(1, MAX_EPISODE_STRIDES), default=200,
-                   help="strides per episode, >= 1 (default 200)")
-    p.add_argument("--seed", type=int_in(0, MAX_SEED), default=10_000,
-                   help="first episode seed, >= 0 (episode i: seed + i)")
+    add_episode_options(p, 32, "policy and condition", 10_000, "episode i: seed + i")
     p.add_argument("--target-speed", default="0.3:0.7", help="target speed range lo:hi, m/s (default 0.3:0.7, "
                    "around the Table 3 gaits' model speeds 0.33-0.58)")
     p.add_argument("--out", type=out_dir, default="results/benchmark", help="output dir for JSON, CSV and plot")

@@ -11,18 +11,7 @@ from __future__ import annotations
 import pathlib
 import time
 
-from rhex_gym.commands.flags import (
-    MAX_ENVS,
-    MAX_EPISODE_STRIDES,
-    MAX_SEED,
-    TARGET_SPEED,
-    THREADS,
-    THREADS_HELP,
-    floats_in,
-    int_in,
-    names,
-    out_dir,
-)
+from rhex_gym.commands.flags import TARGET_SPEED, THREADS, THREADS_HELP, add_episode_options, floats_in, names, out_dir
 from rhex_gym.io import write_json
 from rhex_gym.rl.config import CONDITIONS
 
@@ -38,12 +27,7 @@ def add_parser(sub) -> None:
     p.add_argument("--conditions", type=names(CONDITIONS, "conditions"), default=",".join(DEFAULT_CONDITIONS),
                    help=f"comma-separated (default {','.join(DEFAULT_CONDITIONS)}; also: rough)")
     p.add_argument("--domain", help="domain spec (default: the run's own, else configs/domain_default.yaml)")
-    p.add_argument("--episodes", type=int_in(1, MAX_ENVS), default=64,
-                   help=f"episodes per condition, 1-{MAX_ENVS} (default 64)")
-    p.add_argument("--strides", type=int_in(1, MAX_EPISODE_STRIDES), default=200,
-                   help="strides per episode, >= 1 (default 200)")
-    p.add_argument("--seed", type=int_in(0, MAX_SEED), default=20_000,
-                   help="first episode seed, >= 0 (default 20000; training used others)")
+    add_episode_options(p, 64, "condition", 20_000, "default 20000; training used others")
     p.add_argument("--target-speed", default=None, help="lo:hi (default: the run's training range, else 0.3:0.7)")
     p.add_argument("--eigen-targets", type=floats_in(*TARGET_SPEED), default="0.6,0.8",
                    help=f"target speeds for the eigenvalues, m/s, each in [{TARGET_SPEED[0]:g}, {TARGET_SPEED[1]:g}] "

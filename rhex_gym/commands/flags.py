@@ -48,6 +48,16 @@ THREADS = int_in(1, MAX_THREADS)
 THREADS_HELP = f"1-{MAX_THREADS}"
 
 
+def add_episode_options(p, episodes: int, per: str, seed: int, seed_note: str) -> None:
+    """``--episodes``, ``--strides`` and ``--seed`` of the commands that evaluate policies on episodes."""
+    p.add_argument("--episodes", type=int_in(1, MAX_ENVS), default=episodes,
+                   help=f"episodes per {per}, 1-{MAX_ENVS} (default {episodes})")
+    p.add_argument("--strides", type=int_in(1, MAX_EPISODE_STRIDES), default=200,
+                   help="strides per episode, >= 1 (default 200)")
+    p.add_argument("--seed", type=int_in(0, MAX_SEED), default=seed,
+                   help=f"first episode seed, >= 0 ({seed_note})")
+
+
 def names(allowed: tuple[str, ...], what: str):
     """A comma-separated list of at least one of ``allowed`` (spaces around the commas ignored)."""
 
