@@ -92,6 +92,22 @@ def test_library_flags_name_no_silent_empty_result(capsys):
     refused(capsys, ["library", "--speeds", "0.3:1.2:0", "--no-design"], "--speeds", "'0.3:1.2:0'", "n >= 1")
 
 
+def test_the_process_exits_2_with_one_line(tmp_path):
+    """As a user runs it (a process, ``python -m rhex_gym.cli`` of the package these tests imported): exit code 2,
+    the usage and one line for a flag, one line for a ConfigError, no traceback."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=str(pathlib.Path(rhex_gym.__file__).resolve().parents[1]))
+    for argv, lines in ((["atlas", "--threads", "-1"], None), (["train", "--config", str(tmp_path)], 1)):
+        r = subprocess.run([sys.executable, "-m", "rhex_gym.cli", *argv], capture_output=True, text=True, cwd=tmp_path,
+                           env=env, timeout=120, check=False)
+        assert r.returncode == 2 and "Traceback" not in r.stderr and r.stdout == "", r.stderr
+        if lines is not None:
+            assert len(r.stderr.strip().splitlines()) == lines, r.stderr
+
+
 def test_flag_ranges_are_the_cores():
     """The flags refuse what the core would: the core's own checks name the same bounds."""
     from rhex_gym._rhex import limits
