@@ -46,6 +46,7 @@ FLAG_CASES = [
     (["train", "--threads", "0"], ("--threads", "[1, 1024]")),
     (["gaits", "--strides", "99999999999999999999"], ("--strides", "99999999999999999999", "[1, 1000000]")),
     (["gaits", "--strides", "many"], ("--strides", "'many'", "not an integer")),
+    (["gaits", "--strides", "9" * 5000], ("--strides", "9" * 40 + "...", "[1, 1000000]")),
     (["attractor", "--strides", "5"], ("--strides", "5", "[10, 10000000]")),
     (["claims", "--strides", "0"], ("--strides", "[10, 10000000]")),
     (["baselines", "--seed", "-5"], ("--seed", "-5", "[0, 18446744073709551615]")),
@@ -67,7 +68,7 @@ FLAG_CASES = [
 ]
 
 
-@pytest.mark.parametrize("argv, names", FLAG_CASES, ids=[" ".join(c[0]) for c in FLAG_CASES])
+@pytest.mark.parametrize("argv, names", FLAG_CASES, ids=[" ".join(c[0])[:60] for c in FLAG_CASES])
 def test_a_bad_flag_is_refused_naming_it(capsys, tmp_path, argv, names):
     with_out = argv[0] not in ("gaits", "attractor", "terrain")  # the commands that write files
     refused(capsys, [*argv, "--out", str(tmp_path / "out")] if with_out else argv, *names)

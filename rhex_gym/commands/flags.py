@@ -29,6 +29,11 @@ def _range(lo: float, hi: float) -> str:
     return f"[{show(lo)}, inf)" if hi == math.inf else f"[{show(lo)}, {show(hi)}]"
 
 
+def _shown(text: str) -> str:
+    """A value as given, cut short if it is long (a thousand-digit number is not read)."""
+    return text if len(text) <= 40 else text[:40] + "..."
+
+
 def int_in(lo: int, hi: float = math.inf):
     """An integer flag in [lo, hi]."""
 
@@ -36,9 +41,12 @@ def int_in(lo: int, hi: float = math.inf):
         try:
             v = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+            if text.strip().lstrip("+-").isdigit():  # too many digits for int(): out of any range here
+                raise argparse.ArgumentTypeError(f"{_shown(text.strip())} is outside the allowed range "
+                                                 f"{_range(lo, hi)}") from None
+            raise argparse.ArgumentTypeError(f"{_shown(text)!r} is not an integer") from None
         if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"{v} is outside the allowed range {_range(lo, hi)}")
+            raise argparse.ArgumentTypeError(f"{_shown(text.strip())} is outside the allowed range {_range(lo, hi)}")
         return v
 
     return parse
@@ -84,9 +92,9 @@ def floats_in(lo: float, hi: float):
             try:
                 v = float(part)
             except ValueError:
-                raise argparse.ArgumentTypeError(f"{part!r} is not a number") from None
+                raise argparse.ArgumentTypeError(f"{_shown(part)!r} is not a number") from None
             if not (math.isfinite(v) and lo <= v <= hi):
-                raise argparse.ArgumentTypeError(f"{part} is outside the allowed range {_range(lo, hi)}")
+                raise argparse.ArgumentTypeError(f"{_shown(part)} is outside the allowed range {_range(lo, hi)}")
             out.append(v)
         return out
 
