@@ -8,7 +8,7 @@ A training config has two top-level sections::
       policy: MlpPolicy
       normalize: {norm_obs: true, norm_reward: true}
       policy_kwargs: {net_arch: [64, 64], activation_fn: tanh}
-      n_steps: 64           # every other key goes to the algorithm's constructor
+      n_steps: 64           # every other key goes to the algorithm's constructor, checked first
       ...
     rhex_gym:               # what rl-zoo3 has no place for (it ignores other top-level keys)
       algo: ppo             # ppo | sac
@@ -20,7 +20,9 @@ A training config has two top-level sections::
 
 Nothing is eval'ed: ``policy_kwargs`` is a mapping whose ``activation_fn`` is a name (``tanh``, ``relu``,
 ``elu``, ``leaky_relu``), ``normalize`` is a bool or a mapping of VecNormalize kwargs, and a string that
-looks like Python code (rl-zoo3's ``"dict(...)"``) is rejected with a message.
+looks like Python code (rl-zoo3's ``"dict(...)"``) is rejected with a message. The algorithm's keys,
+``normalize`` and ``policy_kwargs`` are checked by name, type and range (:data:`HYPERPARAMETERS`,
+:data:`POLICY_KWARGS`) before anything is built, so a bad value is a ``ConfigError`` naming the key.
 """
 
 from __future__ import annotations
