@@ -110,3 +110,10 @@ def test_a_restored_absurd_speed_ends_as_diverged_not_as_an_internal_error(vy):
     obs, reward, terminated, truncated, info = sim.step(np.tile(JOGGING, (2, 1)))
     assert info["reason"][1] == 3 and terminated[1], info["reason"]  # non_finite (diverged), not 6 (internal)
     assert info["reason"][0] == 0 and np.all(np.isfinite(obs)) and np.all(np.isfinite(reward))
+
+
+def test_a_dict_config_error_names_the_key_without_a_place_in_internal_json():
+    with pytest.raises(ConfigError) as e:
+        BatchSim(1, config={"robot": {"masss": 7.0}})
+    msg = str(e.value)
+    assert msg.startswith("config.robot.masss: unknown field `masss`, expected one of") and "line" not in msg, msg

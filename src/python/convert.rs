@@ -70,7 +70,10 @@ fn parse<T: serde::de::DeserializeOwned + serde::Serialize + Default>(what: &str
     let de = &mut serde_json::Deserializer::from_str(s);
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
-        ConfigError::new_err(format!("{what}.{path}: {}", e.inner()))
+        // serde_json ends with "at line 1 column 18", a place in the dumped text, not the user's input.
+        let msg = e.inner().to_string();
+        let msg = msg.split(" at line ").next().unwrap_or(&msg).to_string();
+        ConfigError::new_err(format!("{what}.{path}: {msg}"))
     })
 }
 
