@@ -41,15 +41,9 @@ fn non_finite(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<Option<(String, f6
                 return Ok(Some(hit));
             }
         }
-    } else if let Ok(l) = obj.cast::<PyList>() {
-        for (i, v) in l.iter().enumerate() {
-            if let Some(hit) = non_finite(&v, &format!("{path}[{i}]"))? {
-                return Ok(Some(hit));
-            }
-        }
-    } else if let Ok(t) = obj.cast::<PyTuple>() {
-        for (i, v) in t.iter().enumerate() {
-            if let Some(hit) = non_finite(&v, &format!("{path}[{i}]"))? {
+    } else if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+        for (i, v) in obj.try_iter()?.enumerate() {
+            if let Some(hit) = non_finite(&v?, &format!("{path}[{i}]"))? {
                 return Ok(Some(hit));
             }
         }
@@ -63,17 +57,14 @@ fn non_finite(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<Option<(String, f6
 }
 
 /// Parses JSON into a core type; the error names the path of the offending key (e.g. `robot.k`).
+/// The type is read from the parsed value, so serde's messages carry no place in the dumped text.
 fn parse<T: serde::de::DeserializeOwned + serde::Serialize + Default>(what: &str, s: &str) -> PyResult<T> {
-    if let Ok(v) = serde_json::from_str::<serde_json::Value>(s) {
-        crate::schema::check_tables::<T>(what, &v).map_err(super::errors::to_py)?;
-    }
-    let de = &mut serde_json::Deserializer::from_str(s);
-    serde_path_to_error::deserialize(de).map_err(|e| {
+    let value: serde_json::Value =
+        serde_json::from_str(s).map_err(|e| ConfigError::new_err(format!("{what} is not valid JSON: {e}")))?;
+    crate::schema::check_tables::<T>(what, &value).map_err(super::errors::to_py)?;
+    serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
-        // serde_json ends with "at line 1 column 18", a place in the dumped text, not the user's input.
-        let msg = e.inner().to_string();
-        let msg = msg.split(" at line ").next().unwrap_or(&msg).to_string();
-        ConfigError::new_err(format!("{what}.{path}: {msg}"))
+        ConfigError::new_err(format!("{what}.{path}: {}", e.inner()))
     })
 }
 
