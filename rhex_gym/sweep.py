@@ -303,11 +303,11 @@ def _record_attempt(trial_dir: pathlib.Path, info: dict[str, Any]) -> None:
         os.close(fd)
 
 
-def attempt_log(trial_dir: str | pathlib.Path) -> list[dict[str, Any]]:
-    """The attempts a trial has started, oldest first (a partly written last line is skipped)."""
-    p = pathlib.Path(trial_dir) / ATTEMPTS
+def _json_lines(text: str) -> list[Any]:
+    """The complete lines of a JSON-lines file that a writer may still be appending to (a partly written
+    last line, or a torn one after a crash, is skipped)."""
     out = []
-    for line in p.read_text().splitlines() if p.exists() else []:
+    for line in text.splitlines():
         try:
             out.append(json.loads(line))
         except ValueError:
@@ -315,14 +315,20 @@ def attempt_log(trial_dir: str | pathlib.Path) -> list[dict[str, Any]]:
     return out
 
 
+def attempt_log(trial_dir: str | pathlib.Path) -> list[dict[str, Any]]:
+    """The attempts a trial has started, oldest first."""
+    p = pathlib.Path(trial_dir) / ATTEMPTS
+    return _json_lines(p.read_text()) if p.exists() else []
+
+
 def _reported_timesteps(text: str) -> set[int]:
     """The strides of the complete lines of a result.json that the driver may still be writing."""
     out = set()
-    for line in text.splitlines():
+    for rec in _json_lines(text):
         try:
-            out.add(int(json.loads(line)["num_timesteps"]))
+            out.add(int(rec["num_timesteps"]))
         except (ValueError, KeyError, TypeError):
-            pass  # a partly written last line, or a line without the metric
+            pass  # a line without the metric
     return out
 
 
