@@ -13,7 +13,7 @@ $(BIN)/activate:
 # Builds the Rust core (release, LTO) into a wheel and installs it with the test tools.
 setup: $(BIN)/activate
 	$(PY) -m pip install -q maturin
-	$(PY) -m pip install -q ".[test]"
+	$(PY) -m pip install -q ".[test,eval,dataset]"
 
 # The `sb3` extra of pyproject.toml, installed by name so the wheel is not built a second time.
 sb3: setup
@@ -30,7 +30,7 @@ ray: sb3
 # The Ray tests with Ray installed: they start a two-node loopback cluster themselves and stop it by pid;
 # tests/ray_cleanup.py then stops whatever a killed run left (by the pids it recorded), whatever the outcome.
 test-ray: ray
-	timeout 900 $(BIN)/pytest -q tests/test_ray.py; rc=$$?; $(PY) tests/ray_cleanup.py; exit $$rc
+	timeout 900 $(BIN)/pytest -q tests/test_ray.py tests/test_rllib_registration.py; rc=$$?; $(PY) tests/ray_cleanup.py; exit $$rc
 
 # A portable wheel for cluster nodes without Rust (dist/): abi3 (CPython >= 3.10), manylinux2014
 # (glibc >= 2.17), linked by zig (ziglang from PyPI) so that the tag holds. maturin finds zig through
@@ -99,6 +99,8 @@ figures: setup
 	$(BIN)/rhex-gym atlas --out docs/figures/atlas_jogging.json --plot docs/figures
 	$(BIN)/rhex-gym terrain --plot docs/figures | grep -v "^wrote" > docs/figures/terrain.txt
 	$(BIN)/rhex-gym terrain --json > docs/figures/terrain.json
+	$(BIN)/rhex-gym render --gait jogging --out docs/figures/jogging.gif --no-mp4 > docs/figures/jogging.txt
+	$(BIN)/rhex-gym render --gait jogging --step -0.03 --out docs/figures/jogging_step.gif --no-mp4 > docs/figures/jogging_step.txt
 	$(BIN)/rhex-gym baselines --conditions nominal,rough --policy control:lqr --out docs/figures/rl_rough \
 		--no-progress | grep -v -e '^wrote' -e '^(' > docs/figures/rl_rough/baselines.txt
 

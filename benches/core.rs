@@ -1,5 +1,5 @@
-//! Criterion benches of the core (issues 7, 12): one stride of each preset gait at the default numerics
-//! (`dop853`) and at the previous default (one RK4 step per 1 ms tick), a batch of 1024 strides on one
+//! Criterion benches of the core (issues 7, 12, 21): one stride of each preset gait at the default numerics
+//! (`dop853`, analysis and env tiers) and at the previous default (one RK4 step per 1 ms tick), a batch of 1024 strides on one
 //! and two threads, and the right-hand side of eq. (12) alone.
 //!
 //! `cargo bench --bench core` (about 1.5 minutes with the build); `cargo bench --bench core -- rhs`
@@ -13,7 +13,7 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughpu
 
 use _rhex::batch::Batch;
 use _rhex::integrator::{self, State};
-use _rhex::params::{Config, Gait, Integrator, PRESETS};
+use _rhex::params::{Config, Gait, Integrator, Numerics, PRESETS};
 use _rhex::sim::{Sim, StopAt};
 use _rhex::stride::{next_stride, run_strides};
 use _rhex::task::{Range, TaskSpec};
@@ -23,9 +23,10 @@ const SETTLE_STRIDES: usize = 40;
 
 /// A robot at a tripod-1 touchdown after `SETTLE_STRIDES` strides of the preset (or after as many as
 /// it managed, for a gait that falls).
-fn settled(name: &str, integrator: Integrator) -> Sim {
+fn settled(name: &str, integrator: Integrator, numerics: Numerics) -> Sim {
     let mut cfg = Config::for_preset(name).expect("preset");
     cfg.plant.integrator = integrator;
+    cfg.plant.numerics = Some(numerics);
     let mut sim = Sim::new(&cfg).expect("sim");
     let mut probe = sim.clone();
     let (strides, _) = run_strides(&mut probe, SETTLE_STRIDES);
@@ -36,13 +37,18 @@ fn settled(name: &str, integrator: Integrator) -> Sim {
 }
 
 /// One stride of each preset gait from a settled touchdown (the same stride every iteration), with the
-/// default `dop853` and with the previous default, RK4 at 1 kHz.
+/// default `dop853` in the analysis tier and in the env tier (`dop853_env`, `params::Numerics`), and with
+/// the previous default, RK4 at 1 kHz.
 fn bench_strides(c: &mut Criterion) {
     let mut g = c.benchmark_group("stride");
     g.measurement_time(Duration::from_secs(2)).warm_up_time(Duration::from_millis(500));
     for p in PRESETS.iter() {
-        for (label, m) in [("dop853", Integrator::Dop853), ("rk4", Integrator::Rk4)] {
-            let sim = settled(p.name, m);
+        for (label, m, tier) in [
+            ("dop853", Integrator::Dop853, Numerics::Analysis),
+            ("dop853_env", Integrator::Dop853, Numerics::Env),
+            ("rk4", Integrator::Rk4, Numerics::Analysis),
+        ] {
+            let sim = settled(p.name, m, tier);
             match next_stride(&mut sim.clone()) {
                 Ok(s) => {
                     let c = s.counters;
@@ -67,7 +73,7 @@ fn bench_strides(c: &mut Criterion) {
 }
 
 /// 1024 envs stepped one stride each with the jogging gait, on one and two threads (the raw batch of
-/// `BatchSim.step`, without Python).
+/// `BatchSim.step`, without Python; in the env tier, an env's default).
 fn bench_batch(c: &mut Criterion) {
     const N: usize = 1024;
     let mut g = c.benchmark_group("batch_1024");
@@ -100,7 +106,7 @@ fn bench_batch(c: &mut Criterion) {
 
 /// Snapshots of a settled jogging robot at every control tick of one stride.
 fn stride_snapshots() -> Vec<Sim> {
-    let mut sim = settled("jogging", Integrator::Rk4);
+    let mut sim = settled("jogging", Integrator::Rk4, Numerics::Analysis);
     let t_end = sim.t() + sim.clock().active[0].t_c;
     let mut out = Vec::new();
     while sim.t() < t_end && sim.status().is_none() {

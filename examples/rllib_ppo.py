@@ -7,7 +7,7 @@
 
 The task (commanded speed, reward weights, perturbations, domain randomisation) is that of
 configs/ppo.yaml, so the run is comparable with ``rhex-gym train --config configs/ppo.yaml``; the PPO
-hyperparameters follow it where RLlib has them (see ``rhex_gym.rllib.ppo_config``). Needs the ray extra.
+hyperparameters follow it where RLlib has them (see ``rhex_gym.ray.rllib.ppo_config``). Needs the ray extra.
 """
 
 from __future__ import annotations
@@ -37,9 +37,9 @@ def main(argv: list[str] | None = None) -> int:
     import ray
     import torch
 
-    import rhex_gym.rllib as rr
-    from rhex_gym.cluster import connect
+    import rhex_gym.ray.rllib as rr
     from rhex_gym.envs.rhex_slip import DOMAIN_KEYS
+    from rhex_gym.ray.cluster import connect
     from rhex_gym.rl.config import PERTURBATION_KEYS, load_train_config
 
     torch.set_num_threads(1)

@@ -1,6 +1,6 @@
 """Type stub of the compiled core ``rhex_gym._rhex`` (kept honest by ``mypy.stubtest`` in CI)."""
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -120,6 +120,27 @@ class BatchSim:
         npt.NDArray[np.float64],
     ]:
         """As ``step``, with the info as one ``(len(info_rows), N)`` array: row k is ``info_rows[k]``."""
+    def step_autoreset(
+        self,
+        actions: npt.NDArray[np.floating[Any]],
+        autoreset: Literal["next_step", "same_step"],
+        reset_mask: list[bool] | None = None,
+    ) -> tuple[
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64],
+    ]:
+        """One step with Gymnasium's autoreset inside it, one call however many envs end: ``"next_step"``
+        resets the envs of ``reset_mask`` instead of stepping them (reset observation and info, reward 0,
+        flags False); ``"same_step"`` resets an env that ends within the step (the step's reward and flags,
+        the reset's observation and info). Returns ``(obs, reward, terminated, truncated, table,
+        final_mask, final_obs, final_table)``: ``table`` as :meth:`step_table`'s, and where ``final_mask``
+        is True the ended step's own observation and info (zeros elsewhere)."""
     def advance(self, ticks: int) -> None:
         """Advances every env by ``ticks`` control ticks with its current gait."""
     def get_state(self) -> dict[str, npt.NDArray[np.float64]]:
@@ -155,7 +176,8 @@ def presets() -> list[dict[str, Any]]:
 
 def limits() -> dict[str, Any]:
     """The core's limits: ``gait``, ``domain``, ``task`` ({name: (lo, hi)}), ``domain_keys`` (the domain
-    parameters), ``max_stride_periods`` and ``clock_jitter_clamp``."""
+    parameters), ``lo_rules`` (the liftoff rules by name; ``info["lo_rule"]`` is an index into it),
+    ``max_stride_periods`` and ``clock_jitter_clamp``."""
 
 def observation_bounds(low: Any, high: Any, leg_length: float) -> dict[str, tuple[float, float]]:
     """``{name: (lo, hi)}`` of every observation entry, in observation order, for physical action bounds
@@ -219,11 +241,12 @@ def gait_library_json(
 def linear_design_json(
     x: list[float], gait: list[float], q: list[float], r: list[float], config: Any = None, basin: bool = True
 ) -> str:
-    """A, B_prev, B, controllability, the LQR gain and the predicted closed loop at a gait, as JSON."""
+    """A, B_prev2, B_prev, B, controllability, the LQR gain, the predicted closed loop and (``basin``) the
+    basin scans along the paper's kick at a gait, as JSON."""
 
 def control_constants() -> dict[str, Any]:
     """The stride controller's ``state_scale``, ``gait_scale`` and ``z_limit``."""
 
 def stride_feedback(u_star: Any, k: Any, z: Any) -> list[float]:
-    """The stride controller's law: the gait ``u* - K sat(z)`` (``z``: 9 or 10 entries, ``K``: 6 rows of
+    """The stride controller's law: the gait ``u* - K sat(z)`` (``z``: 9, 10, 15 or 16 entries, ``K``: 6 rows of
     ``len(z)``), each entry of ``z`` saturated at ``z_limit`` of its scale, clipped to the gait bounds."""

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from rhex_gym import _rhex, analysis
-from rhex_gym.readings import config_dict, reading_of, resolved
+from rhex_gym.readings import READINGS, Reading, apply, config_dict, reading_of, resolved
 
 SCHEMA = "rhex-gym.claims/1"
 STATUSES = ("reproduced", "partly", "not")
@@ -409,4 +409,33 @@ def format_text(doc: dict) -> str:
         ]
     s = doc["summary"]
     lines += ["", f"{s['reproduced']} reproduced, {s['partly']} partly, {s['not']} not, of {len(doc['claims'])} claims"]
+    return "\n".join(lines)
+
+
+def judge_readings(
+    config: Any = None, readings: tuple[Reading, ...] = READINGS, strides: int = 6000, progress=None
+) -> list[dict]:
+    """:func:`run` for each reading of :mod:`rhex_gym.readings` on top of ``config``."""
+    rows = []
+    for r in readings:
+        doc = run(apply(r, config), r.jogging, strides)
+        doc["name"], doc["description"] = r.name, r.description
+        rows.append(doc)
+        if progress is not None:
+            progress(r.name, doc["summary"])
+    return rows
+
+
+_MARK = {"reproduced": "yes", "partly": "partly", "not": "**no**"}
+
+
+def readings_table(rows: list[dict]) -> str:
+    """One row per reading, one column per claim."""
+    ids = [c["id"] for c in rows[0]["claims"]]
+    head = "| reading | " + " | ".join(f"`{i}`" for i in ids) + " | reproduced / partly / not |"
+    lines = [head, "|" + " --- |" * (len(ids) + 2)]
+    for r in rows:
+        cells = [_MARK[c["status"]] for c in r["claims"]]
+        s = r["summary"]
+        lines.append(f"| `{r['name']}` | " + " | ".join(cells) + f" | {s['reproduced']} / {s['partly']} / {s['not']} |")
     return "\n".join(lines)

@@ -11,7 +11,7 @@ from rhex_gym import RhexError
 # Subcommand -> module in rhex_gym.commands (imported when used, so `gaits` never loads matplotlib).
 # `perf` (speed; alias `bench`) and `baselines` (RL baselines; alias `benchmark`) are different commands.
 COMMANDS = ("gaits", "analyze", "attractor", "atlas", "claims", "library", "perf", "baselines", "train", "evaluate",
-            "sweep", "terrain")
+            "sweep", "terrain", "render", "dataset")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,10 +1,11 @@
 """Stride-to-stride control on the Poincare map: a gait library over speed and a linear (LQR)
 feedback policy scheduled over it, the classical baseline for a learned stride controller.
 
-The work runs in the core (``src/analysis/control.rs``, ``library.rs``): see their doc comments for
-the action timing (a new gait takes effect at the stride boundary, after the observed touchdown, so
-the design state is the touchdown state and the gait in force) and the library's parametrisation
-(branches over t_c from Table 3 seeds, the other fields at the seed's values).
+The work runs in the core (``src/analysis/control.rs``, ``library.rs``): see their doc comments and
+docs/STRIDE_CONTROL.md for the action timing (a new gait takes effect at the stride boundary, after the
+observed touchdown, and tripod 2 takes it half a period after tripod 1, so the design state is the
+touchdown state, the gait in force and the gait before it) and the library's parametrisation (branches
+over t_c from Table 3 seeds, the other fields at the seed's values).
 """
 
 from __future__ import annotations
@@ -25,7 +26,8 @@ LIBRARY_T_RANGE = (0.25, 1.0)
 # 0.1, 0.1 rad, 0.1 rad, 10 V/rad, 0.5 V s/rad) from u* costs R_WEIGHT, and the same deviation of the
 # gait in force (the augmented state's other half) Q_GAIT_WEIGHT. Without the latter, oscillating gait
 # sequences that the touchdown state does not see go undamped (the closed loop is then slower than the
-# open loop). The scales and the feedback's saturation Z_LIMIT are the core's.
+# open loop). The gait before the one in force (the state's third part) carries no weight of its own: it
+# is the gait in force one stride later. The scales and the feedback's saturation Z_LIMIT are the core's.
 _CONSTANTS = _rhex.control_constants()
 STATE_SCALE = tuple(_CONSTANTS["state_scale"])
 GAIT_SCALE = tuple(_CONSTANTS["gait_scale"])
@@ -38,6 +40,7 @@ _OBS = list(rspaces.BatchSim.obs_names)
 _X_COLS = [_OBS.index(n) for n in ("td_speed", "td_heading", "td_phase", "td_other_foot")]
 _DOUBLE = _OBS.index("td_double_stance")
 _U_COLS = [_OBS.index(n) for n in rspaces.ACTION_NAMES]
+_PREV_COLS = [_OBS.index(f"prev_{n}") for n in rspaces.ACTION_NAMES]
 _TARGET = _OBS.index("target_speed")
 
 
@@ -85,15 +88,17 @@ def linear_design(
 
 
 class LinearStridePolicy:
-    """u_k = u*(v) - K(v) sat(z_k), z_k = [x_k - x*(v); u_{k-1} - u*(v)], with (x*, u*, K) scheduled over the
-    library by the episode's target speed (the nearest library speed), each entry of z clipped to
+    """u_k = u*(v) - K(v) sat(z_k), z_k = [x_k - x*(v); u_{k-1} - u*(v); u_{k-2} - u*(v)], with (x*, u*, K)
+    scheduled over the library by the episode's target speed (the nearest library speed), each entry of z clipped to
     ``Z_LIMIT`` of its scale (linear within it) and u clipped to the action bounds: the core's law
     (``src/analysis/control.rs::feedback``, through ``_rhex.stride_feedback``), which its closed-loop
     and basin analysis apply too.
 
     ``x_k`` is the touchdown state of the observation (``td_speed``, ``td_heading``, ``td_phase`` and, for
-    a gait with tripod 2 in stance at touchdown, ``td_other_foot``); ``u_{k-1}`` is the gait in force.
-    A callable ``obs (N, 22) -> actions (N, 6)`` like the other baselines, with ``predict`` as in SB3.
+    a gait with tripod 2 in stance at touchdown, ``td_other_foot``); ``u_{k-1}`` is the gait in force
+    (``t_c`` ... ``k_d``) and ``u_{k-2}`` the one before it (``prev_t_c`` ... ``prev_k_d``), on which
+    tripod 2's sweep at the touchdown runs. A callable ``obs (N, len(obs_names)) -> actions (N, 6)`` like
+    the other baselines, with ``predict`` as in SB3.
     """
 
     open_loop = False
@@ -151,7 +156,7 @@ class LinearStridePolicy:
                 # not describe this state, so this stride gets the library gait alone.
                 out[i] = d["u"]
                 continue
-            z = np.concatenate([o[_X_COLS[:n]] - d["x"], o[_U_COLS] - d["u"]])
+            z = np.concatenate([o[_X_COLS[:n]] - d["x"], o[_U_COLS] - d["u"], o[_PREV_COLS] - d["u"]])
             out[i] = _rhex.stride_feedback(d["u"].tolist(), d["K"], z.tolist())
         return np.clip(out, self.bounds[0], self.bounds[1])
 

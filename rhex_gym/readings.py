@@ -85,33 +85,3 @@ def reading_of(config: Any = None, jogging: str = "jogging") -> dict:
     out["jogging"] = jogging
     return out
 
-
-def judge_all(
-    config: Any = None, readings: tuple[Reading, ...] = READINGS, strides: int = 6000, progress=None
-) -> list[dict]:
-    """``rhex_gym.claims.run`` for each reading on top of ``config``."""
-    from rhex_gym import claims
-
-    rows = []
-    for r in readings:
-        doc = claims.run(apply(r, config), r.jogging, strides)
-        doc["name"], doc["description"] = r.name, r.description
-        rows.append(doc)
-        if progress is not None:
-            progress(r.name, doc["summary"])
-    return rows
-
-
-_MARK = {"reproduced": "yes", "partly": "partly", "not": "**no**"}
-
-
-def markdown_table(rows: list[dict]) -> str:
-    """One row per reading, one column per claim."""
-    ids = [c["id"] for c in rows[0]["claims"]]
-    head = "| reading | " + " | ".join(f"`{i}`" for i in ids) + " | reproduced / partly / not |"
-    lines = [head, "|" + " --- |" * (len(ids) + 2)]
-    for r in rows:
-        cells = [_MARK[c["status"]] for c in r["claims"]]
-        s = r["summary"]
-        lines.append(f"| `{r['name']}` | " + " | ".join(cells) + f" | {s['reproduced']} / {s['partly']} / {s['not']} |")
-    return "\n".join(lines)

@@ -20,7 +20,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from rhex_gym._rhex import ConfigError
+from rhex_gym._rhex import BatchSim, ConfigError
 from rhex_gym.envs.spaces import MAX_EPISODE_STEPS
 from rhex_gym.envs.vector import RHexSLIPVectorEnv
 
@@ -94,8 +94,28 @@ class RHexSLIPVecEnv(VecEnv):
 
     def step_wait(self):
         assert self._actions is not None, "step_async() first"
-        obs, reward, terminated, truncated, info = self.vector_env.step(self._actions)
-        self._actions = None
+        actions, self._actions = self._actions, None
+        env = self.vector_env
+        gaits = env._physical(actions)
+        if not env._core_autoreset():
+            return self._step_wait_via_info(gaits)
+        # One core call; the info dicts that SB3's list-of-dicts API asks for, built from its tables.
+        obs, reward, terminated, truncated, table, final_mask, final_obs, final_table = env._step_tables(gaits)
+        infos = [dict(zip(BatchSim.info_rows, row)) for row in table.T.tolist()]
+        if final_mask.any():
+            ended = np.flatnonzero(final_mask).tolist()
+            for j, row in zip(ended, final_table[:, final_mask].T.tolist()):
+                self.reset_infos[j] = infos[j]  # the new episode's reset info
+                infos[j] = dict(zip(BatchSim.info_rows, row))
+                infos[j]["terminal_observation"] = final_obs[j]
+        for info, cut in zip(infos, (truncated & ~terminated).tolist()):
+            info["TimeLimit.truncated"] = cut
+        return obs, reward.astype(np.float32), terminated | truncated, infos
+
+    def _step_wait_via_info(self, gaits: np.ndarray):
+        """``step_wait`` through the vector env's Gymnasium info (when the core does not reset the envs
+        itself: frames recorded, or a core seed to draw)."""
+        obs, reward, terminated, truncated, info = self.vector_env._step_then_reset(gaits)
         dones = terminated | truncated
         everyone = np.ones(self.num_envs, dtype=np.bool_)
         step_info = {k: v for k, v in info.items() if not k.startswith("_") and not k.startswith("final_")}

@@ -9,6 +9,34 @@ use crate::error::{Result, SimError};
 use crate::params::{Config, Gait, GAIT_BOUNDS, GAIT_FIELDS};
 use crate::task::TaskSpec;
 
+/// When a batch step resets the envs that end: Gymnasium's autoreset modes (SB3's VecEnv resets as
+/// `SameStep` does).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Autoreset {
+    /// An env that ended is reset by the next step, which ignores its action.
+    NextStep,
+    /// An env that ends is reset within the step that ended it.
+    SameStep,
+}
+
+/// One env's row of an autoreset step: `row` gives the observation and the info (reward terms and
+/// diagnostics), `reward` and the flags are the step's, and `last` is the result of a step that ended
+/// the episode when the env was reset within it (`SameStep`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AutoresetRow {
+    pub row: StepResult,
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    pub last: Option<StepResult>,
+}
+
+impl AutoresetRow {
+    fn stepped(r: StepResult, last: Option<StepResult>) -> AutoresetRow {
+        AutoresetRow { row: r, reward: r.reward(), terminated: r.terminated, truncated: r.truncated, last }
+    }
+}
+
 pub struct Batch {
     pub envs: Vec<RobotEnv>,
     pool: Option<rayon::ThreadPool>,
@@ -179,10 +207,20 @@ impl Batch {
     where
         F: Fn(usize, &mut RobotEnv) -> StepResult + Sync + Send,
     {
-        // A panic inside one env (a bug) ends that env's episode alone.
+        self.run_with(f, |r| r)
+    }
+
+    /// `f` on every env on the pool; a panic inside one env (a bug) ends that env's episode alone, its
+    /// output made by `failed` from the env's `fail_internal` result.
+    fn run_with<T, F, G>(&mut self, f: F, failed: G) -> Vec<T>
+    where
+        T: Send,
+        F: Fn(usize, &mut RobotEnv) -> T + Sync + Send,
+        G: Fn(StepResult) -> T + Sync + Send,
+    {
         let guarded = |(i, env): (usize, &mut RobotEnv)| match catch_unwind(AssertUnwindSafe(|| f(i, env))) {
             Ok(r) => r,
-            Err(_) => env.fail_internal(),
+            Err(_) => failed(env.fail_internal()),
         };
         let envs = &mut self.envs;
         match &self.pool {
@@ -196,6 +234,57 @@ impl Batch {
     /// draw from their RNG and repeat their last result, as does a finished env until it is reset.
     pub fn step(&mut self, gaits: &[Gait], mask: Option<&[bool]>) -> Vec<StepResult> {
         self.run(|i, env| if mask.is_some_and(|m| !m[i]) { env.last } else { env.step(gaits[i]) })
+    }
+
+    /// One step with Gymnasium's autoreset in the same pass over the envs, so that a step in which envs
+    /// end is one call. `NextStep`: the envs of `pending` (those that ended at the previous step) are
+    /// reset instead of stepped; their rows carry the reset's observation and info with reward 0 and
+    /// both flags false. `SameStep`: every env is stepped, and one that ends is reset at once; its row
+    /// carries the step's reward and flags with the reset's observation and info, and `last` holds the
+    /// step's own result (the final observation and info). Resets draw from each env's own stream,
+    /// exactly as a separate `reset` of the ended envs after the step does. An error of a reset (none
+    /// is known for a batch that was constructed) is returned for the first env it hit, as `reset` does.
+    pub fn step_autoreset(
+        &mut self,
+        gaits: &[Gait],
+        mode: Autoreset,
+        pending: Option<&[bool]>,
+    ) -> Result<Vec<AutoresetRow>> {
+        let n = self.envs.len();
+        check_mask(pending, n)?;
+        let errors = std::sync::Mutex::new(Vec::new());
+        let reset = |i: usize, env: &mut RobotEnv| match env.reset(None) {
+            Ok(r) => r,
+            Err(e) => {
+                if let Ok(mut v) = errors.lock() {
+                    v.push((i, e));
+                }
+                env.fail_internal()
+            }
+        };
+        let out = self.run_with(
+            |i, env| match mode {
+                Autoreset::NextStep if pending.is_some_and(|m| m[i]) => {
+                    AutoresetRow { row: reset(i, env), reward: 0.0, terminated: false, truncated: false, last: None }
+                }
+                Autoreset::NextStep => AutoresetRow::stepped(env.step(gaits[i]), None),
+                Autoreset::SameStep => {
+                    let r = env.step(gaits[i]);
+                    if r.terminated || r.truncated {
+                        AutoresetRow { row: reset(i, env), ..AutoresetRow::stepped(r, Some(r)) }
+                    } else {
+                        AutoresetRow::stepped(r, None)
+                    }
+                }
+            },
+            |r| AutoresetRow::stepped(r, None),
+        );
+        let mut errs = errors.into_inner().unwrap_or_default();
+        errs.sort_by_key(|(i, _)| *i);
+        if let Some((i, e)) = errs.into_iter().next() {
+            return Err(prefixed(&format!("env {i}: "), e));
+        }
+        Ok(out)
     }
 
     /// Resets the envs selected by `mask` (all when `None`), reseeding those with a seed.

@@ -9,7 +9,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_range, Result, SimError};
-use crate::params::{preset, Config, Gait, LiftoffRule, GAIT_BOUNDS};
+use crate::params::{preset, Config, Gait, LiftoffRule, Numerics, GAIT_BOUNDS};
 pub use crate::records::{Diagnostics, Observation, Rewards};
 use crate::sim::{Sim, Stop, StopAt, Termination, Touchdown, Tripod2};
 use crate::task::{limit, Range, TaskSpec, DOMAIN_LIMITS, TASK_LIMITS};
@@ -212,8 +212,10 @@ pub(crate) fn check_inputs(base: &Config, task: &TaskSpec) -> Result<()> {
 }
 
 impl RobotEnv {
-    pub fn new(base: Config, task: TaskSpec, seed: u64) -> Result<RobotEnv> {
+    pub fn new(mut base: Config, task: TaskSpec, seed: u64) -> Result<RobotEnv> {
         check_inputs(&base, &task)?;
+        // An env steps in the env numerics tier unless its config names one (`params::Numerics`).
+        base.plant = base.plant.with_default_numerics(Numerics::Env);
         let domain = DomainParams {
             c: base.robot.c,
             k: base.robot.k,
@@ -543,6 +545,15 @@ impl RobotEnv {
         };
         let ((stance_1, foot_1), (stance_2, foot_2)) = (foot(0), foot(1));
         let g = sim.clock.commanded;
+        // The gait in force one stride earlier: the last observation's gait in force, or for the first
+        // two strides of an episode (the warm-up and the first step) the warm-up gait, in force
+        // throughout the warm-up's steady clock.
+        let prev = if self.strides >= 2 {
+            let p = &self.last.obs;
+            Gait::from_array([p.t_c, p.duty, p.phi_s, p.phi_o, p.k_p, p.k_d])
+        } else {
+            preset(&self.task.initial_gait).map_or(g, |p| p.gait)
+        };
         let o = Observation {
             td_speed: td.v,
             td_heading: td.delta,
@@ -568,6 +579,12 @@ impl RobotEnv {
             target_speed: self.target_speed,
             td_ground_change: ground_change,
             ground_ahead: ahead,
+            prev_t_c: prev.t_c,
+            prev_duty: prev.duty,
+            prev_phi_s: prev.phi_s,
+            prev_phi_o: prev.phi_o,
+            prev_k_p: prev.k_p,
+            prev_k_d: prev.k_d,
         };
         // A diverged state never leaks a NaN or an inf into an observation (the episode is
         // terminated): non-finite values become 0, and values are bounded so that they stay finite

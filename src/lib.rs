@@ -15,6 +15,7 @@ pub mod schema;
 pub mod sim;
 pub mod stride;
 pub mod terrain;
+pub mod tiers;
 
 pub use error::{Result, SimError};
 pub use params::{Config, Gait};

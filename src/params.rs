@@ -187,40 +187,63 @@ pub enum TouchdownRule {
     FixedAngle,
 }
 
-/// Liftoff switching function, eq. (14) and Sec. 3.2.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum LiftoffRule {
-    /// The tripod's vertical force F_z falls to zero (Sec. 3.2's description of eq. 14).
-    VerticalForce,
-    /// The radial leg force f_k falls to zero (Sec. 3.2's modified rule).
-    LegForce,
-    /// F_z - m g falls to zero, eq. (14) as printed.
-    LiteralEq14,
-    /// The leg regains its rest length (Sec. 3.2's words "reaches its equilibrium length").
-    RestLength,
+/// A unit enum whose variants, names and order are written once, in one list: `ALL` and `NAMES`
+/// (their length counted from the list, as `COUNT`), `name`, `index` (the variant's position, so it
+/// cannot fall back to another), `parse` (whose error lists the names) and serde through the names.
+macro_rules! named_enum {
+    ($(#[$m:meta])* pub enum $E:ident ($field:literal) { $($(#[$vm:meta])* $V:ident = $n:literal,)+ }) => {
+        $(#[$m])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum $E { $($(#[$vm])* $V,)+ }
+
+        impl $E {
+            /// Every variant, in the order of `NAMES` (the order of indices and weights).
+            pub const ALL: [$E; [$($n),+].len()] = [$($E::$V),+];
+            /// The names, as config files and the Python side spell them.
+            pub const NAMES: [&'static str; [$($n),+].len()] = [$($n),+];
+            pub const COUNT: usize = [$($n),+].len();
+            pub fn name(self) -> &'static str {
+                Self::NAMES[self as usize]
+            }
+            pub fn index(self) -> usize {
+                self as usize
+            }
+            pub fn parse(s: &str) -> Result<$E> {
+                Self::NAMES.iter().position(|n| *n == s).map(|i| Self::ALL[i]).ok_or_else(|| {
+                    SimError::Config(format!("{} = {s:?} is unknown; allowed: {}", $field, Self::NAMES.join(", ")))
+                })
+            }
+        }
+
+        impl Serialize for $E {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+                s.serialize_str(self.name())
+            }
+        }
+
+        impl<'de> Deserialize<'de> for $E {
+            fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+                let s = String::deserialize(d)?;
+                let i = Self::NAMES.iter().position(|n| *n == s);
+                i.map(|i| Self::ALL[i]).ok_or_else(|| serde::de::Error::unknown_variant(&s, &Self::NAMES))
+            }
+        }
+    };
 }
 
-impl LiftoffRule {
-    pub const ALL: [LiftoffRule; 4] =
-        [LiftoffRule::VerticalForce, LiftoffRule::LegForce, LiftoffRule::LiteralEq14, LiftoffRule::RestLength];
-    pub fn name(self) -> &'static str {
-        match self {
-            LiftoffRule::VerticalForce => "vertical_force",
-            LiftoffRule::LegForce => "leg_force",
-            LiftoffRule::LiteralEq14 => "literal_eq14",
-            LiftoffRule::RestLength => "rest_length",
-        }
-    }
-    pub fn parse(s: &str) -> Result<LiftoffRule> {
-        LiftoffRule::ALL.iter().copied().find(|r| r.name() == s).ok_or_else(|| {
-            SimError::Config(format!(
-                "lo_rule = {s:?} is unknown; allowed: vertical_force, leg_force, literal_eq14, rest_length"
-            ))
-        })
-    }
-    pub fn index(self) -> usize {
-        LiftoffRule::ALL.iter().position(|r| *r == self).unwrap_or(0)
+named_enum! {
+    /// Which guard ends a tripod's stance (Sec. 3.2, eq. 14). Adding a rule: a line here and its guard in
+    /// `sim::dynamics` `liftoff_value` (an exhaustive match, so the compiler asks for it); names, indices,
+    /// the task's weight table and the Python side follow from this list.
+    pub enum LiftoffRule ("lo_rule") {
+        /// The tripod's vertical force F_z falls to zero (Sec. 3.2's description of eq. 14).
+        VerticalForce = "vertical_force",
+        /// The radial leg force f_k falls to zero (Sec. 3.2's modified rule).
+        LegForce = "leg_force",
+        /// F_z - m g falls to zero, eq. (14) as printed.
+        LiteralEq14 = "literal_eq14",
+        /// The leg regains its rest length (Sec. 3.2's words "reaches its equilibrium length").
+        RestLength = "rest_length",
     }
 }
 
@@ -315,9 +338,76 @@ pub enum Integrator {
 impl Integrator {
     /// Error-controlled (steps chosen by the tolerances, not the tick)?
     pub fn is_adaptive(self) -> bool {
-        matches!(self, Integrator::Dop853 | Integrator::Dopri5)
+        match self {
+            Integrator::Dop853 | Integrator::Dopri5 => true,
+            Integrator::Rk2 | Integrator::Rk4 | Integrator::Rk5 => false,
+        }
     }
 }
+
+/// A named accuracy contract of the error-controlled steppers (`dop853`, `dopri5`): the tolerances and
+/// the step cap they run at unless `[plant] rtol`, `atol` or `max_step` are given explicitly.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Numerics {
+    /// The analysis contract: stride-map error <= 1e-10 on every preset and the Newton residuals of the
+    /// fixed points (rtol 1e-10, atol 1e-12, steps capped at `ANALYSIS_MAX_STEP` and a proposal near the
+    /// cap halved). The default of `Sim`, the map and every analysis (analyze, claims, library, atlas,
+    /// control design, terrain analysis).
+    Analysis,
+    /// The env contract: stride-map error <= 1e-8 relative to the analysis tier at every preset and at
+    /// random gaits across the action box (below float32 resolution, 6e-8, with margin), at the cheapest
+    /// setting measured to keep it (`examples/tiers.rs`, docs/BENCHMARKS.md "Numerics tiers"). The
+    /// default of `BatchSim`, `RHexSLIP-v0`, the vector env and everything that trains or evaluates on them.
+    Env,
+}
+
+/// The step cap of the analysis tier, s. It keeps a step short against the stance dynamics (the leg's
+/// spring period is 0.1-0.3 s), so that a liftoff guard cannot cross zero and return inside one step
+/// unseen. `Control::fit` halves a proposal between half the cap and the cap, so smooth stance steps
+/// settle near 0.01 s. Measured (issue 12): a plain cap at 0.02 s saves 14% of the evaluations at jogging
+/// but moves the map error at rtol 1e-10 from 2e-12 to 4e-10, and the finite-difference Jacobians of the
+/// analysis (tests/control.rs, 1e-6 on the eigenvalues) see that noise; the analysis tier keeps the halving.
+pub const ANALYSIS_MAX_STEP: f64 = 0.02;
+
+/// The settings a numerics tier resolves to (`Plant::stepping`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stepping {
+    pub rtol: f64,
+    pub atol: f64,
+    /// Longest step, s.
+    pub max_step: f64,
+    /// A proposal between half the cap and the cap is halved, as at a step-end constraint (the analysis
+    /// tier's contract was measured with it; the env tier steps at the cap).
+    pub halve_at_cap: bool,
+}
+
+impl Numerics {
+    pub fn name(self) -> &'static str {
+        match self {
+            Numerics::Analysis => "analysis",
+            Numerics::Env => "env",
+        }
+    }
+
+    /// The tier's own settings.
+    pub fn stepping(self) -> Stepping {
+        match self {
+            Numerics::Analysis => {
+                Stepping { rtol: 1e-10, atol: 1e-12, max_step: ANALYSIS_MAX_STEP, halve_at_cap: true }
+            }
+            Numerics::Env => Stepping { rtol: ENV_RTOL, atol: ENV_ATOL, max_step: ENV_MAX_STEP, halve_at_cap: false },
+        }
+    }
+}
+
+/// The env tier's tolerances and cap: the cheapest setting of `examples/tiers.rs -- sweep` (rtol 3e-11
+/// to 1e-9, caps 0.0125 to 0.03 s, without the halving) that keeps the contract at every preset and the
+/// 256 random gaits (docs/BENCHMARKS.md "Numerics tiers"). Looser tolerances take 5-10% fewer
+/// evaluations and reach 2e-8 to 9e-8 at the random gaits; longer caps miss a liftoff at one of them.
+const ENV_RTOL: f64 = 1e-10;
+const ENV_ATOL: f64 = 1e-12;
+const ENV_MAX_STEP: f64 = 0.02;
 
 /// Modelling switches and numerics.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -347,10 +437,20 @@ pub struct Plant {
     /// Integrator (default `"dop853"`; `"dopri5"` is also error-controlled; `"rk2"`, `"rk4"`, `"rk5"`
     /// take one fixed step per tick or substep).
     pub integrator: Integrator,
-    /// Relative error tolerance per step of `dop853`/`dopri5` (default `1e-10`).
-    pub rtol: f64,
-    /// Absolute error tolerance per step of `dop853`/`dopri5`, m and m/s (default `1e-12`).
-    pub atol: f64,
+    /// Numerics tier of `dop853`/`dopri5`: `"analysis"` or `"env"` (`Numerics`). Absent, the caller's
+    /// default: the env tier in `BatchSim`, `RHexSLIP-v0` and the vector env, the analysis tier
+    /// everywhere else. Precedence: an explicit `rtol`, `atol` or `max_step` wins over the tier's value
+    /// of that one setting; the rest come from the tier.
+    pub numerics: Option<Numerics>,
+    /// Relative error tolerance per step of `dop853`/`dopri5` (default: the tier's, `1e-10` in the
+    /// analysis tier).
+    pub rtol: Option<f64>,
+    /// Absolute error tolerance per step of `dop853`/`dopri5`, m and m/s (default: the tier's, `1e-12`
+    /// in the analysis tier).
+    pub atol: Option<f64>,
+    /// Longest step of `dop853`/`dopri5`, s (default: the tier's, `0.02` in the analysis tier, where a
+    /// proposal between half the cap and the cap is halved).
+    pub max_step: Option<f64>,
     /// Events allowed in one stride before it is cut as an event storm (default `64`).
     pub max_events_per_stride: u32,
     /// Steps (accepted and rejected) of `dop853`/`dopri5` allowed in one stride before it is cut as a
@@ -365,6 +465,32 @@ pub struct Plant {
 }
 
 impl Plant {
+    /// The numerics tier in force: the configured one, or the analysis tier.
+    pub fn tier(&self) -> Numerics {
+        self.numerics.unwrap_or(Numerics::Analysis)
+    }
+
+    /// The tier's settings with the explicit `rtol`, `atol` and `max_step` on top.
+    pub fn stepping(&self) -> Stepping {
+        let mut s = self.tier().stepping();
+        if let Some(v) = self.rtol {
+            s.rtol = v;
+        }
+        if let Some(v) = self.atol {
+            s.atol = v;
+        }
+        if let Some(v) = self.max_step {
+            s.max_step = v;
+        }
+        s
+    }
+
+    /// The same plant with `tier` where no tier is configured (a caller's default).
+    pub fn with_default_numerics(mut self, tier: Numerics) -> Plant {
+        self.numerics.get_or_insert(tier);
+        self
+    }
+
     /// The clock's reading of `phi_o`.
     pub fn sweep_convention(&self) -> SweepConvention {
         SweepConvention { phi_o_positive: self.phi_o_positive, anchor: self.sweep_anchor }
@@ -385,8 +511,10 @@ impl Default for Plant {
             control_rate: 1000.0,
             substeps: 1,
             integrator: Integrator::Dop853,
-            rtol: 1e-10,
-            atol: 1e-12,
+            numerics: None,
+            rtol: None,
+            atol: None,
+            max_step: None,
             max_events_per_stride: 64,
             max_steps_per_stride: 100_000,
             min_height: 0.02,
@@ -509,8 +637,15 @@ impl Config {
                 "plant.control_rate * plant.substeps = {rate} is outside the allowed range [1, 1000000]"
             )));
         }
-        check_range("plant.rtol", p.rtol, 1e-14, 1e-3, false, false)?;
-        check_range("plant.atol", p.atol, 1e-16, 1e-3, false, false)?;
+        if let Some(v) = p.rtol {
+            check_range("plant.rtol", v, 1e-14, 1e-3, false, false)?;
+        }
+        if let Some(v) = p.atol {
+            check_range("plant.atol", v, 1e-16, 1e-3, false, false)?;
+        }
+        if let Some(v) = p.max_step {
+            check_range("plant.max_step", v, 1e-4, 1.0, false, false)?;
+        }
         check_range("plant.max_events_per_stride", p.max_events_per_stride as f64, 4.0, 1e6, false, false)?;
         check_range("plant.max_steps_per_stride", p.max_steps_per_stride as f64, 100.0, 1e9, false, false)?;
         check_range("plant.min_height", p.min_height, 0.0, 10.0, false, false)?;
@@ -557,6 +692,21 @@ impl Config {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_liftoff_rule_round_trips_by_name_index_and_serde() {
+        for (i, r) in LiftoffRule::ALL.iter().enumerate() {
+            assert_eq!(r.index(), i);
+            assert_eq!(LiftoffRule::parse(r.name()).unwrap(), *r);
+            let toml = format!("[plant]\nlo_rule = \"{}\"\n", r.name());
+            assert_eq!(Config::from_toml_str(&toml).unwrap().plant.lo_rule, *r);
+            assert_eq!(serde_json::to_string(r).unwrap(), format!("\"{}\"", r.name()));
+        }
+        let e = LiftoffRule::parse("sideways").unwrap_err().to_string();
+        assert!(e.contains("sideways") && LiftoffRule::NAMES.iter().all(|n| e.contains(n)), "{e}");
+        let e = Config::from_toml_str("[plant]\nlo_rule = \"sideways\"\n").unwrap_err().to_string();
+        assert!(e.contains("lo_rule") && e.contains("sideways") && e.contains("rest_length"), "{e}");
+    }
 
     #[test]
     fn unknown_key_is_rejected_with_its_name() {

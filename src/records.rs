@@ -100,6 +100,17 @@ record! {
         /// stride's mean speed times t_c) minus at the last one, m; 0 unless `task.terrain_sensor` (a
         /// terrain sensor, which RHex does not have).
         ground_ahead,
+        /// The gait in force one stride earlier (the action before the last; the warm-up gait for the
+        /// first two strides of an episode), in action order. Tripod 2 takes a gait at its own
+        /// recirculation, half a period after tripod 1, so the sweep it is in at tripod 1's touchdown
+        /// runs on this gait (on the walking branch it spans that touchdown): the stride controller's
+        /// design state (docs/STRIDE_CONTROL.md).
+        prev_t_c,
+        prev_duty,
+        prev_phi_s,
+        prev_phi_o,
+        prev_k_p,
+        prev_k_d,
     }
 }
 

@@ -41,7 +41,7 @@ pub fn observation_bounds(low: [f64; 6], high: [f64; 6], leg_length: f64) -> Res
             )));
         }
     }
-    // The gait in force is the last action or, after reset, a preset (the warm-up gait).
+    // The gait in force (and the one before it) is an action or, after reset, a preset (the warm-up gait).
     let (mut g_lo, mut g_hi) = (low, high);
     for p in PRESETS.iter() {
         for (i, v) in p.gait.to_array().into_iter().enumerate() {
@@ -86,6 +86,12 @@ pub fn observation_bounds(low: [f64; 6], high: [f64; 6], leg_length: f64) -> Res
         // Differences of two ground heights, each within the terrain's limit.
         td_ground_change: -2.0 * MAX_HEIGHT,
         ground_ahead: -2.0 * MAX_HEIGHT,
+        prev_t_c: g_lo[0],
+        prev_duty: g_lo[1],
+        prev_phi_s: g_lo[2],
+        prev_phi_o: g_lo[3],
+        prev_k_p: g_lo[4],
+        prev_k_d: g_lo[5],
     };
     let hi = Observation {
         td_speed: v,
@@ -112,6 +118,12 @@ pub fn observation_bounds(low: [f64; 6], high: [f64; 6], leg_length: f64) -> Res
         target_speed: target,
         td_ground_change: 2.0 * MAX_HEIGHT,
         ground_ahead: 2.0 * MAX_HEIGHT,
+        prev_t_c: g_hi[0],
+        prev_duty: g_hi[1],
+        prev_phi_s: g_hi[2],
+        prev_phi_o: g_hi[3],
+        prev_k_p: g_hi[4],
+        prev_k_d: g_hi[5],
     };
     Ok((lo, hi))
 }

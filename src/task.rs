@@ -117,15 +117,16 @@ impl DomainSpec {
     }
 
     /// The rule mix as weights in `LiftoffRule::ALL` order, or `None`.
-    pub fn lo_rule_weights(&self) -> Result<Option<[f64; 4]>> {
+    pub fn lo_rule_weights(&self) -> Result<Option<[f64; LiftoffRule::COUNT]>> {
         let Some(m) = &self.lo_rule else {
             return Ok(None);
         };
-        let mut w = [0.0; 4];
+        let mut w = [0.0; LiftoffRule::COUNT];
         for (name, v) in m {
             let r = LiftoffRule::parse(name).map_err(|_| {
                 SimError::Config(format!(
-                    "domain.lo_rule key {name:?} is unknown; allowed: vertical_force, leg_force, literal_eq14, rest_length"
+                    "domain.lo_rule key {name:?} is unknown; allowed: {}",
+                    LiftoffRule::NAMES.join(", ")
                 ))
             })?;
             check_range(&format!("domain.lo_rule.{name}"), *v, 0.0, 1e6, false, false)?;

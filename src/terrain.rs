@@ -238,6 +238,19 @@ impl Terrain {
         matches!(self, Terrain::Treads { edges, .. } if !edges.is_empty())
     }
 
+    /// Is there a riser at some `y` in `[lo, hi]`? Outside risers the clearance of a point is the
+    /// smooth vertical gap to the tread under it wherever that gap is smaller than the point's
+    /// horizontal distance to a riser (see `sim::flight::keeps_sign`).
+    pub fn has_riser_within(&self, lo: f64, hi: f64) -> bool {
+        match self {
+            Terrain::Flat => false,
+            Terrain::Treads { edges, .. } => {
+                let i = edges.partition_point(|&e| e < lo);
+                i < edges.len() && edges[i] <= hi
+            }
+        }
+    }
+
     /// Index of the tread under `y` (a riser belongs to the tread ahead of it).
     fn index(edges: &[f64], y: f64) -> usize {
         edges.partition_point(|&e| e <= y)

@@ -73,8 +73,9 @@ fn eigenvalues_are_robust_to_the_difference_step_and_the_tick() {
             assert!((a - b).abs() <= 6.0 * e.precision + 2e-6, "{name}: step*2 moved |lambda| by {:e}", a - b);
         }
         // Tighter integration: a hundredth of the tolerances.
-        cfg.plant.rtol *= 0.01;
-        cfg.plant.atol *= 0.01;
+        let s = cfg.plant.stepping();
+        cfg.plant.rtol = Some(s.rtol * 0.01);
+        cfg.plant.atol = Some(s.atol * 0.01);
         let fine = MapSetup::new(&cfg);
         let orbit2 = find_orbit(&fine, 100).unwrap();
         let e2 = eigen(&fine, &orbit2.points[0], 1, EIGEN_FD_STEP).unwrap();

@@ -205,19 +205,19 @@ fn closed_form_flight_equals_rk_flight_to_1e12() {
 
 #[test]
 fn adaptive_results_converge_as_rtol_shrinks() {
-    // Above rtol ~1e-9 the step cap (`sim::adaptive::H_MAX`) and the kinks' location set the error, not
+    // Above rtol ~1e-9 the step cap (`params::ANALYSIS_MAX_STEP`) and the kinks' location set the error, not
     // rtol, so the error plateaus there (about 1e-9) and is not monotone step by step; what must hold is
     // that the tight settings converge on the reference and that no setting is much worse than a looser one.
     for name in ["jogging", "medium_walking"] {
         let mut c = Config::for_preset(name).unwrap();
-        c.plant.rtol = 1e-13;
-        c.plant.atol = 1e-15;
+        c.plant.rtol = Some(1e-13);
+        c.plant.atol = Some(1e-15);
         let reference = touchdown_states(&c, 4);
         let mut errs = Vec::new();
         let rtols = [1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12];
         for rtol in rtols {
-            c.plant.rtol = rtol;
-            c.plant.atol = rtol * 1e-2;
+            c.plant.rtol = Some(rtol);
+            c.plant.atol = Some(rtol * 1e-2);
             let s = touchdown_states(&c, 4);
             errs.push((0..4).map(|k| (s[3][k] - reference[3][k]).abs()).fold(0.0, f64::max));
         }

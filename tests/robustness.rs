@@ -38,8 +38,9 @@ fn random_config(rng: &mut ChaCha8Rng) -> Config {
     c.plant.pd_mode = if rng.random_bool(0.2) { PdMode::ZeroOrderHold } else { PdMode::Continuous };
     c.plant.integrator = [Integrator::Dop853, Integrator::Dopri5, Integrator::Rk2, Integrator::Rk4, Integrator::Rk5]
         [rng.random_range(0..5)];
-    c.plant.rtol = 10f64.powf(rng.random_range(-13.0..-4.0));
-    c.plant.atol = c.plant.rtol * 10f64.powf(rng.random_range(-3.0..0.0));
+    let rtol = 10f64.powf(rng.random_range(-13.0..-4.0));
+    c.plant.rtol = Some(rtol);
+    c.plant.atol = Some(rtol * 10f64.powf(rng.random_range(-3.0..0.0)));
     c.plant.control_rate = wild(rng, 200.0, 5000.0);
     c
 }

@@ -90,8 +90,8 @@ fn energy_is_conserved_over_a_step_down() {
         let mut c = slip();
         c.plant.integrator = integ;
         c.plant.substeps = 4;
-        c.plant.rtol = 1e-12;
-        c.plant.atol = 1e-14;
+        c.plant.rtol = Some(1e-12);
+        c.plant.atol = Some(1e-14);
         let drop = -0.03;
         c.terrain = TerrainSpec { kind: TerrainKind::Step, at: 0.4, height: drop, ..Default::default() };
         let mut sim = Sim::new(&c).unwrap();

@@ -10,6 +10,8 @@ import pytest
 
 from rhex_gym import ActionError, BatchSim, ConfigError, RhexError, analysis, presets
 
+OBS = list(BatchSim.obs_names)
+
 JOG = np.array([0.53, 0.32, 0.70, 0.22, 34.2, 1.19])
 LOW = np.array([0.3, 0.25, 0.4, -0.3, 10.0, 0.2])
 HIGH = np.array([0.9, 0.7, 1.1, 0.3, 50.0, 2.0])
@@ -131,7 +133,7 @@ def test_non_contiguous_and_float32_actions_are_accepted():
     a, b, c = BatchSim(2, seed=1), BatchSim(2, seed=1), BatchSim(2, seed=1)
     ra = a.step(np.ascontiguousarray(wide))[0]
     np.testing.assert_array_equal(ra, b.step(wide)[0])
-    assert c.step(wide.astype(np.float32))[0].shape == (2, 24)
+    assert c.step(wide.astype(np.float32))[0].shape == (2, len(OBS))
 
 
 @pytest.mark.parametrize(
@@ -207,7 +209,7 @@ def test_params_state_and_trajectory_accessors():
     assert sim.get_params(1)["c"] == 5.0 and sim.get_params(1)["lo_rule"] == "leg_force"
     assert sim.get_params(0)["c"] == c0, "masked env not reset"
     obs, info = sim.reset(options={"c": 30.0, "target_speed": 1.2})
-    assert (info["c"] == 30.0).all() and np.allclose(obs[:, 21], 1.2)
+    assert (info["c"] == 30.0).all() and np.allclose(obs[:, OBS.index("target_speed")], 1.2)
     sim.reset()
     assert sim.get_params(0)["c"] != 30.0, "options apply to one reset only"
     sim.capture([0])

@@ -88,3 +88,54 @@ def test_accuracy_sweep_and_scipy_agreement(report):
 def test_bench_is_an_alias_of_perf(cli):
     out = cli("bench", "--help", timeout=60)
     assert out.returncode == 0 and "--quick" in out.stdout
+
+
+@pytest.fixture(scope="module")
+def workload(cli):
+    out = cli(
+        "perf", "--quick", "--json", "--only-workload", "--ppo-config", str(ROOT / "configs" / "ppo.yaml"),
+        timeout=600,
+    )
+    assert out.returncode == 0, out.stderr
+    r = json.loads(out.stdout)
+    assert "throughput" not in r  # --only-workload: the stride part is not run
+    return r["workload"]
+
+
+def test_workload_section_has_every_layer_and_distribution(workload):
+    a = workload["actions"]
+    layers = {"BatchSim (raw)", "gymnasium vector env"} | ({"SB3 VecEnv"} if not a["unavailable"] else set())
+    dists = {"uniform", "centre", "gait:slow_walking", "gait:medium_walking", "gait:jogging", "gait:running"}
+    seen = {(c["layer"], c["actions"], c["num_envs"]) for c in a["cases"].values()}
+    assert seen == {(lay, d, n) for lay in layers for d in dists for n in a["sizes"]}
+    for key, c in a["cases"].items():
+        for k in ("us_per_stride", "rhs_evals_per_stride", "events_per_stride"):
+            assert positive(c[k]), (key, k, c[k])
+        assert 0.0 <= c["episodes_ended_per_env_step"] <= 1.0
+    # Uniform actions over the box end episodes (falls); a Table 3 gait held from the default start rarely does.
+    n = max(a["sizes"])
+    assert a["cases"][f"batch_n{n}_uniform"]["episodes_ended_per_env_step"] > 0.05
+    assert all(positive(v) for v in a["ratios"].values())
+
+
+def test_workload_resets_and_layer_costs(workload):
+    r = workload["reset"]
+    for k in ("batch_reset_us_per_env", "batch_step_us_per_env", "reset_over_step"):
+        assert positive(r[k]), (k, r[k])
+    o = workload["layer_overhead"]
+    for k in ("vector_env_same_step", "vector_env_next_step", "sb3_vec_env"):
+        if k in o:
+            # The twin simulates the same strides (checked reward by reward), so the cost is the layer's own.
+            assert o[k]["same_strides_as_twin"], k
+            assert positive(o[k]["us_per_step"]) and positive(o[k]["twin_us_per_step"])
+
+
+def test_workload_ppo_is_measured_or_skipped_with_the_reason(workload):
+    p = workload["ppo"]
+    if not p["available"]:
+        assert p["reason"]
+        pytest.skip(p["reason"])
+    for k in ("zero_cost_us_per_stride", "env_us_per_stride", "training_strides_per_second"):
+        assert positive(p[k]), (k, p[k])
+    assert 0.0 <= p["env_share_of_wall_time"] <= 1.0
+    assert p["num_envs"] == 32 and p["timesteps"] >= 2048

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from rhex_gym import analysis
+from rhex_gym import BatchSim, analysis
 from rhex_gym.cli import main
 from rhex_gym.rl import eval as E
 from rhex_gym.rl.eigen import closed_loop_eigenvalues
@@ -51,8 +51,9 @@ def test_same_seeds_give_same_targets_plants_and_starts():
 def test_gait_schedule_picks_nearest_speed():
     s = GaitSchedule({"running": 0.56, "jogging": 0.77})
     assert s.gait_for(0.4) == "running" and s.gait_for(0.7) == "jogging" and s.gait_for(1.0) == "jogging"
-    obs = np.zeros((2, 24), dtype=np.float32)
-    obs[:, 21] = [0.5, 0.9]
+    names = list(BatchSim.obs_names)
+    obs = np.zeros((2, len(names)), dtype=np.float32)
+    obs[:, names.index("target_speed")] = [0.5, 0.9]
     np.testing.assert_array_equal(s(obs), np.stack([ConstantGait("running").action, ConstantGait("jogging").action]))
     assert RandomPolicy(0)(obs).shape == (2, 6)
 

@@ -1,5 +1,5 @@
-"""Every command honours its config: an option left unset never overrides a config value (the
-attractor's ``--lo-rule`` once defaulted to leg_force over the config's rule)."""
+"""Every command honours its config: an option left unset never overrides a config value (the attractor's
+``--lo-rule`` included, whose default without a config is Fig. 12's leg_force)."""
 
 import json
 
@@ -88,3 +88,18 @@ def test_baselines_honour_the_domain_file(capsys, tmp_path):
     assert r["domain"] == str(domain)
     assert r["domain_spec"]["randomisation"] == {"mass": [8.0, 8.5]}
     assert r["domain_spec"]["perturbations"]["perturbation_probability"] == 0.5
+
+
+def test_render_honours_the_config(capsys, config, tmp_path):
+    def gif(*argv):
+        out = tmp_path / f"{len(list(tmp_path.glob('*.gif')))}.gif"
+        assert main(["render", "--strides", "2", "--settle", "1", "--width", "64", "--height", "48", "--no-mp4",
+                     "--out", str(out), *argv]) == 0
+        return capsys.readouterr().out, out.read_bytes()
+
+    text, honoured = gif("--config", config)
+    assert text.startswith("running:"), text  # the config's [gait] preset
+    assert gif("--config", config, "--gait", "running")[1] == honoured
+    plain = tmp_path / "running.toml"
+    plain.write_text('[gait]\npreset = "running"\n')
+    assert gif("--config", str(plain))[1] != honoured  # the config's liftoff rule (rest_length) is in force

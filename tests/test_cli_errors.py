@@ -280,7 +280,7 @@ def test_checked_hyperparameters_build_the_model(tmp_path):
 
 
 def test_sweep_points_are_checked_as_train_checks_them(tmp_path):
-    from rhex_gym.sweep import load_sweep_config
+    from rhex_gym.ray.sweep import load_sweep_config
 
     for f in ("ppo.yaml", "domain_default.yaml"):
         shutil.copy(ROOT / "configs" / f, tmp_path / f)

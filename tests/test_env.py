@@ -18,6 +18,10 @@ from rhex_gym import ActionError, BatchSim, ConfigError, RHexSLIPEnv, RHexSLIPVe
 from rhex_gym.envs import spaces as rspaces
 from rhex_gym.envs.render import TRIPOD
 
+OBS = list(BatchSim.obs_names)
+GAIT_COLS = [OBS.index(n) for n in rspaces.ACTION_NAMES]
+TARGET = OBS.index("target_speed")
+
 ENV = "RHexSLIP-v0"
 GAIT_NAMES = ("t_c", "duty", "phi_s", "phi_o", "k_p", "k_d")
 
@@ -59,7 +63,7 @@ def test_spaces():
     env = gym.make(ENV).unwrapped
     assert env.action_space == gym.spaces.Box(-1, 1, (6,), np.float32)
     space = env.observation_space
-    assert space.dtype == np.float32 and space.shape == (24,)
+    assert space.dtype == np.float32 and space.shape == (len(OBS),)
     assert np.isfinite(space.low).all() and np.isfinite(space.high).all()
     assert env.obs_names == tuple(BatchSim.obs_names)
     b = rspaces.observation_bounds(*rspaces.action_bounds(), 0.17)
@@ -188,7 +192,7 @@ def test_physical_action_helpers_round_trip_table3():
     assert batch.shape == (5, 6)
     env.reset(seed=0)
     obs = env.step(env.physical_to_action("running"))[0]
-    np.testing.assert_allclose(obs[15:21], [0.44, 0.39, 0.84, 0.10, 18.4, 0.42], rtol=1e-6)
+    np.testing.assert_allclose(obs[GAIT_COLS], [0.44, 0.39, 0.84, 0.10, 18.4, 0.42], rtol=1e-6)
     with pytest.raises(ActionError, match="t_c"):
         env.physical_to_action([1.5, 0.3, 0.7, 0.2, 30.0, 1.0])
     with pytest.raises(ActionError, match="unknown preset"):
@@ -259,9 +263,9 @@ def test_reset_options_are_one_shot():
     _, info = env.reset(seed=0, options={"c": 9.0, "lo_rule": "leg_force", "target_speed": 1.25})
     assert info["c"] == 9.0 and info["lo_rule"] == 1.0
     obs, _, _, _, info = env.step(jog(env))
-    assert obs[21] == pytest.approx(1.25) and info["c"] == 9.0
+    assert obs[TARGET] == pytest.approx(1.25) and info["c"] == 9.0
     obs, info = env.reset()
-    assert info["c"] == 17.5 and info["lo_rule"] == 0.0 and obs[21] == pytest.approx(0.55)
+    assert info["c"] == 17.5 and info["lo_rule"] == 0.0 and obs[TARGET] == pytest.approx(0.55)
     with pytest.raises(ConfigError):
         env.reset(options={"leg_stiffness": 1.0})
 
@@ -291,7 +295,7 @@ def test_set_task_applies_from_the_next_reset():
     assert env.task["target_speed"] == 0.55  # pending
     obs, info = env.reset(seed=1)
     assert env.task["target_speed"] == (1.0, 1.2)
-    assert 1.0 <= obs[21] <= 1.2 and info["mass"] == 8.0
+    assert 1.0 <= obs[TARGET] <= 1.2 and info["mass"] == 8.0
     assert env.step(jog(env))[4]["perturbed"] == 1.0
     with pytest.raises(ConfigError, match="render_mode"):
         env.set_task(render_mode="rgb_array")
@@ -325,7 +329,7 @@ def _robot_pixels(frame):
 
 def test_rgb_array_frame_shows_the_robot():
     env = gym.make(ENV, render_mode="rgb_array", width=300, height=200)
-    assert env.metadata["render_fps"] == 50
+    assert env.metadata["render_fps"] == pytest.approx(1 / 0.53)  # one frame a step: jogging's strides per second
     env.reset(seed=0)
     first = env.render()
     assert first.shape == (200, 300, 3) and first.dtype == np.uint8

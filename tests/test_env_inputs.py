@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from rhex_gym import ActionError, ConfigError, RHexSLIPEnv, RHexSLIPVectorEnv
+from rhex_gym import ActionError, BatchSim, ConfigError, RHexSLIPEnv, RHexSLIPVectorEnv
 from rhex_gym.envs.settings import task_dict
 
 ENV = "RHexSLIP-v0"
@@ -214,7 +214,7 @@ def test_vector_kwargs_take_numpy_ints():
     assert env.max_episode_steps == 7 and type(env.max_episode_steps) is int
     assert json.loads(env.sim.task_json)["max_strides"] == 7
     obs, _ = env.reset(seed=0)
-    assert obs.shape == (2, 24)
+    assert obs.shape == (2, len(BatchSim.obs_names))
     assert RHexSLIPVectorEnv(num_envs=2, autoreset_mode="SameStep").autoreset_mode.value == "SameStep"
 
 

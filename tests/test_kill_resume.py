@@ -26,6 +26,7 @@ RUN = {
 def test_sigkill_at_random_moments_then_resume(tmp_path):
     pytest.importorskip("stable_baselines3")
     from rhex_gym.rl import checkpoint as ck
+    from rhex_gym.rl import training
 
     cfg = tmp_path / "cfg.yaml"
     cfg.write_text(yaml.safe_dump(RUN))
@@ -48,7 +49,7 @@ def test_sigkill_at_random_moments_then_resume(tmp_path):
             os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
         rec = ck.read(run)  # verifies the checksums: a kill never leaves a corrupt checkpoint
-        ck.load_policy(run)
+        training.load_policy(run)
         assert rec["num_timesteps"] >= seen, "a kill never loses a finished checkpoint"
         seen = rec["num_timesteps"]
     assert seen < 8192, "the kills came before the end of the run"

@@ -38,7 +38,7 @@ def sim():
 
 def check_outputs(out):
     obs, rew, term, trunc, info = out
-    assert obs.dtype == np.float32 and obs.shape == (N, 24)
+    assert obs.dtype == np.float32 and obs.shape == (N, len(BatchSim.obs_names))
     assert np.isfinite(obs).all() and np.isfinite(rew).all()
     for k, v in info.items():
         assert np.isfinite(v).all(), k

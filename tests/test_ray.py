@@ -75,7 +75,7 @@ def test_thread_default_follows_affinity_and_omp_num_threads():
 
 
 def test_shipped_sweep_config_parses():
-    from rhex_gym import sweep
+    from rhex_gym.ray import sweep
 
     cfg = sweep.load_sweep_config(ROOT / "configs" / "sweep_ppo.yaml")
     assert cfg.seeds == [0, 1] and cfg.search == {"learning_rate": {"grid": [1e-4, 3e-4]}}
@@ -94,7 +94,7 @@ def test_shipped_sweep_config_parses():
     ({"bogus": 1}, "unknown keys"),
 ])
 def test_bad_sweep_configs_name_the_key(tmp_path, change, match):
-    from rhex_gym import sweep
+    from rhex_gym.ray import sweep
 
     data = {"train": str(ROOT / "configs" / "ppo.yaml"), "seeds": [0], **change}
     p = tmp_path / "s.yaml"
@@ -106,7 +106,7 @@ def test_bad_sweep_configs_name_the_key(tmp_path, change, match):
 def test_same_step_autoreset_is_refused_only_under_rllib():
     from gymnasium.vector import AutoresetMode
 
-    from rhex_gym import rllib
+    from rhex_gym.ray import rllib
 
     env = rhex_gym.RHexSLIPVectorEnv(num_envs=2, autoreset_mode=AutoresetMode.SAME_STEP)  # fine outside RLlib
     assert env.autoreset_mode == AutoresetMode.SAME_STEP
@@ -120,7 +120,7 @@ def test_same_step_autoreset_is_refused_only_under_rllib():
 
 
 def test_env_creator_returns_a_single_or_a_vector_env_as_asked():
-    from rhex_gym import rllib
+    from rhex_gym.ray import rllib
 
     single = rllib.env_creator({"target_speed": 0.8})
     assert isinstance(single.unwrapped, rhex_gym.RHexSLIPEnv) and single.spec.max_episode_steps == 200
@@ -214,7 +214,7 @@ def cluster():
     pytest.importorskip("stable_baselines3")
     import ray
 
-    from rhex_gym.cluster import connect  # from a neutral directory: workers must not import ./rhex_gym
+    from rhex_gym.ray.cluster import connect  # from a neutral directory: workers must not import ./rhex_gym
 
     port = _free_port()
     temp = tempfile.mkdtemp(prefix="rr", dir="/tmp")  # short: Ray's socket paths have a length limit
@@ -321,7 +321,7 @@ def test_remote_config_error_arrives_as_rhex_gym_config_error(cluster):
 
 
 def test_the_attempt_log_keeps_whole_lines_and_skips_a_torn_last_one(tmp_path):
-    from rhex_gym import sweep
+    from rhex_gym.ray import sweep
 
     sweep._record_attempt(tmp_path, {"pid": 1, "node_id": "a", "resumed_from": -1})
     sweep._record_attempt(tmp_path, {"pid": 2, "node_id": "b", "resumed_from": 1024})
@@ -334,7 +334,7 @@ def test_the_attempt_log_keeps_whole_lines_and_skips_a_torn_last_one(tmp_path):
 
 
 def test_attempts_fall_back_on_the_pids_of_the_history():
-    from rhex_gym import sweep
+    from rhex_gym.ray import sweep
 
     nan = float("nan")
     history = [{"pid": np.int64(7), "node_id": "a", "resumed_from": np.int64(-1)},
@@ -444,7 +444,7 @@ def test_a_killed_trial_worker_is_retried_from_its_checkpoint(straight, cluster)
     """Every trial's first attempt kills its own Ray worker after its 1024-stride checkpoint (the sweep's fault
     injection, so the failure lands at a known point whatever the machine's speed); each is retried from that
     checkpoint and trains the same policy as the uninterrupted sweep."""
-    from rhex_gym import sweep
+    from rhex_gym.ray import sweep
 
     tmp, ref, _ = straight
     exp = tmp / "killed"
@@ -505,8 +505,8 @@ TINY_ENV = {"target_speed": (0.6, 0.9), "max_episode_steps": 20}
 @pytest.mark.ray
 def test_rllib_ppo_trains_on_the_native_vector_env_and_evaluates(cluster, tmp_path):
     pytest.importorskip("ray.rllib")
-    from rhex_gym import rllib
     from rhex_gym.cli import main
+    from rhex_gym.ray import rllib
 
     config = rllib.ppo_config(TINY_ENV, num_env_runners=1, num_envs_per_env_runner=4, train_batch_size=256,
                               minibatch_size=128, num_epochs=1)
@@ -540,7 +540,7 @@ def test_rllib_register_env_creator_builds_the_vector_env(cluster):
     pytest.importorskip("ray.rllib")
     from ray.tune.registry import register_env
 
-    from rhex_gym import rllib
+    from rhex_gym.ray import rllib
 
     register_env("rhex_slip_creator", rllib.env_creator)
     config = rllib.ppo_config(TINY_ENV, num_env_runners=0, num_envs_per_env_runner=3, train_batch_size=120,
@@ -558,7 +558,7 @@ def test_rllib_register_env_creator_builds_the_vector_env(cluster):
 @pytest.mark.ray
 def test_rllib_same_step_autoreset_is_a_clear_error(cluster):
     pytest.importorskip("ray.rllib")
-    from rhex_gym import rllib
+    from rhex_gym.ray import rllib
 
     config = rllib.ppo_config({**TINY_ENV, "autoreset_mode": "SameStep"}, num_env_runners=0,
                               num_envs_per_env_runner=2, train_batch_size=64, minibatch_size=32, num_epochs=1)
@@ -578,7 +578,7 @@ def test_rllib_same_step_autoreset_is_a_clear_error(cluster):
 def test_atlas_on_ray_equals_the_local_atlas_and_resumes(cluster, tmp_path):
     from rhex_gym.analysis import Axis
     from rhex_gym.analysis import atlas as run_local
-    from rhex_gym.atlas_ray import run as run_ray
+    from rhex_gym.ray.atlas import run as run_ray
 
     x, y = Axis.parse("t_c:0.45:0.6:3"), Axis.parse("phi_s:0.6:0.8:4")
     local = run_local(x, y, "jogging", None, str(ROOT / "configs" / "default.toml"), 1, None, progress=False)

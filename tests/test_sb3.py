@@ -1,7 +1,6 @@
 """The SB3 VecEnv over one BatchSim: SB3's env checker, VecEnv behaviour (against DummyVecEnv over single
 envs, step for step), VecNormalize, and a short PPO run. Needs the sb3 extra."""
 
-import time
 import warnings
 
 import gymnasium as gym
@@ -20,7 +19,7 @@ from stable_baselines3.common.vec_env import (  # noqa: E402
     VecNormalize,
 )
 
-import rhex_gym  # noqa: E402,F401
+import rhex_gym  # noqa: E402
 from rhex_gym.sb3_vec_env import RHexSLIPVecEnv  # noqa: E402
 
 pytestmark = pytest.mark.sb3
@@ -43,7 +42,7 @@ def test_vec_env_matches_dummy_vec_env_of_single_envs():
     assert ours.seed(21) == ref.seed(21) == [21 + i for i in range(N)]
     o1, o2 = ours.reset(), ref.reset()
     np.testing.assert_array_equal(o1, o2)
-    assert o1.dtype == np.float32 and o1.shape == (N, 24)
+    assert o1.dtype == np.float32 and o1.shape == (N, len(rhex_gym.BatchSim.obs_names))
     assert ours.reset_infos == ref.reset_infos
     rng = np.random.default_rng(0)
     jog = ours.vector_env.physical_to_action("jogging")
@@ -74,7 +73,8 @@ def test_seed_options_attrs_and_methods():
     env.set_options([{"target_speed": 1.2}, {}, {"c": 9.0}])  # per-env options
     env.seed(0)
     obs = env.reset()
-    assert obs[0, 21] == pytest.approx(1.2) and obs[1, 21] == pytest.approx(0.55)
+    target = list(rhex_gym.BatchSim.obs_names).index("target_speed")
+    assert obs[0, target] == pytest.approx(1.2) and obs[1, target] == pytest.approx(0.55)
     assert env.reset_infos[2]["c"] == 9.0 and env.reset_infos[1]["c"] == 17.5
     env.seed(0)
     again = env.reset()  # options were used once; seeds again
@@ -104,7 +104,7 @@ def test_seed_options_attrs_and_methods():
 def test_vec_normalize_and_wrappers():
     env = VecNormalize(VecCheckNan(VecMonitor(RHexSLIPVecEnv(num_envs=N, max_episode_steps=20)), raise_exception=True))
     obs = env.reset()
-    assert obs.shape == (N, 24) and np.isfinite(obs).all()
+    assert obs.shape == (N, len(rhex_gym.BatchSim.obs_names)) and np.isfinite(obs).all()
     for _ in range(30):
         obs, rew, dones, infos = env.step(np.stack([env.action_space.sample() for _ in range(N)]))
         assert np.isfinite(obs).all() and np.isfinite(rew).all()
@@ -123,9 +123,12 @@ def test_rendering_through_sb3():
 
 
 def test_ppo_smoke_run():
-    start = time.monotonic()
+    """PPO learns on the VecEnv end to end, and its updates move the policy (its speed is benchmarked by
+    `rhex-gym perf --workload`, not timed here)."""
     env = VecNormalize(RHexSLIPVecEnv(num_envs=8, max_episode_steps=50))
     model = PPO("MlpPolicy", env, n_steps=128, batch_size=256, n_epochs=2, seed=0, device="cpu", verbose=0)
+    before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(total_timesteps=4096)
     assert model.num_timesteps >= 4096
-    assert time.monotonic() - start < 60
+    assert any(not (a == b.detach()).all() for a, b in zip(before, model.policy.parameters()))
+    assert np.isfinite(env.obs_rms.mean).all() and env.obs_rms.count > 4096

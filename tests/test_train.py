@@ -120,6 +120,7 @@ def test_a_checkpoint_with_a_wrong_checksum_is_refused_before_anything_is_unpick
     import pickle
 
     from rhex_gym.rl import checkpoint as ck
+    from rhex_gym.rl import training
 
     marker = tmp_path / "written_by_the_payload"
     payload = pickle.dumps(_Evil(marker))
@@ -132,7 +133,7 @@ def test_a_checkpoint_with_a_wrong_checksum_is_refused_before_anything_is_unpick
            "algo": "sac", "seed": 0}
     (run / ck.CHECKPOINT).write_text(json.dumps(rec))
     with pytest.raises(ConfigError, match="checksum"):
-        ck.load_policy(run)
+        training.load_policy(run)
     with pytest.raises(ConfigError, match="checksum"):
         ck.load_bytes(run, ck.read(run))
     assert not marker.exists()
@@ -203,6 +204,7 @@ def test_interrupted_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
 
     from rhex_gym.cli import main
     from rhex_gym.rl import checkpoint as ck
+    from rhex_gym.rl import training
 
     cfg = _write(tmp_path, TINY)
     straight, broken = tmp_path / "straight", tmp_path / "broken"
@@ -223,8 +225,8 @@ def test_interrupted_run_resumes_and_matches_an_uninterrupted_one(tmp_path):
     before = [r["num_timesteps"] for r in log if "resumed_from" not in r]
     after = [r["num_timesteps"] for r in log if r.get("resumed_from") == 512]
     assert len(before) + len(after) == len(log) and max(before) == 512 and min(after) > 512  # the count continues
-    a, va, ra = ck.load_policy(straight)
-    b, vb, rb = ck.load_policy(broken)
+    a, va, ra = training.load_policy(straight)
+    b, vb, rb = training.load_policy(broken)
     assert ra["num_timesteps"] == rb["num_timesteps"] == 1536
     sa, sb = a.policy.state_dict(), b.policy.state_dict()
     assert all(torch.equal(sa[k], sb[k]) for k in sa), "resumed run differs from the uninterrupted one"
@@ -243,6 +245,7 @@ def test_checkpoint_files_are_verified(tmp_path):
     pytest.importorskip("stable_baselines3")
     from rhex_gym.cli import main
     from rhex_gym.rl import checkpoint as ck
+    from rhex_gym.rl import training
 
     cfg = _write(tmp_path, {**TINY, "RHexSLIP-v0": {**TINY["RHexSLIP-v0"], "n_timesteps": 256}})
     run = tmp_path / "r"
@@ -251,7 +254,7 @@ def test_checkpoint_files_are_verified(tmp_path):
     model = run / rec["files"]["model"]
     model.write_bytes(model.read_bytes()[:-10])
     with pytest.raises(ConfigError, match="checksum"):
-        ck.load_policy(run)
+        training.load_policy(run)
 
 
 def test_sac_trains_and_resumes(tmp_path):

@@ -66,7 +66,7 @@ def test_wheel_installs_and_runs_without_rust(wheel, tmp_path):
         "sim.reset()\n"
         "jog = np.tile([0.53, 0.32, 0.70, 0.22, 34.2, 1.19], (4, 1))\n"
         "obs, r, term, trunc, info = sim.step(jog)\n"
-        "assert obs.shape == (4, 24) and np.isfinite(obs).all() and not term.any()\n"
+        "assert obs.shape == (4, len(rhex_gym.BatchSim.obs_names)) and np.isfinite(obs).all() and not term.any()\n"
         "env = gym.make('RHexSLIP-v0'); env.reset(seed=0); env.step(env.action_space.sample())\n"
         "e = pickle.loads(pickle.dumps(rhex_gym.ConfigError('x')))\n"
         "assert type(e) is rhex_gym.ConfigError\n"

@@ -1,7 +1,10 @@
 """The ``rhex-gym`` subcommands, one module each with ``add_parser(sub)`` and ``main(args)``: they parse
 arguments and print; the work lives in library modules (``rhex_gym.analysis``, ``rhex_gym.rl``)."""
 
-LO_RULES = "vertical_force, leg_force, literal_eq14, rest_length"
+from rhex_gym._rhex import limits
+
+#: The liftoff rules by name, the core's list (``LiftoffRule::NAMES``).
+LO_RULES = ", ".join(limits()["lo_rules"])
 
 
 def add_plant_options(p, lo_rule_default: str = "the config's") -> None:

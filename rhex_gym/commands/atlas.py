@@ -42,7 +42,7 @@ def main(args) -> int:
     name = args.gait or pathlib.Path(args.config).stem
     out = args.out or f"atlas_{name}.json"
     if args.ray is not None:
-        from rhex_gym import atlas_ray
+        from rhex_gym.ray import atlas as atlas_ray
 
         r = atlas_ray.run(x, y, args.gait, args.lo_rule, args.config, out, address=args.ray or None)
     else:

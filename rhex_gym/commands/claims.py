@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from rhex_gym import claims, readings
+from rhex_gym import claims
 from rhex_gym.commands.flags import ATTRACTOR_STRIDES, int_in, out_file
 from rhex_gym.io import write_json
 
@@ -35,11 +35,11 @@ def add_parser(sub) -> None:
 
 def main(args) -> int:
     if args.readings:
-        rows = readings.judge_all(
+        rows = claims.judge_readings(
             args.config, strides=args.strides, progress=lambda n, s: print(f"  {n}: {s}", file=sys.stderr)
         )
         doc = {"schema": "rhex-gym.readings/1", "readings": rows}
-        text = readings.markdown_table(rows)
+        text = claims.readings_table(rows)
     else:
         doc = claims.run(args.config, args.jogging, args.strides)
         text = claims.format_text(doc)

@@ -11,6 +11,8 @@ import argparse
 import math
 import pathlib
 
+from rhex_gym import ranges
+
 # src/batch.rs, check_sizes: threads of a BatchSim, analysis or atlas pool; envs of a batch (an episode each).
 MAX_THREADS = 1024
 MAX_ENVS = 1 << 20
@@ -23,10 +25,7 @@ TARGET_SPEED = (0.0, 10.0)  # task.target_speed, m/s (rhex_gym._rhex.limits())
 
 
 def _range(lo: float, hi: float) -> str:
-    def show(v: float) -> str:
-        return str(v) if isinstance(v, int) else f"{v:g}"
-
-    return f"[{show(lo)}, inf)" if hi == math.inf else f"[{show(lo)}, {show(hi)}]"
+    return ranges.interval(lo, hi)
 
 
 def _shown(text: str) -> str:

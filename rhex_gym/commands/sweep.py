@@ -1,10 +1,11 @@
-"""``rhex-gym sweep``: Ray Tune over ``rhex-gym train`` (the library is :mod:`rhex_gym.sweep`).
+"""``rhex-gym sweep``: Ray Tune over ``rhex-gym train`` (the library is :mod:`rhex_gym.ray.sweep`).
 
 Needs the ``ray`` extra (``pip install 'rhex-gym[ray]'``)."""
 
 from __future__ import annotations
 
 import pathlib
+import sys
 
 from rhex_gym import ConfigError
 from rhex_gym.commands.flags import out_dir
@@ -30,12 +31,24 @@ def main(args) -> int:
         import stable_baselines3  # noqa: F401
     except ImportError:
         raise ConfigError("rhex-gym sweep needs Ray Tune and stable-baselines3: pip install 'rhex-gym[ray]'") from None
-    from rhex_gym import sweep
+    from rhex_gym.ray import sweep
 
     cfg = sweep.load_sweep_config(args.config)
     res = sweep.run_sweep(cfg, out=args.out, address=args.address, resume=args.resume, verbose=0 if args.quiet else 1)
-    exp = pathlib.Path(args.out or cfg.out)
+    return report(res, pathlib.Path(args.out or cfg.out), args)
+
+
+def report(res, exp: pathlib.Path, args) -> int:
+    """Prints the results table; the exit code: 0 when every trial finished, 130 when the sweep was
+    interrupted (Ctrl-C: Tune stops the trials and returns what they reported), 1 when a trial failed."""
+    from rhex_gym.ray import sweep
+
     print(sweep.format_table(res))
     print(f"wrote {exp / sweep.RESULTS}, {exp / 'sweep_results.csv'}" + (f", {res['plot']}" if "plot" in res else ""))
+    if sweep.interrupted(res):
+        left = sum(t["status"] != "done" for t in res["trials"])
+        print(f"rhex-gym sweep: interrupted with {left} of {len(res['trials'])} trials unfinished; continue with "
+              f"rhex-gym sweep --config {args.config} --out {exp} --resume", file=sys.stderr)
+        return 130
     failed = [t for t in res["trials"] if t["status"] != "done"]
     return 1 if failed else 0

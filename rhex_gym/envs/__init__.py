@@ -11,6 +11,7 @@ from rhex_gym.envs.spaces import (
     physical_to_action,
 )
 from rhex_gym.envs.vector import RHexSLIPVectorEnv
+from rhex_gym.envs.video import RecordVideo
 
 ENV_ID = "RHexSLIP-v0"
 
@@ -27,6 +28,7 @@ __all__ = [
     "ACTION_NAMES",
     "DEFAULT_ACTION_BOUNDS",
     "ENV_ID",
+    "RecordVideo",
     "RHexSLIPEnv",
     "RHexSLIPVectorEnv",
     "action_to_physical",

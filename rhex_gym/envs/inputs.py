@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from rhex_gym import ranges
 from rhex_gym._rhex import ConfigError
 
 
@@ -86,11 +87,7 @@ def integer(name: str, value: Any, lo: int | None = None, hi: int | None = None)
     """An int (Python's or NumPy's; not a bool, not a float such as 1.5 or 2.0) within ``[lo, hi]``."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
         raise ConfigError(f"{name} = {value!r} must be an int")
-    v = int(value)
-    if (lo is not None and v < lo) or (hi is not None and v > hi):
-        bounds = f"[{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}]"
-        raise ConfigError(f"{name} = {v} is outside the allowed range {bounds}")
-    return v
+    return ranges.check(name, int(value), -math.inf if lo is None else lo, math.inf if hi is None else hi)
 
 
 def seed(name: str, value: Any) -> int | None:

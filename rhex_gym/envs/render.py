@@ -2,9 +2,13 @@
 
 The robot is a point mass with two massless tripod legs hinged at the COM: the body is drawn as a bar
 centred on the COM, tripod 1 red and tripod 2 blue (thick in stance, thin in flight), feet as discs, the
-ground profile (treads and risers, README "Terrain") with world-fixed ticks (so forward motion shows),
+ground profile (treads and risers, docs/TERRAIN.md) with world-fixed ticks (so forward motion shows),
 and the COM's recent path as a green trail.
 The camera follows the COM horizontally.
+
+Real time: a step is a whole stride (0.25-1 s), so the frames of a stride are sampled on the episode's
+clock at ``fps`` (times t0 + k / fps), each stride giving those in (its start, its end]: the frames of an
+episode concatenated play at real time at ``fps``, however long each stride was.
 """
 
 from __future__ import annotations
@@ -168,6 +172,16 @@ def pose_from_state(state: Mapping[str, np.ndarray], i: int, gait: np.ndarray, l
     return {"t": float(state["t"][i]), "y": y, "z": z, "phi": phi, "zeta": zeta, "stance": stance}
 
 
+def stride_rate(gait: str) -> float:
+    """Strides per second of a preset gait (1 / t_c): the rate at which one frame per step plays at real time."""
+    from rhex_gym import presets
+
+    for p in presets():
+        if p["name"] == gait:
+            return 1.0 / float(p["t_c"])
+    raise KeyError(gait)
+
+
 class Frames:
     """Rendering state of one robot: the last stride's samples and the COM trail."""
 
@@ -178,15 +192,23 @@ class Frames:
         self.pose: dict[str, Any] | None = None
         self.trail = np.zeros((3, 0))  # t, y, z
         self.ground: np.ndarray | None = None  # the episode's treads (None: flat)
+        self.t0 = 0.0  # the episode's start: frame k is at t0 + k / fps
+        self.frames_k = (1, 0)  # the first and last frame index of the last stride (none yet)
 
     def start(self, pose: dict[str, Any], ground: np.ndarray | None = None) -> None:
         self.stride, self.pose, self.ground = None, pose, ground
+        self.t0 = float(pose["t"])
+        self.frames_k = (1, 0)
         self.trail = np.array([[pose["t"]], [pose["y"]], [pose["z"]]])
 
     def add_stride(self, traj: dict[str, np.ndarray]) -> None:
         if len(traj["t"]) == 0:  # a finished episode does not move
             return
         self.stride = traj
+        # The frames after the previous stride's last one, to this stride's last sample (a frame time between
+        # that sample and the boundary falls to the next stride's first samples).
+        last = math.floor((float(traj["t"][-1]) - self.t0) * self.fps + 1e-9)
+        self.frames_k = (self.frames_k[1] + 1, max(last, self.frames_k[1]))
         k = len(traj["t"]) - 1
         self.pose = self._pose(k)
         t_now = float(traj["t"][-1])
@@ -215,11 +237,64 @@ class Frames:
         assert self.pose is not None, "call reset() before render()"
         return self._frame(self.pose)
 
+    def frame_times(self) -> np.ndarray:
+        """The frame times of the last stride: t0 + k / fps after the previous stride's last frame, up to
+        this stride's last sample."""
+        first, last = self.frames_k
+        return self.t0 + np.arange(first, last + 1) / self.fps
+
     def stride_frames(self) -> list[np.ndarray]:
-        """Frames through the last stride at ``fps`` (just the current frame right after reset)."""
+        """The last stride's frames at ``fps`` on the episode's clock (right after reset: the first frame).
+        Each sample shown is the first at or after its frame time."""
         if self.stride is None:
             return [self.frame()]
         t = self.stride["t"]
-        times = np.arange(t[0], t[-1] + 1e-9, 1.0 / self.fps)
-        idx = np.unique(np.append(np.searchsorted(t, times).clip(0, len(t) - 1), len(t) - 1))
+        idx = np.searchsorted(t, self.frame_times() - 1e-9).clip(0, len(t) - 1)
         return [self._frame(self._pose(int(k))) for k in idx]
+
+
+class Window:
+    """The ``human`` render mode's pygame window: shows frames at real time (``fps``)."""
+
+    def __init__(self, width: int, height: int, fps: int):
+        self.pygame = require_pygame()
+        self.size, self.fps = (width, height), fps
+        self.screen = None
+        self.clock = None
+
+    def show(self, frames: list[np.ndarray]) -> None:
+        pg = self.pygame
+        if self.screen is None:
+            pg.init()
+            pg.display.set_caption("RHexSLIP-v0")
+            self.screen = pg.display.set_mode(self.size)
+            self.clock = pg.time.Clock()
+        for frame in frames:
+            pg.event.pump()  # keeps the window responsive
+            self.screen.blit(pg.surfarray.make_surface(np.ascontiguousarray(frame.swapaxes(0, 1))), (0, 0))
+            pg.display.flip()
+            self.clock.tick(self.fps)
+
+    def close(self) -> None:
+        if self.screen is not None:
+            self.pygame.display.quit()
+            self.screen = None
+
+
+def require_pygame():
+    """pygame, or Gymnasium's DependencyNotInstalled naming the extra that brings it. Without a display
+    (no DISPLAY or WAYLAND_DISPLAY) SDL's dummy driver draws into memory: a headless checker runs."""
+    import os
+
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # pygame prints a banner on stdout otherwise
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    try:
+        import pygame
+    except ImportError:
+        from gymnasium.error import DependencyNotInstalled
+
+        raise DependencyNotInstalled(
+            'render_mode="human" needs pygame, which is not installed: pip install "rhex-gym[render]"'
+        ) from None
+    return pygame

@@ -13,7 +13,7 @@ from rhex_gym._rhex import ActionError, BatchSim, ConfigError
 from rhex_gym.envs import inputs
 from rhex_gym.envs import spaces as rspaces
 from rhex_gym.envs.front import EnvFront
-from rhex_gym.envs.render import Frames, RobotRenderer, pose_from_state, render_size
+from rhex_gym.envs.render import Frames, RobotRenderer, Window, pose_from_state, render_size, stride_rate
 from rhex_gym.envs.settings import (  # noqa: F401 - re-exported, their first home
     CORE_MAX_STRIDES,
     DOMAIN_KEYS,
@@ -73,8 +73,9 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     `rhex_gym.action_to_physical` take the bounds as an argument.
 
     ## Observation Space
-    The observation is a `Box(low, high, (24,), float32)` built from tripod 1's last touchdown (the
-    stride map's section), the state at the stride boundary, and the gait in force (`env.obs_names`):
+    The observation is a `Box(low, high, (30,), float32)` built from tripod 1's last touchdown (the
+    stride map's section), the state at the stride boundary, the gait in force and the one before it
+    (`env.obs_names`):
 
     | Num | Name                | Observation                                             | Min     | Max    | Unit    |
     |-----|---------------------|---------------------------------------------------------|---------|--------|---------|
@@ -102,6 +103,12 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     | 21  | `target_speed`      | target speed of the episode                             | 0       | 10     | m/s     |
     | 22  | `td_ground_change`  | ground at tripod 1's foothold minus at its previous one | -2 G    | 2 G    | m       |
     | 23  | `ground_ahead`      | ground at the predicted next foothold minus the last (e)| -2 G    | 2 G    | m       |
+    | 24  | `prev_t_c`          | clock period in force one stride earlier (p)            | 0.4 lo  | T      | s       |
+    | 25  | `prev_duty`         | duty factor in force one stride earlier                 | lo      | hi     | 1       |
+    | 26  | `prev_phi_s`        | slow sweep angle in force one stride earlier            | lo      | hi     | rad     |
+    | 27  | `prev_phi_o`        | slow sweep offset in force one stride earlier           | lo      | hi     | rad     |
+    | 28  | `prev_k_p`          | PD proportional gain in force one stride earlier        | lo      | hi     | V/rad   |
+    | 29  | `prev_k_d`          | PD derivative gain in force one stride earlier          | lo      | hi     | V s/rad |
 
     `zeta_0` is the rest leg length (0.17 m by default); `lo`, `hi` are the action bounds widened to
     include Table 3's gaits (after reset the gait in force is the warm-up preset); `T = 1.6 t_c,hi` is the
@@ -185,19 +192,28 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     | `terrain_patch_length`     | None, float, pair | `None`          | Rough ground: mean tread length, m (f)    |
     | `terrain_sensor`           | bool              | `False`         | `ground_ahead` in the observation (e)     |
     | `action_bounds`            | dict, None        | `None`          | Range per action field, over the defaults |
-    | `render_mode`              | str, None         | `None`          | `"rgb_array"` or `"rgb_array_list"` (d)   |
+    | `render_mode`              | str, None         | `None`          | A render mode of `metadata` (d)           |
     | `width`, `height`          | int               | `480`, `320`    | Frame size, px                            |
+    | `numerics`                 | str, None         | `None`          | `"env"` or `"analysis"` tier (g)          |
 
     (a) `robot`, `motor`, `plant`, `gait`, `initial`; None: the paper's values. (b) None keeps the
     config's value; a number fixes it; `(lo, hi)` draws it uniformly per episode (`clock_jitter`:
     the standard deviation of t_c's relative jitter per stride, at most 0.2). (c) `vertical_force`,
     `leg_force`, `literal_eq14`, `rest_length`, e.g. `{"vertical_force": 0.7, "leg_force": 0.3}`.
-    (d) `"rgb_array"` draws the robot now (body, both tripods' legs, ground, COM trail);
-    `"rgb_array_list"` gives the frames of the last stride at `metadata["render_fps"]`.
+    (d) `"rgb_array"` draws the robot now (body, both tripods' legs, ground, COM trail), one frame per
+    step, so `metadata["render_fps"]` is then the strides per second of `initial_gait` (1 / t_c):
+    `gymnasium.wrappers.RecordVideo` plays at real time while the strides last that long.
+    `"rgb_array_list"` gives the last stride's frames at `metadata["render_fps"]` (50) on the episode's
+    clock, so an episode's lists concatenated are real time whatever each stride's length:
+    `rhex_gym.envs.RecordVideo` records all of them. `"human"` shows each stride at real time in a
+    pygame window (`pip install "rhex-gym[render]"`).
     (f) `terrain` is a `[terrain]` table of the plant config (`kind` = `flat`, `step`, `stairs`,
-    `random_steps`; README, "Terrain"), None: the config's. Either rough-ground kwarg makes every episode
+    `random_steps`; docs/TERRAIN.md), None: the config's. Either rough-ground kwarg makes every episode
     `random_steps` ground, seeded from the env's stream, with the height std and the mean tread length
     (treads uniform in [0.5, 1.5] of it) drawn per episode like (b).
+    (g) The accuracy of the stride (`[plant] numerics`, docs/MODEL.md): None keeps the config's, and an env
+    whose config names none steps in the `"env"` tier (stride-map error <= 1e-8 relative to the analysis
+    tier, below the float32 observation's resolution); `"analysis"` is the tier of the analyses (<= 1e-10).
 
     A number is any real number (NumPy scalars too, not a bool or a string); a range a number or a
     `(lo, hi)` list, tuple or array. A kwarg, seed or reset option of the wrong type or value raises
@@ -226,7 +242,7 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     * v0: Initial version.
     """
 
-    metadata = {"render_modes": ["rgb_array", "rgb_array_list"], "render_fps": 50}
+    metadata = {"render_modes": ["human", "rgb_array", "rgb_array_list"], "render_fps": 50}
 
     def __init__(
         self,
@@ -259,6 +275,7 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         render_mode: str | None = None,
         width: int = 480,
         height: int = 320,
+        numerics: str | None = None,
     ):
         settings = {k_: v for k_, v in locals().items() if k_ not in ("self", "__class__")}
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -280,8 +297,17 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         self._domain_override: dict[str, Any] | None = None
         self._gait = np.zeros(6)  # gait in force (from the last observation), for drawing flight legs
         self._frames: Frames | None = None
+        self._window: Window | None = None
         if render_mode is not None:
             self._frames = Frames(RobotRenderer(width, height, self._leg_length), self.metadata["render_fps"])
+        if render_mode == "human":
+            self._window = Window(*render_size(width, height), self.metadata["render_fps"])
+        self._set_render_fps()
+
+    def _set_render_fps(self) -> None:
+        """One frame per step (``rgb_array``) plays at real time at the initial gait's stride rate."""
+        if self.render_mode == "rgb_array":
+            self.metadata = {**type(self).metadata, "render_fps": stride_rate(self._settings["initial_gait"])}
 
     # -- Gymnasium API ---------------------------------------------------------------------------------
 
@@ -309,6 +335,9 @@ class RHexSLIPEnv(EnvFront, gym.Env):
             y = float(state["y"][0])
             pose = pose_from_state(state, 0, self._gait, self._leg_length)
             self._frames.start(pose, self._sim.ground(0, y - 2, y + 98))
+            self._set_render_fps()  # set_task may have changed the initial gait
+            if self._window is not None:
+                self._window.show([self._frames.frame()])
         return obs[0], {k_: float(v[0]) for k_, v in info.items()}
 
     def step(self, action):
@@ -322,6 +351,8 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         if self._frames is not None:
             self._gait = obs[0, rspaces.GAIT_IN_OBS].astype(np.float64)
             self._frames.add_stride(self._sim.trajectory(0))
+            if self._window is not None:
+                self._window.show(self._frames.stride_frames())
         return (
             obs[0],
             float(reward[0]),
@@ -337,7 +368,28 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         assert self._frames is not None
         if self.render_mode == "rgb_array_list":
             return self._frames.stride_frames()
+        if self.render_mode == "human":
+            assert self._window is not None
+            self._window.show([self._frames.frame()])
+            return None
         return self._frames.frame()
+
+    def close(self):
+        if self._window is not None:
+            self._window.close()
+        super().close()
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        if state.get("_window") is not None:  # a window does not pickle: a copy opens its own
+            state["_window"] = (state["_window"].size, state["_window"].fps)
+        return state
+
+    def __setstate__(self, state):
+        window = state.get("_window")
+        self.__dict__.update(state)
+        if window is not None:
+            self._window = Window(*window[0], window[1])
 
     # -- Domain ----------------------------------------------------------------------------------------
 

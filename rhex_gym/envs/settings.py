@@ -3,10 +3,11 @@ into the core's task dict, and the BatchSim built from them."""
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from typing import Any
 
-from rhex_gym._rhex import BatchSim, ConfigError, limits
+from rhex_gym._rhex import BatchSim, ConfigError, config_json, limits
 from rhex_gym.envs import inputs
 
 # The single env leaves truncation to Gymnasium's TimeLimit, which gymnasium.make adds with its own
@@ -115,6 +116,22 @@ def leg_length(sim: BatchSim) -> float:
     return sim.leg_length
 
 
+#: The numerics tiers (`[plant] numerics`, src/params.rs `Numerics`).
+NUMERICS = ("env", "analysis")
+
+
+def plant_config(config: Any, numerics: Any) -> Any:
+    """The plant config with the ``numerics`` kwarg as its ``[plant] numerics`` (the kwarg wins over the
+    config's); the config unchanged when the kwarg is None."""
+    if numerics is None:
+        return config
+    if numerics not in NUMERICS:
+        raise ConfigError(f"numerics = {numerics!r}; allowed: None, {', '.join(repr(n) for n in NUMERICS)}")
+    cfg = json.loads(config_json(config))  # the core reads a path or a dict and names a bad one
+    cfg["plant"]["numerics"] = numerics
+    return cfg
+
+
 def build_sim(
     settings: Mapping[str, Any],
     num_envs: int,
@@ -125,7 +142,7 @@ def build_sim(
     construction (whose domain draw is the base of the first reset's one-shot options) deterministic."""
     return BatchSim(
         num_envs,
-        config=settings["config"],
+        config=plant_config(settings["config"], settings.get("numerics")),
         seed=0,
         num_threads=num_threads,
         task=task_dict(settings, max_strides),

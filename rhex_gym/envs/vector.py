@@ -14,7 +14,7 @@ from rhex_gym._rhex import ActionError, BatchSim, ConfigError
 from rhex_gym.envs import inputs
 from rhex_gym.envs import spaces as rspaces
 from rhex_gym.envs.front import EnvFront
-from rhex_gym.envs.render import Frames, RobotRenderer, pose_from_state, render_size
+from rhex_gym.envs.render import Frames, RobotRenderer, pose_from_state, render_size, stride_rate
 from rhex_gym.envs.rhex_slip import (
     CORE_MAX_STRIDES,
     RHexSLIPEnv,
@@ -49,7 +49,8 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
     """``num_envs`` independent RHexSLIP-v0 robots over one :class:`rhex_gym.BatchSim`.
 
     ``gymnasium.make_vec("RHexSLIP-v0", num_envs=N, **kwargs)`` builds it. Every kwarg of
-    :class:`RHexSLIPEnv` is accepted with the same meaning and default, plus:
+    :class:`RHexSLIPEnv` is accepted with the same meaning and default (``numerics="env"`` or
+    ``"analysis"``, the accuracy tier, default the config's or else ``"env"``), plus:
 
     - ``max_episode_steps`` (default 200; None for no limit): strides before an episode is truncated.
       The core decides it (``task.max_strides``) by Gymnasium's TimeLimit rule, which truncates the
@@ -87,7 +88,7 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
         self._settings = env_settings(**kwargs)
         mode = _autoreset_mode(autoreset_mode)
         if mode != AutoresetMode.NEXT_STEP:
-            from rhex_gym.rllib import check_autoreset
+            from rhex_gym.envs.autoreset import check_autoreset
 
             check_autoreset(mode)  # RLlib needs NEXT_STEP: an error there, not corrupted episode ends
         self.num_envs = inputs.integer("num_envs", num_envs)  # the core checks the range
@@ -95,6 +96,8 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
         self.autoreset_mode = mode
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         self.render_mode = self._settings["render_mode"]
+        if self.render_mode == "rgb_array":  # one frame a step: real time at the initial gait's stride rate
+            self.metadata["render_fps"] = stride_rate(self._settings["initial_gait"])
         if self.render_mode is not None and self.render_mode not in self.metadata["render_modes"]:
             raise ConfigError(f"render_mode = {self.render_mode!r}; allowed: {self.metadata['render_modes']}")
         self._num_threads = None if num_threads is None else inputs.integer("num_threads", num_threads)
@@ -117,7 +120,7 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
         self._frames: list[Frames] | None = None
         if self.render_mode is not None:
             renderer = RobotRenderer(self._settings["width"], self._settings["height"], self._leg_length)
-            self._frames = [Frames(renderer, self.metadata["render_fps"]) for _ in range(n)]
+            self._frames = [Frames(renderer, type(self).metadata["render_fps"]) for _ in range(n)]
 
     def _max_strides(self) -> int:
         # The core cuts episodes at the time limit itself, so that an env that ended stays where it
@@ -157,21 +160,73 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
         return obs, self._vector_info(info, mask)
 
     def step(self, actions):
+        gaits = self._physical(actions)
+        if not self._core_autoreset():
+            return self._step_then_reset(gaits)
+        obs, reward, terminated, truncated, table, final_mask, final_obs, final_table = self._step_tables(gaits)
+        out = self._vector_info(dict(zip(BatchSim.info_rows, table)), None)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and final_mask.any():
+            out.update(self._final_entries(final_mask, final_obs, final_table))
+        return obs, reward, terminated, truncated, out
+
+    def _physical(self, actions: Any) -> np.ndarray:
+        """The physical gaits of a step's normalised actions (checked); in NEXT_STEP, the rows of the envs
+        that reset instead of stepping are ignored (zeros)."""
         a = rspaces.float_actions(actions, "actions")
         if a.shape != (self.num_envs, 6):
             raise ActionError(f"actions must have shape ({self.num_envs}, 6); got shape {a.shape}")
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            ended = self._autoreset.copy()
-            a = np.where(ended[:, None], 0.0, a)  # those envs reset instead: their actions are ignored
+            a = np.where(self._autoreset[:, None], 0.0, a)
+        return rspaces.action_to_physical(a, (self._low, self._high))
+
+    def _core_autoreset(self) -> bool:
+        """Whether the core resets the envs that end within its step (one call): in NEXT_STEP and
+        SAME_STEP, unless frames are recorded (a reset restarts an env's capture, which the step's
+        stride must be read before) or an env's next reset must draw its core seed from ``np_random``
+        (none has been reset since construction or since ``set_task`` took effect)."""
+        return (
+            self.autoreset_mode != AutoresetMode.DISABLED and self._frames is None and bool(self._core_seeded.all())
+        )
+
+    def _step_tables(self, gaits: np.ndarray):
+        """The core's autoreset step of physical ``gaits`` (:meth:`BatchSim.step_autoreset`), observations
+        clipped to the space, the autoreset bookkeeping updated; returns its eight arrays."""
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            ended = self._autoreset
+            pending = ended.tolist() if ended.any() else None
+            res = self._sim.step_autoreset(gaits, "next_step", pending)
         else:
-            ended = np.zeros(self.num_envs, dtype=np.bool_)
-        gaits = rspaces.action_to_physical(a, (self._low, self._high))
+            res = self._sim.step_autoreset(gaits, "same_step")
+        obs, _, terminated, truncated, _, final_mask, final_obs, _ = res
+        self._clip(obs)
+        if final_mask.any():
+            self._clip(final_obs)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            self._autoreset = terminated | truncated
+        return res
+
+    @staticmethod
+    def _final_entries(done: np.ndarray, final_obs: np.ndarray, final_table: np.ndarray) -> dict[str, Any]:
+        """SAME_STEP's ``final_obs`` and ``final_info`` entries (Gymnasium's layout) for the envs of ``done``."""
+        obs = np.full(len(done), None, dtype=object)
+        for i in np.flatnonzero(done):
+            obs[i] = final_obs[i]
+        final_info: dict[str, Any] = {}
+        for key, v in zip(BatchSim.info_rows, final_table):
+            final_info[key] = v
+            final_info[f"_{key}"] = done.copy()
+        return {"final_obs": obs, "_final_obs": done.copy(), "final_info": final_info, "_final_info": done.copy()}
+
+    def _step_then_reset(self, gaits: np.ndarray):
+        """The step with the ended envs reset by a second call to the core (frames recorded, a core seed to
+        draw, or DISABLED): the same results as the core's autoreset."""
+        ended = self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
         obs, reward, terminated, truncated, info = self._sim.step(gaits)
         self._clip(obs)
         self._collect_strides()
         done = terminated | truncated
         extra: dict[str, Any] = {}
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP and ended.any():
+        if ended is not None and ended.any():
             r_obs, r_info = self._reset_envs([None] * self.num_envs, ended, {})
             obs[ended] = r_obs[ended]
             for key, v in info.items():
@@ -181,19 +236,8 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
             truncated[ended] = False
             done = terminated | truncated
         elif self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
-            final_obs = np.full(self.num_envs, None, dtype=object)
-            for i in np.flatnonzero(done):
-                final_obs[i] = obs[i].copy()
-            final_info: dict[str, Any] = {}
-            for key, v in info.items():
-                final_info[key] = np.where(done, v, 0.0)
-                final_info[f"_{key}"] = done.copy()
-            extra = {
-                "final_obs": final_obs,
-                "_final_obs": done.copy(),
-                "final_info": final_info,
-                "_final_info": done.copy(),
-            }
+            final_table = np.stack([np.where(done, v, 0.0) for v in info.values()])
+            extra = self._final_entries(done, obs.copy(), final_table)
             r_obs, r_info = self._reset_envs([None] * self.num_envs, done, {})
             obs[done] = r_obs[done]
             for key, v in info.items():

@@ -307,25 +307,3 @@ def restore(run_dir: str | pathlib.Path, algo_cls, env, device: str = "cpu", ten
     if state["action_space_rng"] is not None:
         model.action_space.np_random.bit_generator.state = state["action_space_rng"]
     return model, rec
-
-
-def load_policy(run_dir: str | pathlib.Path, device: str = "cpu"):
-    """``(model, vecnorm, record)`` of a run's checkpoint for evaluation (VecNormalize frozen)."""
-    from rhex_gym.rl.training import build_env, run_config
-
-    rec = read(run_dir)
-    data = load_bytes(run_dir, rec)
-    state = load_state(data["state"])
-    algo = rec.get("algo", "ppo")
-    if algo == "sac":
-        from stable_baselines3 import SAC as cls
-    else:
-        from stable_baselines3 import PPO as cls
-    model = cls.load(io.BytesIO(data["model"]), device=device)
-    vecnorm = None
-    if state["vecnorm"] is not None:
-        vecnorm = build_env(run_config(run_dir), int(rec.get("seed", 0)))
-        set_vecnorm_state(vecnorm, state["vecnorm"])
-        vecnorm.training = False
-        vecnorm.norm_reward = False
-    return model, vecnorm, rec

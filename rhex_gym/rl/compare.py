@@ -8,14 +8,25 @@ A model spec is a run directory of ``rhex-gym train`` (its last checkpoint), of 
 
 from __future__ import annotations
 
+import hashlib
 import math
 import pathlib
+import re
 import sys
+from collections.abc import Mapping, Sequence
+
+import numpy as np
 
 from rhex_gym import ConfigError
 from rhex_gym.rl.config import CONDITIONS
 
 METRICS = ("mean_speed", "speed_error", "return", "fall_rate", "recovery_strides", "cot")
+# Metrics with an IQM and a bootstrap interval across seeds; the first two also over evaluation episodes.
+IQM_METRICS = ("speed_error", "fall_rate", "return", "recovery_strides", "cot")
+EPISODE_METRICS = ("speed_error", "fall_rate")
+BEST_GAIT = "best_gait"
+# Thresholds of the performance profile of the speed error (m/s); a fall exceeds every threshold.
+PROFILE_TAUS = tuple(round(0.005 * i, 3) for i in range(61))
 
 
 def load_model(spec: str):
@@ -33,32 +44,45 @@ def load_model(spec: str):
                      "domain": None}
     run = pathlib.Path(spec)
     if (run / "rllib_run.json").exists():  # an RLlib checkpoint (examples/rllib_ppo.py)
+        from rhex_gym.io import read_json
         from rhex_gym.rllib import load_run
 
-        return load_run(run)
+        pol, info = load_run(run)
+        meta = read_json(run / "rllib_run.json")
+        # RLlib resets env runner w (0: the local one) of n envs with seed + n w, env i of it seed + n w + i:
+        # the seeds below seed + n (runners + 1) (examples/rllib_ppo.py records runners and n).
+        per, runners = int(meta.get("envs_per_runner") or 1), int(meta.get("env_runners") or 0)
+        info["config_name"] = pathlib.Path(str(meta.get("train_config") or "")).stem or _strip_seed(run.name)
+        info["config_sha256"] = _digest([str(meta.get("train_config")).encode(), repr(sorted(
+            (meta.get("task_kwargs") or {}).items())).encode(), f"{per}/{runners}".encode()])
+        info["train_seeds"] = train_seed_range(info.get("seed"), per * (runners + 1))
+        return pol, info
     if not (run / "checkpoint.json").exists():
         raise ConfigError(f"{spec}: neither gait:NAME nor a run directory with checkpoint.json")
     try:
         import torch
     except ImportError:
         raise ConfigError("evaluating a trained model needs the sb3 extra: pip install 'rhex-gym[sb3]'") from None
-    from rhex_gym.rl import checkpoint as ck
     from rhex_gym.rl.config import CONDITIONS as ALL_CONDITIONS
-    from rhex_gym.rl.config import DOMAIN_KEYS, PERTURBATION_KEYS, ROUGH_KEYS
+    from rhex_gym.rl.config import DOMAIN_KEYS, MIXTURE, PERTURBATION_KEYS, ROUGH_KEYS
     from rhex_gym.rl.policies import SB3Policy
-    from rhex_gym.rl.training import run_config
+    from rhex_gym.rl.training import load_policy, run_config
 
     torch.set_num_threads(1)
-    model, vecnorm, rec = ck.load_policy(run)
+    model, vecnorm, rec = load_policy(run)
     cfg = run_config(run)
     # The task of training without its condition: evaluation sets the condition.
     skip = (*DOMAIN_KEYS, *PERTURBATION_KEYS, *ROUGH_KEYS)
     env_kwargs = {k: v for k, v in cfg.env_kwargs.items() if k not in skip}
     dom = (cfg.raw.get("rhex_gym") or {}).get("domain")
-    assert cfg.condition in ALL_CONDITIONS
+    assert cfg.condition in (*ALL_CONDITIONS, MIXTURE)
     info = {"kind": "sb3", "run": str(run), "num_timesteps": rec["num_timesteps"], "seed": rec.get("seed"),
             "algo": rec.get("algo"), "env_kwargs": env_kwargs, "domain": str(run / dom) if dom else None,
             "wall_time_s": rec.get("wall_time_s")}
+    # What groups the seeds of one training config (group_models) and what they trained on (check_seeds).
+    info["config_name"] = pathlib.Path(str(rec.get("config") or "")).stem or _strip_seed(run.name)
+    info["config_sha256"] = _config_digest(run, dom)
+    info["train_seeds"] = train_seed_range(rec.get("seed"), cfg.n_envs)
     pol = SB3Policy(model, vecnorm, name=f"{rec.get('algo', 'ppo')}[{run.name}]")
     if cfg.residual is not None:
         from rhex_gym.rl.policies import from_spec
@@ -68,6 +92,92 @@ def load_model(spec: str):
         base = from_spec(cfg.residual["base"])
         pol = ResidualPolicy(base, pol, cfg.residual["scale"], name=f"{pol.name}+{base.name}")
     return pol, info
+
+
+class SeedOverlapError(ConfigError):
+    """Evaluation (or schedule calibration) episodes seeded like episodes a model was trained on."""
+
+
+def train_seed_range(seed, n_envs: int) -> list[int] | None:
+    """The reset seeds of a training run, ``[lo, hi)``: env i of its vector env is reset first with
+    ``seed + i`` (``RHexSLIPVecEnv.seed``, rhex_gym/rl/training.py ``build_env``); its later episodes
+    continue each env's own stream, not a new integer seed. None if the run records no seed."""
+    return None if seed is None else [int(seed), int(seed) + int(n_envs)]
+
+
+def _strip_seed(name: str) -> str:
+    return re.sub(r"-seed\d+$", "", name)
+
+
+def _digest(parts) -> str:
+    h = hashlib.sha256()
+    for b in parts:
+        h.update(len(b).to_bytes(8, "little"))
+        h.update(b)
+    return h.hexdigest()
+
+
+def _config_digest(run: pathlib.Path, domain: str | None) -> str:
+    """SHA-256 of a run's config.yaml (and the domain file beside it): the same for every seed of one config
+    (the seed is a flag of rhex-gym train, not in the file)."""
+    parts = [(run / "config.yaml").read_bytes()]
+    if domain and (run / domain).exists():
+        parts.append((run / domain).read_bytes())
+    return _digest(parts)
+
+
+def check_seeds(models, ranges: Mapping[str, Sequence[int]]) -> None:
+    """Raises :class:`SeedOverlapError` if any seed range of ``ranges`` (``name -> [lo, hi)``: the
+    evaluation episodes, the schedule's calibration episodes) meets a model's training seeds
+    (``info["train_seeds"]``), naming the model and both ranges. Baselines (gaits, linear controllers)
+    were not trained on episodes."""
+    for spec, _pol, info in models:
+        tr = info.get("train_seeds")
+        if tr is None:
+            if info.get("kind") in ("sb3", "rllib"):
+                raise SeedOverlapError(f"{spec}: its checkpoint records no training seed, so the evaluation seeds "
+                                       "cannot be checked against it")
+            continue
+        for what, (lo, hi) in ranges.items():
+            if lo < tr[1] and tr[0] < hi:
+                raise SeedOverlapError(
+                    f"{spec}: {what} seeds [{lo}, {hi}) overlap its training seeds [{tr[0]}, {tr[1]}); choose a "
+                    f"--seed whose [seed, seed + 2 x episodes) (evaluation, then schedule calibration) misses them")
+
+
+def group_key(spec: str, info: Mapping) -> tuple[str, str]:
+    """``(kind, identity)`` of the group a model belongs to: the seeds of one training config (same
+    config file and domain file) are one group; each baseline (a gait, a linear controller) is its own."""
+    kind = info.get("kind", "")
+    if kind in ("sb3", "rllib"):
+        return kind, str(info.get("config_sha256") or info.get("run"))
+    if spec.startswith("gait:"):
+        return "gait", spec
+    return "control", "control:lqr" if spec in ("lqr", "control:lqr") else spec
+
+
+def group_models(models) -> list[dict]:
+    """The models grouped by kind, in order of first appearance: ``{"label", "kind", "key", "models":
+    [spec, ...], "index": [i, ...]}``. A model given twice is an error (it would count as two runs)."""
+    groups: dict[tuple[str, str], dict] = {}
+    seen: dict[str, str] = {}
+    for i, (spec, _pol, info) in enumerate(models):
+        where = str(pathlib.Path(info["run"]).resolve()) if info.get("run") else group_key(spec, info)[1]
+        if where in seen:
+            raise ConfigError(f"model {spec} is given twice (also as {seen[where]}); each run counts once")
+        seen[where] = spec
+        key = group_key(spec, info)
+        if key not in groups:
+            label = str(info.get("config_name") or key[1]) if key[0] in ("sb3", "rllib") else key[1]
+            groups[key] = {"label": label, "kind": key[0], "key": key[1], "models": [], "index": []}
+        groups[key]["models"].append(spec)
+        groups[key]["index"].append(i)
+    out = list(groups.values())
+    labels = [g["label"] for g in out]
+    for g in out:  # two configs of the same file name: told apart by their digest
+        if labels.count(g["label"]) > 1 or g["label"] == BEST_GAIT:
+            g["label"] = f"{g['label']}#{g['key'][:8]}"
+    return out
 
 
 def task_for(env_kwargs, target):
@@ -104,23 +214,39 @@ def check_conditions(conditions) -> list[str]:
     return list(conditions)
 
 
+def evaluation_seeds(seed: int, episodes: int) -> dict[str, list[int]]:
+    """The seed ranges ``[lo, hi)`` of a comparison: its evaluation episodes (the same for every policy)
+    and, after them, the nominal episodes that calibrate the best-gait schedule (kept apart so that no
+    policy, the schedule included, is fitted on the episodes it is scored on)."""
+    return {"evaluation": [seed, seed + episodes], "schedule calibration": [seed + episodes, seed + 2 * episodes]}
+
+
 def compare(models, conditions, target, domain, episodes: int, strides: int, seed: int, threads: int = 1,
-            progress: bool = True) -> tuple[object, list[dict], dict]:
+            progress: bool = True, reps: int | None = None, bootstrap_seed: int = 0) -> tuple[object, list[dict], dict]:
     """``(schedule, rows, summary)``: each model (``(spec, policy, info)`` of :func:`load_models`) and the best
-    open-loop gait schedule for ``target`` evaluated in each condition on the same seeds; ``summary``
-    per condition: mean and spread across the models, the best gait's values and the paired fall
-    comparison."""
+    open-loop gait schedule for ``target`` evaluated in each condition on the same seeds (checked disjoint
+    from every model's training seeds); ``summary`` per condition: per group of models (:func:`group_models`;
+    the best gait is one more) the IQM across its runs with bootstrap intervals and a performance profile
+    (:func:`group_summary`), and the keys of one group (the first model's): ``policy`` (mean and sd across
+    its models), ``per_model``, the paired fall comparisons against the best gait."""
     from tqdm import tqdm
 
+    from rhex_gym.rl import aggregate as A
     from rhex_gym.rl import eval as E
     from rhex_gym.rl.baselines import best_schedule, measure_gait_speeds
     from rhex_gym.rl.config import condition_kwargs
     from rhex_gym.rl.policies import TABLE3_GAITS
 
     check_conditions(conditions)
+    A.rliable()  # the missing extra named before any episode runs
+    reps = A.DEFAULT_REPS if reps is None else reps
+    groups = group_models(models)
+    seeds = evaluation_seeds(seed, episodes)
+    check_seeds(models, seeds)
+    label_of = {i: g["label"] for g in groups for i in g["index"]}
     info0 = models[0][2]
     task = task_for(info0["env_kwargs"], target)
-    nominal = measure_gait_speeds(TABLE3_GAITS, episodes, strides, seed, target, threads)
+    nominal = measure_gait_speeds(TABLE3_GAITS, episodes, strides, seeds["schedule calibration"][0], target, threads)
     schedule = best_schedule(nominal)
     bar = tqdm(total=len(conditions) * (len(models) + 1), desc="evaluate", unit="run", file=sys.stderr,
                disable=not progress, dynamic_ncols=True)
@@ -128,28 +254,75 @@ def compare(models, conditions, target, domain, episodes: int, strides: int, see
     for c in conditions:
         kw = {**task, **condition_kwargs(domain, c)}
         s, ep = E.evaluate(schedule, kw, episodes, seed, strides, threads)
-        rows.append({"policy": "best_gait", "condition": c, **s, "fell_by_episode": [e["fell"] for e in ep]})
+        rows.append({"policy": BEST_GAIT, "condition": c, "group": BEST_GAIT, **s, **_by_episode(ep)})
         bar.update()
-        for spec, pol, _inf in models:
+        for i, (spec, pol, _inf) in enumerate(models):
             s, ep = E.evaluate(pol, {**kw, **getattr(pol, "start_kwargs", {})}, episodes, seed, strides, threads)
-            rows.append({"policy": pol.name, "condition": c, "model": spec, **s,
-                         "fell_by_episode": [e["fell"] for e in ep]})
+            rows.append({"policy": pol.name, "condition": c, "model": spec, "group": label_of[i], **s,
+                         **_by_episode(ep)})
             bar.update()
     bar.close()
     summary = {}
+    first = groups[0]["label"]
     for c in conditions:
-        pol_rows = [r for r in rows if r["condition"] == c and r["policy"] != "best_gait"]
-        gait_row = next(r for r in rows if r["condition"] == c and r["policy"] == "best_gait")
+        gait_row = next(r for r in rows if r["condition"] == c and r["policy"] == BEST_GAIT)
+        pol_rows = [r for r in rows if r["condition"] == c and r["policy"] != BEST_GAIT]
+        mine = [r for r in pol_rows if r["group"] == first]
         summary[c] = {
-            "policy": {m: mean_spread([r[m] for r in pol_rows]) for m in METRICS},
+            # The first model's group only: models of different kinds are never averaged together.
+            "policy_group": first,
+            "policy": {m: mean_spread([r[m] for r in mine]) for m in METRICS},
             "best_gait": {m: (gait_row[m], 0.0) for m in METRICS},
             "per_model": {r["model"]: {m: r[m] for m in METRICS} for r in pol_rows},
             # Paired on the same seeds: of the episodes in which the best gait fell, the fraction the policy
             # survived (and the reverse), per model.
-            "survived_where_gait_fell": mean_spread([paired(r, gait_row) for r in pol_rows]),
-            "fell_where_gait_survived": mean_spread([paired(gait_row, r) for r in pol_rows]),
+            "survived_where_gait_fell": mean_spread([paired(r, gait_row) for r in mine]),
+            "fell_where_gait_survived": mean_spread([paired(gait_row, r) for r in mine]),
+            "groups": {BEST_GAIT: group_summary([gait_row], gait_row, c, BEST_GAIT, reps, bootstrap_seed)},
         }
+        for g in groups:
+            grows = [r for r in pol_rows if r["group"] == g["label"]]
+            summary[c]["groups"][g["label"]] = group_summary(grows, gait_row, c, g["label"], reps, bootstrap_seed)
     return schedule, rows, summary
+
+
+def _by_episode(ep: list[dict]) -> dict:
+    return {"fell_by_episode": [e["fell"] for e in ep], "speed_error_by_episode": [e["speed_error"] for e in ep]}
+
+
+def episode_matrix(rows: list[dict], metric: str) -> np.ndarray:
+    """``(episodes, runs)`` of a per-episode metric: ``fall_rate`` (1 if it fell), ``speed_error``, or
+    ``speed_error_or_fall`` (the speed error, +inf for an episode that fell: the score of the profiles)."""
+    cols = []
+    for r in rows:
+        fell = np.asarray(r["fell_by_episode"], dtype=np.float64)
+        err = np.array([np.nan if v is None else v for v in r["speed_error_by_episode"]], dtype=np.float64)
+        cols.append({"fall_rate": fell, "speed_error": err,
+                     "speed_error_or_fall": np.where(fell > 0, np.inf, err)}[metric])
+    return np.stack(cols, axis=1)
+
+
+def group_summary(rows: list[dict], gait_row: dict, condition: str, label: str, reps: int, seed: int) -> dict:
+    """One group's statistics in one condition: per metric of :data:`IQM_METRICS` the IQM across its runs
+    with a stratified bootstrap 95% interval over runs (``ci95``), mean, sd and the per-run values; for
+    :data:`EPISODE_METRICS` also ``episode_ci95`` (episodes resampled within each run); the performance
+    profile of the speed error (falls exceed every threshold); the paired fall comparison against the
+    best gait (mean across runs)."""
+    from rhex_gym.rl import aggregate as A
+
+    out: dict = {"models": [r.get("model", BEST_GAIT) for r in rows], "n_runs": len(rows), "metrics": {}}
+    for m in IQM_METRICS:
+        st = A.seed_interval([r[m] for r in rows], reps, A.stream_seed(seed, condition, label, m))
+        if m in EPISODE_METRICS:
+            st["episode_ci95"] = A.episode_interval(episode_matrix(rows, m), reps,
+                                                    A.stream_seed(seed, condition, label, m, "episodes"))
+        out["metrics"][m] = st
+    scores = episode_matrix(rows, "speed_error_or_fall")
+    prof = A.profile(scores, PROFILE_TAUS, reps, A.stream_seed(seed, condition, label, "profile"))
+    out["profile"] = {"score": "speed_error_or_fall", **prof}
+    out["survived_where_gait_fell"] = mean_spread([paired(r, gait_row) for r in rows])[0]
+    out["fell_where_gait_survived"] = mean_spread([paired(gait_row, r) for r in rows])[0]
+    return out
 
 
 def eigen_comparison(models, schedule, targets, threads: int = 1) -> list[dict]:

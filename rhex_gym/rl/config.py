@@ -14,7 +14,9 @@ A training config has two top-level sections::
       algo: ppo             # ppo | sac
       max_episode_steps: 200
       domain: domain_default.yaml   # relative to this file
-      condition: perturbed_dr       # nominal | perturbed | perturbed_dr | strong | rough
+      condition: perturbed_dr       # nominal | perturbed | perturbed_dr | strong | rough, or a list of them:
+                                    # a mixture, the robots split among them (rhex_gym/rl/mixture.py)
+      fall_cost: 0                  # subtracted from the reward of a stride that ends by a fall (default 0)
       env_kwargs: {target_speed: [0.3, 0.7]}   # over the condition's kwargs
       checkpoint_every: 100000      # timesteps
 
@@ -43,13 +45,14 @@ from rhex_gym.envs.spaces import MAX_EPISODE_STEPS
 ENV_ID = "RHexSLIP-v0"
 ALGOS = ("ppo", "sac")
 CONDITIONS = ("nominal", "perturbed", "perturbed_dr", "strong", "rough")
+MIXTURE = "mixture"  # the condition of a config whose condition is a list of them (trained on, not evaluated)
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 # Keys of the env-id section handled here rather than passed to the algorithm.
 ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "policy_kwargs", "env_kwargs")
 # Keys rl-zoo3 knows but this trainer does not implement: an error rather than a silent ignore.
 UNSUPPORTED_ZOO_KEYS = ("frame_stack", "env_wrapper", "callback", "vec_env_wrapper", "normalize_kwargs")
 RHEX_KEYS = ("algo", "max_episode_steps", "domain", "condition", "env_kwargs", "checkpoint_every", "num_threads",
-             "residual")
+             "residual", "fall_cost")
 VECNORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
 DOMAIN_SECTIONS = ("perturbations", "strong_perturbations", "randomisation", "rough")
 PERTURBATION_KEYS = ("perturbation_probability", "perturbation_speed", "perturbation_heading", "perturbation_phase")
@@ -227,6 +230,11 @@ class TrainConfig:
     condition: str = "perturbed_dr"
     # PPO as a residual on a baseline controller ({"base": spec, "scale": s}, rhex_gym.rl.residual), or None.
     residual: dict[str, Any] | None = None
+    # A mixture of conditions (condition "mixture"): their names and kwargs, env_kwargs then holding only
+    # the task's own (rhex_gym.rl.mixture); None for one condition.
+    mixture: list[str] | None = None
+    mixture_kwargs: list[dict[str, Any]] = field(default_factory=list)
+    fall_cost: float = 0.0
     source: str = ""
     raw: dict[str, Any] = field(default_factory=dict)
 
@@ -245,6 +253,8 @@ class TrainConfig:
             "num_threads": self.num_threads,
             "condition": self.condition,
             "residual": self.residual,
+            "mixture": self.mixture,
+            "fall_cost": self.fall_cost,
             "source": self.source,
         }
 
@@ -538,7 +548,16 @@ def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: 
     cfg.checkpoint_every = _number("rhex_gym.checkpoint_every", rx.get("checkpoint_every", 100_000), True, 1)  # type: ignore[assignment]
     nt = rx.get("num_threads", 1)
     cfg.num_threads = None if nt is None else _number("rhex_gym.num_threads", nt, True, 1)  # type: ignore[assignment]
-    cfg.condition = str(rx.get("condition", "perturbed_dr"))
+    cond = rx.get("condition", "perturbed_dr")
+    if isinstance(cond, list):
+        bad = [c for c in cond if c not in CONDITIONS]
+        if not cond or bad or len(set(cond)) != len(cond):
+            raise ConfigError(f"rhex_gym.condition = {cond!r}: a mixture is a list of distinct conditions, each one "
+                              f"of {', '.join(CONDITIONS)}")
+        cfg.condition, cfg.mixture = MIXTURE, [str(c) for c in cond]
+    else:
+        cfg.condition = str(cond)
+    cfg.fall_cost = _number("rhex_gym.fall_cost", rx.get("fall_cost", 0.0), lo=0.0)  # type: ignore[assignment]
     dom_path = rx.get("domain")
     if dom_path is not None:
         p = pathlib.Path(dom_path)
@@ -547,7 +566,8 @@ def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: 
         domain = load_domain(p)
     else:
         domain = load_domain(None)
-    env_kwargs = condition_kwargs(domain, cfg.condition)
+    env_kwargs = {} if cfg.mixture else condition_kwargs(domain, cfg.condition)
+    cfg.mixture_kwargs = [condition_kwargs(domain, c) for c in cfg.mixture or ()]
     extra = rx.get("env_kwargs") or {}
     if not isinstance(extra, Mapping):
         raise ConfigError("rhex_gym.env_kwargs must be a mapping")
@@ -563,10 +583,10 @@ def parse_train_config(data: Mapping[str, Any], env_id: str = ENV_ID, base_dir: 
         raise ConfigError(f"{env_id}.env_kwargs: unknown keys {bad}")
     env_kwargs.update({k: (tuple(v) if isinstance(v, list) else v) for k, v in zoo_env.items()})
     try:
-        env_settings(**env_kwargs)
         from rhex_gym.envs.rhex_slip import build_sim
 
-        build_sim(env_settings(**env_kwargs), 1, 1)
+        for kw in cfg.mixture_kwargs or [{}]:
+            build_sim(env_settings(**{**kw, **env_kwargs}), 1, 1)
     except (ValueError, TypeError, ConfigError) as e:
         raise ConfigError(f"rhex_gym.env_kwargs: {e}") from None
     cfg.env_kwargs = env_kwargs
@@ -593,6 +613,9 @@ def zoo_config(cfg: TrainConfig, env_id: str = ENV_ID) -> dict[str, Any]:
     (condition, domain randomisation, task), for ``python -m rl_zoo3.train --conf-file``. rl-zoo3 evaluates
     a string ``policy_kwargs``; an ``activation_fn`` name is written in its form (``nn.Tanh``), which only
     rl-zoo3 evaluates."""
+    if cfg.mixture or cfg.fall_cost:
+        raise ConfigError(f"{cfg.source or 'config'}: a mixture of conditions and fall_cost are rhex-gym train's "
+                          "(rhex_gym/rl/mixture.py); rl-zoo3's single env kwargs cannot hold them")
     zoo = {k: v for k, v in cfg.raw[env_id].items() if k != "env_kwargs"}
     zoo["n_timesteps"] = cfg.n_timesteps
     pk = dict(cfg.policy_kwargs)

@@ -5,8 +5,11 @@ of tripod 1's slow sweep, where one env step ends). Its state is taken as
 
 - the body and contacts at the boundary: ``z``, ``vy``, ``vz`` and each stance foot minus the COM (``y``
   itself is irrelevant: only foot offsets matter), from ``BatchSim.get_state`` in float64;
-- the gait in force, i.e. the previous action (tripod 2 runs on it until its next recirculation), as the
-  float64 physical parameters that were applied;
+- the gait in force, i.e. the previous action (tripod 1 runs on it until this boundary), and the gait before
+  it, the action two strides back (tripod 2 takes a gait half a period after tripod 1, so its recirculation
+  at this boundary starts where its sweep under that gait ended, and on the walking branch its sweep at the
+  coming touchdown runs on it), as the float64 physical parameters that were applied (named as the
+  observation names them: ``t_c``... and ``prev_t_c``...);
 - what the policy sees of the previous stride and the plant does not (``td_speed``, ``td_heading``,
   ``td_phase``, ``td_height`` from ``info`` in float64, ``td_other_foot`` from the observation,
   ``stride_mean_speed``, ``stride_duration``).
@@ -14,18 +17,19 @@ of tripod 1's slow sweep, where one env step ends). Its state is taken as
 Coordinates that no perturbation moves (a flight foot's offset, ...) are dropped. Robots are settled with
 the deterministic policy for ``settle`` strides with perturbations off and the nominal plant, and the period
 p (1..``max_period``) of the gait is detected. Then the state at a boundary is perturbed, +-h, in each of
-these directions: the body (``set_state`` of z, vy, vz, y) at that boundary and one stride earlier, the
-previous action (each of its six entries, one stride earlier), and each observed memory entry (policy input
-only). The p-stride map's Jacobian J is the least-squares solution of ``dX_{k+p} = J dX_k`` over these
-central differences (more directions than coordinates). Its eigenvalues are those of the closed loop.
+these directions: the action two strides earlier (each of its six entries), the body (``set_state`` of z, vy,
+vz, y) one stride earlier, the previous action (each of its six entries, one stride earlier), the body at
+that boundary, and each observed memory entry (policy input only). The p-stride map's Jacobian J is the
+least-squares solution of ``dX_{k+p} = J dX_k`` over these central differences (more directions than
+coordinates). Its eigenvalues are those of the closed loop.
 
 For an open-loop policy J is block triangular: the memory columns and the action rows are zero, so its
 nonzero eigenvalues are those of the plant's boundary map, which is conjugate to the touchdown map of
 ``rhex-gym analyze`` (same eigenvalues; a boundary in double stance has one more coordinate than the image
 of the map, which gives one more zero eigenvalue). ``tests/test_train.py`` checks this for the gaits.
 
-Approximation for closed loops: tripod 2's clock phase at a boundary also depends on the action before the
-previous one when t_c changes; that action is not a coordinate (it is the same in every perturbed run).
+The plant's state at a boundary is complete with these coordinates near a periodic gait: the clock there
+follows from the last two actions and the boundary time (docs/STRIDE_CONTROL.md).
 """
 
 from __future__ import annotations
@@ -42,12 +46,15 @@ OBS = {n: i for i, n in enumerate(rspaces.BatchSim.obs_names)}
 MEMORY = ("td_speed", "td_heading", "td_phase", "td_height", "td_other_foot", "stride_mean_speed", "stride_duration")
 INFO_MEMORY = {"td_speed": "td_speed", "td_heading": "td_heading", "td_phase": "td_phase", "td_height": "td_height",
                "stride_mean_speed": "x_velocity", "stride_duration": "stride_duration"}
-COORDS = ("z", "vy", "vz", "foot_1", "foot_2", *MEMORY, *(f"prev_{n}" for n in rspaces.ACTION_NAMES))
+GAIT = tuple(rspaces.ACTION_NAMES)
+PREV_GAIT = tuple(f"prev_{n}" for n in rspaces.ACTION_NAMES)
+COORDS = ("z", "vy", "vz", "foot_1", "foot_2", *MEMORY, *GAIT, *PREV_GAIT)
 BODY = ("z", "vy", "vz", "y")
 
 
-def _coords(env, info, obs, gaits) -> np.ndarray:
-    """Closed-loop state of every env, (N, len(COORDS)), float64."""
+def _coords(env, info, obs, gaits, prev_gaits) -> np.ndarray:
+    """Closed-loop state of every env, (N, len(COORDS)), float64: ``gaits`` is the gait in force (the last
+    action, physical), ``prev_gaits`` the one before it."""
     st = env.sim.get_state()
     n = env.num_envs
     x = np.empty((n, len(COORDS)))
@@ -56,7 +63,9 @@ def _coords(env, info, obs, gaits) -> np.ndarray:
     x[:, 4] = np.where(st["stance"][:, 1] > 0.5, st["foot"][:, 1], 0.0)
     for j, name in enumerate(MEMORY):
         x[:, 5 + j] = info[INFO_MEMORY[name]] if name in INFO_MEMORY else obs[:, OBS[name]].astype(np.float64)
-    x[:, 5 + len(MEMORY):] = gaits
+    g = 5 + len(MEMORY)
+    x[:, g:g + 6] = gaits
+    x[:, g + 6:] = prev_gaits
     return x
 
 
@@ -72,7 +81,8 @@ def _obs_of_state(env, obs) -> np.ndarray:
 
 def _directions():
     """(kind, which) of every perturbation direction."""
-    d = [("body_prev", b) for b in BODY]
+    d = [("action_prev2", i) for i in range(6)]
+    d += [("body_prev", b) for b in BODY]
     d += [("action_prev", i) for i in range(6)]
     d += [("body", b) for b in BODY]
     d += [("memory", m) for m in MEMORY]
@@ -83,17 +93,24 @@ def _jacobian(policy, env_kwargs, settle, max_period, h, seed, num_threads):
     dirs = _directions()
     m = len(dirs)
     n = 1 + 2 * m
+    # A finite-difference Jacobian amplifies the stride's integration error by 1/h: it is an analysis, so it
+    # runs in the analysis tier unless the caller names one (the env tier's 1e-8 moved an eigenvalue 5e-5).
+    env_kwargs = {"numerics": "analysis", **env_kwargs}
     env = RHexSLIPVectorEnv(num_envs=n, max_episode_steps=None, autoreset_mode=AutoresetMode.DISABLED,
                             num_threads=num_threads, **env_kwargs)
     low, high = rspaces.action_bounds(env.action_bounds)
     obs, info = env.reset(seed=[seed] * n)
     hist = []
+    # The gait in force after reset is the warm-up gait, which the observation reports.
+    g_prev = np.tile(obs[:1, [OBS[name] for name in GAIT]].astype(np.float64), (n, 1))
     for _ in range(settle):
         a = np.tile(np.asarray(policy(obs[:1]), dtype=np.float64), (n, 1))  # identical robots: one action
         obs, _, term, trunc, info = env.step(a)
         if term[0]:
             return {"error": f"the policy fell while settling (reason {info['reason'][0]:.0f})"}
-        hist.append(_coords(env, info, obs, rspaces.action_to_physical(a, (low, high)))[0])
+        g = rspaces.action_to_physical(a, (low, high))
+        hist.append(_coords(env, info, obs, g, g_prev)[0])
+        g_prev = g
     hist_a = np.array(hist)
     # An open-loop gait converges to rounding; a policy sees float32 observations, which leave a floor.
     period_tol = 1e-7 if getattr(policy, "open_loop", False) else 1e-5
@@ -109,7 +126,18 @@ def _jacobian(policy, env_kwargs, settle, max_period, h, seed, num_threads):
     p = period or 1
     sign = np.array([0.0] + [s for _ in range(m) for s in (+1.0, -1.0)])
     which = [None] + [d for d in dirs for _ in (0, 1)]
-    # Stride k-1: body perturbations one stride early, previous-action perturbations.
+    # Stride k-2: the action two strides early.
+    a = np.tile(np.asarray(policy(obs[:1]), dtype=np.float64)[0], (n, 1))
+    for i in range(1, n):
+        kind, w = which[i]
+        if kind == "action_prev2":
+            a[i, w] += sign[i] * h
+    gaits_prev2 = rspaces.action_to_physical(a, (low, high))
+    obs, _, term, _, info = env.step(a)
+    if term.any():
+        return {"error": "a perturbed robot fell: use a smaller step h"}
+    # Stride k-1: body perturbations one stride early, previous-action perturbations (the nominal action
+    # of the unperturbed robot for every robot).
     a_nom = np.asarray(policy(obs[:1]), dtype=np.float64)[0]
     a = np.tile(a_nom, (n, 1))
     st = env.sim.get_state()
@@ -130,7 +158,7 @@ def _jacobian(policy, env_kwargs, settle, max_period, h, seed, num_threads):
         if kind == "body":
             env.sim.set_state(i, {w: float(st[w][i]) + sign[i] * h})
     obs = _obs_of_state(env, obs)
-    x0 = _coords(env, info, obs, gaits_prev)
+    x0 = _coords(env, info, obs, gaits_prev, gaits_prev2)
     fed = obs.copy()
     for i in range(1, n):
         kind, w = which[i]
@@ -140,12 +168,14 @@ def _jacobian(policy, env_kwargs, settle, max_period, h, seed, num_threads):
             x0[i, j] += sign[i] * h
     stance_k = env.sim.get_state()["stance"].copy()
     o = fed
+    g, g_prev = gaits_prev, gaits_prev2
     for _ in range(p):
         a = np.asarray(policy(o), dtype=np.float64)
         o, _, term, _, info = env.step(a)
         if term.any():
             return {"error": "a perturbed robot fell: use a smaller step h"}
-    x1 = _coords(env, info, o, rspaces.action_to_physical(a, (low, high)))
+        g, g_prev = rspaces.action_to_physical(a, (low, high)), g
+    x1 = _coords(env, info, o, g, g_prev)
     stance_1 = env.sim.get_state()["stance"]
     contact_changed = bool((stance_k != stance_k[0]).any() or (stance_1 != stance_1[0]).any()
                            or (stance0 != stance0[0]).any())
@@ -182,7 +212,8 @@ def closed_loop_eigenvalues(policy, env_kwargs: dict[str, Any] | None = None, se
     the paper's plant at 0.55 m/s. ``h`` defaults to 1e-6 for an open-loop policy and 1e-4 otherwise (the
     policy sees float32 observations). Returns ``eigenvalues`` ([re, im], largest first), ``eigenvalues_abs``,
     ``nontrivial_abs`` (those above ``tol``), ``precision`` (largest change of the nontrivial ones when
-    the step is halved), ``period``, ``residual``, ``coords``, ``rank`` and ``stable``.
+    the step is halved) and ``precision_abs`` (that change for each), ``period``, ``residual``, ``coords``,
+    ``rank`` and ``stable``.
     """
     kw = {"target_speed": 0.55, **(env_kwargs or {})}
     kw["perturbation_probability"] = 0.0
@@ -195,7 +226,8 @@ def closed_loop_eigenvalues(policy, env_kwargs: dict[str, Any] | None = None, se
     e1, e2 = _sorted_eig(r1["jacobian"]), _sorted_eig(r2["jacobian"])
     nontriv = [float(abs(v)) for v in e1 if abs(v) > tol]
     k = len(nontriv)
-    prec = float(np.max(np.abs(np.abs(e1[:k]) - np.abs(e2[:k])))) if k and "jacobian" in r2 else None
+    each = [float(abs(abs(a) - abs(b))) for a, b in zip(e1[:k], e2[:k])] if "jacobian" in r2 else None
+    prec = max(each) if each else None
     return {
         # Without a periodic gait (period None) the linearisation is at a point of a non-periodic orbit:
         # its eigenvalues say nothing about stability and are reported for completeness only.
@@ -210,6 +242,8 @@ def closed_loop_eigenvalues(policy, env_kwargs: dict[str, Any] | None = None, se
         "eigenvalues_abs": [float(abs(v)) for v in e1],
         "nontrivial_abs": nontriv,
         "precision": prec,
+        # Per nontrivial eigenvalue, largest first: the slow modes are measured far better than the fast.
+        "precision_abs": each,
         "stable": bool(abs(e1[0]) < 1.0) if len(e1) and r1["period"] is not None else None,
         "fixed_point": dict(zip(COORDS, map(float, r1["fixed_point"]))),
     }

@@ -4,6 +4,7 @@ Needs the ``sb3`` extra."""
 
 from __future__ import annotations
 
+import io
 import pathlib
 import signal
 import sys
@@ -14,20 +15,21 @@ import yaml
 
 def build_env(cfg, seed: int):
     """VecNormalize(VecMonitor(RHexSLIPVecEnv)) per the config (no VecNormalize if normalize is off; with
-    ``rhex_gym.residual``, a ResidualVecEnv between RHexSLIPVecEnv and VecMonitor)."""
+    ``rhex_gym.residual``, a ResidualVecEnv between RHexSLIPVecEnv and VecMonitor, with ``fall_cost`` a
+    FallCost; a list of conditions is a MixtureVecEnv in place of the RHexSLIPVecEnv)."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from rhex_gym.sb3_vec_env import RHexSLIPVecEnv
+    from rhex_gym.rl.mixture import FallCost, make_vec_env
 
-    venv = RHexSLIPVecEnv(
-        num_envs=cfg.n_envs, max_episode_steps=cfg.max_episode_steps, num_threads=cfg.num_threads, **cfg.env_kwargs
-    )
+    venv = make_vec_env(cfg)  # RHexSLIPVecEnv, or a MixtureVecEnv of them for a list of conditions
     venv.seed(seed)
     if cfg.residual is not None:
         from rhex_gym.rl.policies import from_spec
         from rhex_gym.rl.residual import ResidualVecEnv
 
         venv = ResidualVecEnv(venv, from_spec(cfg.residual["base"]), cfg.residual["scale"])
+    if cfg.fall_cost:
+        venv = FallCost(venv, cfg.fall_cost)
     env = VecMonitor(venv)
     if cfg.normalize is not None:
         kw = dict(cfg.normalize)
@@ -225,3 +227,25 @@ def vecnorm(model):
 
     env = model.get_env()
     return env if isinstance(env, VecNormalize) else None
+
+
+def load_policy(run_dir: str | pathlib.Path, device: str = "cpu"):
+    """``(model, vecnorm, record)`` of a run's checkpoint for evaluation (VecNormalize frozen)."""
+    from rhex_gym.rl import checkpoint as ck
+
+    rec = ck.read(run_dir)
+    data = ck.load_bytes(run_dir, rec)
+    state = ck.load_state(data["state"])
+    algo = rec.get("algo", "ppo")
+    if algo == "sac":
+        from stable_baselines3 import SAC as cls
+    else:
+        from stable_baselines3 import PPO as cls
+    model = cls.load(io.BytesIO(data["model"]), device=device)
+    vecnorm = None
+    if state["vecnorm"] is not None:
+        vecnorm = build_env(run_config(run_dir), int(rec.get("seed", 0)))
+        ck.set_vecnorm_state(vecnorm, state["vecnorm"])
+        vecnorm.training = False
+        vecnorm.norm_reward = False
+    return model, vecnorm, rec

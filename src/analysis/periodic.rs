@@ -58,8 +58,9 @@ const TIGHTEN_TRIES: usize = 2;
 fn tighter(p: &Plant) -> Plant {
     let mut t = *p;
     if p.integrator.is_adaptive() {
-        t.rtol = (p.rtol * 0.1).max(1e-14);
-        t.atol = (p.atol * 0.1).max(1e-16);
+        let s = p.stepping();
+        t.rtol = Some((s.rtol * 0.1).max(1e-14));
+        t.atol = Some((s.atol * 0.1).max(1e-16));
     } else {
         t.substeps = (p.substeps * 2).min(1000);
     }
@@ -68,7 +69,8 @@ fn tighter(p: &Plant) -> Plant {
 
 fn numerics(p: &Plant) -> String {
     if p.integrator.is_adaptive() {
-        format!("rtol = {:.0e}, atol = {:.0e}", p.rtol, p.atol)
+        let s = p.stepping();
+        format!("rtol = {:.0e}, atol = {:.0e}", s.rtol, s.atol)
     } else {
         format!("substeps = {}", p.substeps)
     }

@@ -374,6 +374,10 @@ const D: [[f64; 16]; 4] = [
     ],
 ];
 
+/// Stages whose states probe the inside of a step (nodes 0.12, 0.33, 0.6, 0.86: no gap wider than 0.27
+/// of the step).
+const PROBE_STAGES: [usize; 4] = [3, 5, 9, 10];
+
 const CONTROL: Control = Control { order: 8.0, safety: 0.9, beta: 0.0, fac_min: 0.2, fac_max: 10.0 };
 const STAGES: usize = 12;
 const EXTENDED: usize = 16;
@@ -405,6 +409,16 @@ impl DenseStep for Step {
     }
     fn max_accel_z(&self) -> f64 {
         self.max_accel_z
+    }
+    fn probes(&self) -> [(f64, State); 4] {
+        PROBE_STAGES.map(|s| {
+            let mut xs = self.x0;
+            stage_state(&mut xs, &self.x0, &self.k, s, self.h, DIM);
+            (C[s], xs)
+        })
+    }
+    fn probe_accel_z(&self) -> Option<[(f64, f64); 4]> {
+        Some(PROBE_STAGES.map(|s| (C[s], self.k[s][3])))
     }
     fn prepare<S: System + ?Sized>(&mut self, sys: &S) -> u64 {
         if self.cont.is_some() {

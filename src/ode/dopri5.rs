@@ -71,6 +71,12 @@ impl DenseStep for Step {
     fn max_accel_z(&self) -> f64 {
         self.max_accel_z
     }
+    fn probes(&self) -> [(f64, State); 4] {
+        [0.2, 0.4, 0.6, 0.8].map(|th| (th, self.dense(th)))
+    }
+    fn probe_accel_z(&self) -> Option<[(f64, f64); 4]> {
+        None
+    }
     fn prepare<S: System + ?Sized>(&mut self, _sys: &S) -> u64 {
         0
     }
@@ -198,7 +204,7 @@ mod tests {
     }
 
     fn run<M: Method>(rtol: f64) -> (State, u64, f64) {
-        let tol = Tolerances { rtol, atol: rtol * 1e-2, h_max: 1.0 };
+        let tol = Tolerances { rtol, atol: rtol * 1e-2, h_max: 1.0, halve_at_cap: true };
         let mut ctl = Controller::default();
         let (mut t, mut x) = (0.0, [1.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
         let mut k1 = [0.0; DIM];
@@ -263,7 +269,7 @@ mod kink_tests {
     /// that says the kink is ahead, the next ends on it, as the plant's look-ahead does (here the
     /// switching function's root is known in closed form).
     fn over_kink<M: Method>(hint: bool) -> (u64, f64, bool, f64) {
-        let tol = Tolerances { rtol: 1e-10, atol: 1e-12, h_max: 1.0 };
+        let tol = Tolerances { rtol: 1e-10, atol: 1e-12, h_max: 1.0, halve_at_cap: true };
         let mut ctl = Controller { h: 1.0, err_old: 1e-4 };
         let (mut t, mut x) = (0.0, [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         let (mut rejected, mut first, mut end) = (0, None, 1.0);

@@ -31,6 +31,9 @@ pub struct Tolerances {
     pub atol: f64,
     /// Longest step, s.
     pub h_max: f64,
+    /// A proposal between `h_max / 2` and `h_max` is halved as at a step-end constraint (`Control::fit`);
+    /// otherwise smooth steps run up to `h_max`.
+    pub halve_at_cap: bool,
 }
 
 impl Tolerances {
@@ -78,6 +81,14 @@ pub trait DenseStep: Copy {
     fn k_end(&self) -> &State;
     /// Largest |z''| over the stages, m/s^2 (bounds the curvature of a foot-height guard).
     fn max_accel_z(&self) -> f64;
+    /// States inside the step at no extra evaluation, with their times as fractions of the step (stage
+    /// states for `dop853`, the dense output for `dopri5`): where a guard that dips below zero and back
+    /// inside a step is looked for (`sim::adaptive`, a stance tripod's liftoff guard).
+    fn probes(&self) -> [(f64, State); 4];
+    /// The companion of `probes`: vertical acceleration `f(t, x)[3]` at each probe when the
+    /// stepper evaluated the right-hand side there (`dop853`'s stages), so a guard that is a function of it
+    /// costs nothing to probe.
+    fn probe_accel_z(&self) -> Option<[(f64, f64); 4]>;
     /// Builds the dense output (extra stages for `dop853`); returns the evaluations it took.
     fn prepare<S: System + ?Sized>(&mut self, sys: &S) -> u64;
     /// The dense output at `t` in `[t0, t0 + h]` (after `prepare`).
@@ -230,14 +241,16 @@ pub(crate) fn controlled<St>(
 ) -> (St, Stats) {
     let mut stats = Stats::default();
     // The cap takes part in `fit`'s halving like a constraint does: smooth steps settle near
-    // `tol.h_max / 2` (see `sim::adaptive::H_MAX`).
+    // `tol.h_max / 2` (see `params::ANALYSIS_MAX_STEP`).
     let limit = h_max.min(tol.h_max);
     let mut h = ctl.h.min(tol.h_max);
     let mut rejected = false;
     let mut far: Option<(usize, f64, f64)> = None;
     let mut aimed = false;
+    // Without the halving at the cap, only a real constraint (a step end nearer than the cap) is fitted.
+    let fit = |h: f64| if tol.halve_at_cap || h_max <= tol.h_max { Control::fit(h, limit) } else { h };
     for _ in 0..MAX_REJECTS {
-        let hs = Control::fit(h, limit);
+        let hs = fit(h);
         let (st, err) = attempt(hs);
         stats.evals += evals;
         if err <= 1.0 {
@@ -256,7 +269,7 @@ pub(crate) fn controlled<St>(
         h = retry.unwrap_or_else(|| control.reject(hs, err));
     }
     // Tolerance unattainable (a non-finite state): the caller's state checks end the run.
-    let (st, _) = attempt(Control::fit(h, limit));
+    let (st, _) = attempt(fit(h));
     stats.evals += evals;
     (st, stats)
 }

@@ -10,7 +10,7 @@ use pyo3::types::{PyBytes, PyDict};
 
 use super::convert::{config_from, samples_dict, task_from};
 use super::errors::{internal, to_py, ActionError, ConfigError};
-use crate::batch::{check_sizes, env_seed, Batch};
+use crate::batch::{check_sizes, env_seed, Autoreset, AutoresetRow, Batch};
 use crate::env::{DomainOverride, DomainParams, DomainValue, ResetOptions, RobotEnv, StepResult};
 use crate::params::LiftoffRule;
 use crate::records::{Diagnostics, Observation, Rewards};
@@ -111,6 +111,58 @@ fn pack<'py>(py: Python<'py>, res: &[StepResult], as_table: bool) -> PyResult<Bo
         info.set_item(*name, table.as_any().get_item(k)?)?;
     }
     (obs.into_pyarray(py), rew.into_pyarray(py), term.into_pyarray(py), trunc.into_pyarray(py), info).into_pyobject(py)
+}
+
+/// Packs the rows of an autoreset step: `(obs, reward, terminated, truncated, table, final_mask,
+/// final_obs, final_table)`, the first five as `step_table` has them; `final_mask[i]` is true where env
+/// `i` ended and was reset within the step, with that step's own observation in `final_obs[i]` and its
+/// reward terms and diagnostics in column `i` of `final_table` (zeros elsewhere).
+fn pack_autoreset<'py>(py: Python<'py>, res: &[AutoresetRow]) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+    let n = res.len();
+    let (rows, d) = (Rewards::LEN + Diagnostics::LEN, Observation::LEN);
+    let mut obs = Vec::with_capacity(n * d);
+    let mut rew = Vec::with_capacity(n);
+    let mut term = Vec::with_capacity(n);
+    let mut trunc = Vec::with_capacity(n);
+    let mut table = vec![0.0; rows * n];
+    let mut final_mask = vec![false; n];
+    let mut final_obs = vec![0.0f32; n * d];
+    let mut final_table = vec![0.0; rows * n];
+    let column = |t: &mut [f64], i: usize, r: &StepResult| {
+        for (k, v) in r.rewards.to_array().into_iter().chain(r.diag.to_array()).enumerate() {
+            t[k * n + i] = v;
+        }
+    };
+    for (i, a) in res.iter().enumerate() {
+        obs.extend(a.row.obs.to_array().iter().map(|v| *v as f32));
+        rew.push(a.reward);
+        term.push(a.terminated);
+        trunc.push(a.truncated);
+        column(&mut table, i, &a.row);
+        if let Some(last) = &a.last {
+            final_mask[i] = true;
+            for (o, v) in final_obs[i * d..(i + 1) * d].iter_mut().zip(last.obs.to_array()) {
+                *o = v as f32;
+            }
+            column(&mut final_table, i, last);
+        }
+    }
+    let internal = |e: numpy::ndarray::ShapeError| PyRuntimeError::new_err(format!("BatchSim.step_autoreset: {e}"));
+    let table = Array2::from_shape_vec((rows, n), table).map_err(internal)?.into_pyarray(py);
+    let final_table = Array2::from_shape_vec((rows, n), final_table).map_err(internal)?.into_pyarray(py);
+    let obs = Array2::from_shape_vec((n, d), obs).map_err(internal)?.into_pyarray(py);
+    let final_obs = Array2::from_shape_vec((n, d), final_obs).map_err(internal)?.into_pyarray(py);
+    (
+        obs,
+        rew.into_pyarray(py),
+        term.into_pyarray(py),
+        trunc.into_pyarray(py),
+        table,
+        final_mask.into_pyarray(py),
+        final_obs,
+        final_table,
+    )
+        .into_pyobject(py)
 }
 
 /// Domain parameter changes from a dict (`c`, `k`, `mass`, `supply_voltage`, `lo_rule`,
@@ -323,6 +375,42 @@ impl PyBatchSim {
         mask: Option<Vec<bool>>,
     ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
         self.step_packed(py, actions, mask, true)
+    }
+
+    /// One step with Gymnasium's autoreset inside it (one call, however many envs end): `autoreset` is
+    /// `"next_step"` (the envs of `reset_mask`, those that ended at the previous step, are reset instead
+    /// of stepped: their rows hold the reset's observation and info, reward 0, flags false; their actions
+    /// are not checked) or `"same_step"` (an env that ends is reset within the step: its row holds the
+    /// step's reward and flags with the reset's observation and info). Returns `(obs, reward,
+    /// terminated, truncated, table, final_mask, final_obs, final_table)`: the table as `step_table`'s,
+    /// and for `same_step` the ended envs' own last observation and info (`final_mask` true there).
+    #[pyo3(signature = (actions, autoreset, reset_mask=None))]
+    fn step_autoreset<'py>(
+        &self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        autoreset: &str,
+        reset_mask: Option<Vec<bool>>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let mode = match autoreset {
+            "next_step" => Autoreset::NextStep,
+            "same_step" => Autoreset::SameStep,
+            other => {
+                return Err(ConfigError::new_err(format!(
+                    "autoreset = {other:?}; allowed: \"next_step\", \"same_step\""
+                )))
+            }
+        };
+        if mode == Autoreset::SameStep && reset_mask.is_some() {
+            return Err(ConfigError::new_err("reset_mask is for autoreset = \"next_step\" only"));
+        }
+        let mut guard = self.lock(py);
+        let batch: &mut Batch = &mut guard;
+        let flat = actions_arg(actions, batch.len())?;
+        let checked: Option<Vec<bool>> = reset_mask.as_ref().map(|m| m.iter().map(|r| !r).collect());
+        let gaits = batch.validate_actions(&flat, checked.as_deref()).map_err(to_py)?;
+        let res = py.detach(|| batch.step_autoreset(&gaits, mode, reset_mask.as_deref())).map_err(to_py)?;
+        pack_autoreset(py, &res)
     }
 
     /// Advances every env by `ticks` control ticks with its current gait.

@@ -95,6 +95,7 @@ pub fn limits<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         d.set_item(key, t)?;
     }
     d.set_item("domain_keys", crate::env::DomainOverride::KEYS.to_vec())?;
+    d.set_item("lo_rules", LiftoffRule::NAMES.to_vec())?;
     d.set_item("max_stride_periods", crate::env::ENV_STRIDE_TIMEOUT_PERIODS)?;
     d.set_item("clock_jitter_clamp", crate::env::JITTER_CLAMP)?;
     d.set_item("terrain_max_height", crate::terrain::MAX_HEIGHT)?;

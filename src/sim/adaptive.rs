@@ -10,27 +10,24 @@
 //! step is not missed. After every event, corner and sampled voltage the first-same-as-last stage is
 //! stale and is recomputed.
 
-use super::flight::{first_root, illinois, ARM_MARGIN};
+use super::flight::{first_root, illinois, keeps_sign, GuardBounds, Probe, Search, ARM_MARGIN};
 use super::{Contact, Sim, Stop, StopAt, Termination, NG, ROOT_TIME_TOL};
 use crate::integrator::{State, DIM};
 use crate::ode::dop853::Dop853;
 use crate::ode::dopri5::Dopri5;
 use crate::ode::{Crossing, DenseStep, Method, Tolerances};
-use crate::params::{Integrator, PdMode, TouchdownRule};
+use crate::params::{Integrator, LiftoffRule, PdMode, TouchdownRule};
 
-/// Longest `dopri5` step, s. It keeps a step short against the stance dynamics (the leg's spring
-/// period is 0.1-0.3 s), so that a liftoff guard cannot cross zero and return inside one step unseen.
-/// `Control::fit` halves a proposal between `H_MAX / 2` and `H_MAX`, so smooth stance steps settle near
-/// 0.01 s. Measured (issue 12): a plain cap at 0.02 s saves 14% of the evaluations at jogging but moves the
-/// map error at rtol 1e-10 from 2e-12 to 4e-10, and the finite-difference Jacobians of the analysis
-/// (tests/control.rs, 1e-6 on the eigenvalues) see that noise; the halving stays.
-const H_MAX: f64 = 0.02;
 /// Passes of the stepping loop without progress in time or an event before it is taken for a bug.
 const MAX_STALLED_PASSES: u32 = 10_000;
 /// Re-steps allowed to converge on one saturation kink.
 const KINK_ITER: usize = 8;
 /// Safety factor on the stages' largest vertical acceleration when bounding a guard's curvature.
 const CURVATURE_SAFETY: f64 = 2.0;
+/// Spacing of the dense-output grid on which a stance tripod's liftoff guard, positive at both ends of
+/// a step, is checked for a dip through zero inside it, s (a dip shorter than this may pass unseen; the
+/// fixed-step reference of tests/events.rs at 128 kHz finds none in its cases).
+const LIFTOFF_GRID: f64 = 2e-3;
 /// How far past a step aimed short of a kink its dense output is continued to find the kink, as a
 /// fraction of the step (the aim is 2% short, `ode::KINK_SHORT_FIRST`).
 const KINK_LOOKAHEAD: f64 = 0.1;
@@ -50,23 +47,43 @@ fn crossing_root(f: &impl Fn(f64) -> f64, a: f64, fa: f64, b: f64, fb: f64) -> f
 enum Root {
     Fire(f64),
     Arm(f64),
+    /// A fall guard reaches zero: the stride ends here with this reason.
+    End(f64, Termination),
+    /// A search spent its budget (`Search::Until`): the step ends here, nothing fires.
+    Until(f64),
 }
 
 impl Root {
     fn s(self) -> f64 {
         match self {
-            Root::Fire(s) | Root::Arm(s) => s,
+            Root::Fire(s) | Root::Arm(s) | Root::End(s, _) | Root::Until(s) => s,
+        }
+    }
+
+    /// A search's outcome as a root that does `hit` at its zero.
+    fn of(found: Search, hit: impl Fn(f64) -> Root) -> Option<Root> {
+        match found {
+            Search::Root(s) => Some(hit(s)),
+            Search::Until(s) => Some(Root::Until(s)),
+            Search::Clear => None,
         }
     }
 }
 
+/// Bound on the COM's speed (max-norm) over a step from `x0` to `x1` whose acceleration is bounded by
+/// `accel` (each component): from either end it changes by at most `accel` times the time from it.
+fn com_speed_bound(x0: &State, x1: &State, accel: f64, h: f64) -> f64 {
+    x0[2].abs().max(x0[3].abs()).max(x1[2].abs()).max(x1[3].abs()) + 0.5 * accel * h
+}
+
 impl Sim {
     fn tolerances(&self) -> Tolerances {
-        Tolerances { rtol: self.plant.rtol, atol: self.plant.atol, h_max: H_MAX }
+        let s = self.plant.stepping();
+        Tolerances { rtol: s.rtol, atol: s.atol, h_max: s.max_step, halve_at_cap: s.halve_at_cap }
     }
 
     /// Counts steps of this stride; past `plant.max_steps_per_stride` the stride ends as `step_budget`.
-    fn count_step(&mut self, n: u64) {
+    pub(super) fn count_step(&mut self, n: u64) {
         let n = u32::try_from(n).unwrap_or(u32::MAX);
         self.steps_in_stride = self.steps_in_stride.saturating_add(n);
         if self.steps_in_stride > self.plant.max_steps_per_stride && self.status.is_none() {
@@ -114,8 +131,11 @@ impl Sim {
     /// Advances to `t_end` or to the first requested stop, whichever comes first.
     pub(super) fn advance_adaptive(&mut self, t_end: f64, stop: StopAt) -> Stop {
         match self.plant.integrator {
+            Integrator::Dop853 => self.advance_with::<Dop853>(t_end, stop),
             Integrator::Dopri5 => self.advance_with::<Dopri5>(t_end, stop),
-            _ => self.advance_with::<Dop853>(t_end, stop),
+            // `Sim::advance` routes the fixed-tick methods by `Integrator::is_adaptive`; the arm keeps this
+            // match exhaustive, so a new method is a compile error here rather than a silent DOP853.
+            Integrator::Rk2 | Integrator::Rk4 | Integrator::Rk5 => self.advance_fixed(t_end, stop),
         }
     }
 
@@ -201,30 +221,129 @@ impl Sim {
         let h = st.h();
         match self.contact[j] {
             Contact::Stance { armed, .. } => {
-                if !(armed && g0 > 0.0 && g_end <= 0.0) {
+                if !(armed && g0 > 0.0) {
+                    return None;
+                }
+                if g_end <= 0.0 {
+                    self.counters.rhs_evals += st.prepare(&*self);
+                    return Some(Root::Fire(self.root_on_step(j, st, g_end)));
+                }
+                // Positive at both ends: a liftoff guard (a force, or the leg's compression) has no curvature
+                // bound, so a dip through zero and back inside the step is looked for first at the step's
+                // stage probes (free in single stance under `vertical_force`, where the guard is m (z'' + g)
+                // and the stages hold z''), then on a grid of the dense output (`LIFTOFF_GRID`).
+                let t0 = st.t0();
+                let single = !self.contact[1 - j].in_stance() && self.plant.lo_rule == LiftoffRule::VerticalForce;
+                let probed = match st.probe_accel_z().filter(|_| single) {
+                    Some(acc) => {
+                        let (m, g) = (self.robot.mass, self.robot.gravity);
+                        acc.into_iter().find(|(_, a)| m * (a + g) <= 0.0).map(|(c, _)| c)
+                    }
+                    None => st
+                        .probes()
+                        .into_iter()
+                        .find(|(c, x)| {
+                            self.counters.guard_evals += 1;
+                            self.guard_value(j, t0 + c * h, x) <= 0.0
+                        })
+                        .map(|(c, _)| c),
+                };
+                if let Some(c) = probed {
+                    self.counters.rhs_evals += st.prepare(&*self);
+                    let f = |s: f64| self.guard_value(j, t0 + s, &st.at(t0 + s));
+                    let (s, gs) = (c * h, f(c * h));
+                    // On the dense output the dip may not reach zero (the probe's state is of lower order).
+                    if gs <= 0.0 {
+                        return Some(Root::Fire(crossing_root(&f, 0.0, g0, s, gs)));
+                    }
+                }
+                let n = (h / LIFTOFF_GRID).ceil();
+                if n < 2.0 {
                     return None;
                 }
                 self.counters.rhs_evals += st.prepare(&*self);
-                Some(Root::Fire(self.root_on_step(j, st, g_end)))
+                let f = |s: f64| self.guard_value(j, t0 + s, &st.at(t0 + s));
+                let (mut a, mut fa) = (0.0, g0);
+                for i in 1..n as usize {
+                    let b = h * i as f64 / n;
+                    let fb = f(b);
+                    if fb <= 0.0 {
+                        return Some(Root::Fire(crossing_root(&f, a, fa, b, fb)));
+                    }
+                    (a, fa) = (b, fb);
+                }
+                None
             }
             Contact::Flight { armed } => {
-                let m = self.flight_guard_curvature(j, CURVATURE_SAFETY * st.max_accel_z());
-                let dip = 0.125 * m * h * h;
-                let may_fire = armed && g0 > 0.0 && g0.min(g_end) - dip <= 0.0;
-                let may_arm = !armed && g0.max(g_end) + dip >= ARM_MARGIN;
+                let accel = CURVATURE_SAFETY * st.max_accel_z();
+                let bounds = self.flight_foot_bounds(j, accel, accel, com_speed_bound(&self.x, st.x1(), accel, h));
+                let (t0, t1) = (st.t0(), st.t1());
+                let (y0, y1) = (self.flight_foot_y(j, t0, &self.x), self.flight_foot_y(j, t1, st.x1()));
+                let up0 = (ARM_MARGIN - g0).max(f64::MIN_POSITIVE);
+                let may_fire = armed && g0 > 0.0 && !keeps_sign(&self.terrain, &bounds, (g0, y0), (g_end, y1), h);
+                let may_arm = !armed && !keeps_sign(&self.terrain, &bounds, (up0, y0), (ARM_MARGIN - g_end, y1), h);
                 if !(may_fire || may_arm) {
                     return None;
                 }
                 self.counters.rhs_evals += st.prepare(&*self);
-                let t0 = st.t0();
-                let f = |s: f64| self.guard_value(j, t0 + s, &st.at(t0 + s));
+                let terrain = &self.terrain;
+                let proven = |a: Probe, b: Probe, h: f64| keeps_sign(terrain, &bounds, a, b, h);
+                let f = |s: f64| {
+                    let x = st.at(t0 + s);
+                    (self.guard_value(j, t0 + s, &x), self.flight_foot_y(j, t0 + s, &x))
+                };
                 if may_fire {
-                    first_root(f, g0, m, h).map(Root::Fire)
+                    Root::of(first_root(f, (g0, y0), h, proven), Root::Fire)
                 } else {
-                    first_root(|s| ARM_MARGIN - f(s), (ARM_MARGIN - g0).max(f64::MIN_POSITIVE), m, h).map(Root::Arm)
+                    let up = |s: f64| {
+                        let (v, y) = f(s);
+                        (ARM_MARGIN - v, y)
+                    };
+                    Root::of(first_root(up, (up0, y0), h, proven), Root::Arm)
                 }
             }
         }
+    }
+
+    /// The first fall inside the step, located on the dense output like a touchdown: the COM's fall
+    /// guard (`fall_clearance`, bounded as a flight foot's guard by the stages' acceleration) or a
+    /// stance leg's geometry margin (`leg_geometry_margin`, 1-Lipschitz in the COM's path, so bounded by
+    /// its speed) reaching zero. `check_state` at the step's end sees only a lasting fall; a COM that
+    /// passes a riser's corner within the fall height for a millisecond is found here.
+    fn fall_root<S: DenseStep>(&mut self, st: &mut S) -> Option<Root> {
+        let (t0, h, x0, x1) = (st.t0(), st.h(), self.x, *st.x1());
+        let accel = CURVATURE_SAFETY * st.max_accel_z();
+        let speed = com_speed_bound(&x0, &x1, accel, h);
+        let height = GuardBounds { curvature: accel, accel_y: accel, speed };
+        let (f0, f1) = ((self.fall_clearance(x0[0], x0[1]), x0[0]), (self.fall_clearance(x1[0], x1[1]), x1[0]));
+        let fall_open = f0.0 > 0.0 && !keeps_sign(&self.terrain, &height, f0, f1, h);
+        // Each term of the leg margin moves no faster than the COM (Euclidean norm).
+        let v_leg = std::f64::consts::SQRT_2 * speed;
+        let leg_proven = |a: Probe, b: Probe, h: f64| a.0 > 0.0 && b.0 > 0.0 && a.0 + b.0 - v_leg * h > 0.0;
+        let margin = |x: &State| self.leg_geometry_margin(x).unwrap_or(f64::INFINITY);
+        let (l0, l1) = ((margin(&x0), x0[0]), (margin(&x1), x1[0]));
+        let leg_open = l0.0.is_finite() && l0.0 > 0.0 && !leg_proven(l0, l1, h);
+        if !(fall_open || leg_open) {
+            return None;
+        }
+        self.counters.rhs_evals += st.prepare(&*self);
+        let terrain = &self.terrain;
+        let fall = |x: &State| (self.fall_clearance(x[0], x[1]), x[0]);
+        let leg = |x: &State| (self.leg_geometry_margin(x).unwrap_or(f64::INFINITY), x[0]);
+        let mut best: Option<Root> = None;
+        if fall_open {
+            let proven = |a: Probe, b: Probe, h: f64| keeps_sign(terrain, &height, a, b, h);
+            best = Root::of(first_root(|s| fall(&st.at(t0 + s)), f0, h, proven), |s| Root::End(s, Termination::Fall));
+        }
+        if leg_open {
+            let found = first_root(|s| leg(&st.at(t0 + s)), l0, h, leg_proven);
+            if let Some(r) = Root::of(found, |s| Root::End(s, Termination::LegGeometry)) {
+                if best.is_none_or(|b| r.s() < b.s()) {
+                    best = Some(r);
+                }
+            }
+        }
+        best
     }
 
     /// After a step aimed short of a kink (`Stats::kink_ahead`): the kink's time and margin on the step's
@@ -309,7 +428,8 @@ impl Sim {
         if at_kink.is_some() && !reached && kinked.is_none() {
             self.kink_target = at_kink; // not there yet
         }
-        let roots = [self.contact_root(0, &mut st, g_end[0]), self.contact_root(1, &mut st, g_end[1])];
+        let roots =
+            [self.contact_root(0, &mut st, g_end[0]), self.contact_root(1, &mut st, g_end[1]), self.fall_root(&mut st)];
         let first = roots.iter().flatten().map(|r| r.s()).fold(f64::INFINITY, f64::min);
         let ticks_inside = self.record.is_some() && self.tick_time(self.next_sub) < st.t1();
         if ticks_inside {
@@ -348,6 +468,12 @@ impl Sim {
         let (t, x) = (self.t, self.x);
         let g_ev = self.guards(t, &x);
         let mut td1 = false;
+        if let Some(Root::End(s, term)) = roots[2] {
+            if s <= first + ROOT_TIME_TOL {
+                self.status = self.status.or(Some(term));
+                return false;
+            }
+        }
         for j in 0..2 {
             match roots[j] {
                 Some(Root::Fire(s)) if s <= first + ROOT_TIME_TOL && g_ev[j] <= 0.0 => td1 |= self.switch(j),

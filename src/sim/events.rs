@@ -1,6 +1,6 @@
 //! Events: guards armed, fired and settled; the run's state checks.
 
-use super::{Contact, Sim, Termination, Touchdown, DIVERGED_POSITION, DIVERGED_SPEED, NG};
+use super::{Contact, Event, EventKind, Sim, Termination, Touchdown, DIVERGED_POSITION, DIVERGED_SPEED, NG};
 use crate::integrator::State;
 use crate::params::TouchdownRule;
 
@@ -73,6 +73,10 @@ impl Sim {
     pub(super) fn switch(&mut self, j: usize) -> bool {
         self.counters.events += 1;
         self.events_in_stride += 1;
+        if let Some(log) = self.event_log.as_mut() {
+            let kind = if self.contact[j].in_stance() { EventKind::Liftoff(j) } else { EventKind::Touchdown(j) };
+            log.push(Event { t: self.t, kind });
+        }
         match self.contact[j] {
             Contact::Flight { .. } => {
                 let phi = self.flight_angle(j, self.t);
@@ -167,6 +171,31 @@ impl Sim {
             return z < self.plant.min_height;
         }
         self.terrain.clearance(y, z - self.plant.min_height) < 0.0
+    }
+
+    /// The fall guard: the clearance of the COM at `(y, z)`, shifted down by `plant.min_height`, from
+    /// the ground (negative: a fall, as `below_fall_height`).
+    pub(super) fn fall_clearance(&self, y: f64, z: f64) -> f64 {
+        let z = z - self.plant.min_height;
+        if self.terrain.is_flat() {
+            return z;
+        }
+        self.terrain.clearance(y, z)
+    }
+
+    /// The leg-geometry guard of the stance legs at `x`: the smallest of each stance leg's hip height
+    /// above its foot and its length beyond `min_leg_fraction` of the rest length (`<= 0`: the
+    /// `leg_geometry` end of `check_state`); `None` with no leg in stance.
+    pub(super) fn leg_geometry_margin(&self, x: &State) -> Option<f64> {
+        let zeta_min = self.plant.min_leg_fraction * self.robot.leg_length;
+        self.contact
+            .iter()
+            .filter_map(|c| c.foot())
+            .map(|[foot_y, foot_z]| {
+                let (qy, qz) = (x[0] - foot_y, x[1] - foot_z);
+                qz.min(qy.hypot(qz) - zeta_min)
+            })
+            .reduce(f64::min)
     }
 
     /// Counts an accepted step that ends with a stance leg longer than its rest length.

@@ -186,6 +186,24 @@ pub enum Tripod2 {
     Stance(f64),
 }
 
+/// A discrete event of the hybrid model, as the event log keeps it (`Sim::start_event_log`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum EventKind {
+    /// Tripod `0` or `1`'s foot met the ground (a tread, or a riser's face).
+    Touchdown(usize),
+    /// Tripod `0` or `1` left stance under the liftoff rule.
+    Liftoff(usize),
+    /// The run ended for good.
+    End(Termination),
+}
+
+/// An event and its time, s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Event {
+    pub t: f64,
+    pub kind: EventKind,
+}
+
 /// Why `advance` returned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stop {
@@ -239,6 +257,9 @@ pub struct Sim {
     pub(crate) steps_in_stride: u32,
     pub(crate) last_touchdown: Option<Touchdown>,
     pub(crate) record: Option<Vec<Sample>>,
+    /// Every touchdown, liftoff and end, when asked for (`start_event_log`).
+    #[serde(skip)]
+    pub(crate) event_log: Option<Vec<Event>>,
     /// Stopped exactly at a stride boundary, before the clock rolled over it.
     pub(crate) paused_at_boundary: bool,
     /// `dopri5`: the step-size controller's state.
@@ -323,6 +344,7 @@ impl Sim {
             steps_in_stride: 0,
             last_touchdown: None,
             record: None,
+            event_log: None,
             paused_at_boundary: false,
             ctl: Controller::default(),
             fsal: None,
@@ -381,6 +403,18 @@ impl Sim {
     /// Starts recording a trajectory sample at every control tick (and at every event).
     pub fn start_recording(&mut self) {
         self.record = Some(Vec::new());
+    }
+    /// Starts logging every touchdown, liftoff and the run's end with its time.
+    pub fn start_event_log(&mut self) {
+        self.event_log = Some(Vec::new());
+    }
+    /// The events logged so far (the end, once the run has ended), if logging.
+    pub fn event_log(&self) -> Option<Vec<Event>> {
+        let mut log = self.event_log.clone()?;
+        if let Some(end) = self.status {
+            log.push(Event { t: self.t, kind: EventKind::End(end) });
+        }
+        Some(log)
     }
     /// The samples recorded so far, if recording.
     pub fn record(&self) -> Option<&[Sample]> {
