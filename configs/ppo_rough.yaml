@@ -1,5 +1,5 @@
 # PPO stride controller for RHexSLIP-v0 on rough ground (the `rough` condition of
-# configs/domain_default.yaml: random_steps ground drawn per episode, README "Terrain"): track a commanded
+# configs/domain_default.yaml: random_steps ground drawn per episode, docs/TERRAIN.md): track a commanded
 # speed drawn per episode in [0.3, 0.7] m/s. The observation has only what the legs sense of the ground
 # (td_ground_change); no terrain sensor. Otherwise configs/ppo.yaml.
 #   rhex-gym train --config configs/ppo_rough.yaml --seed 0

@@ -54,7 +54,7 @@ macro_rules! record {
 }
 
 record! {
-    /// The observation (documented, with units and bounds, in the env's docstring and the README).
+    /// The observation (documented, with units and bounds, in the env's docstring and docs/PYTHON.md).
     pub struct Observation {
         /// COM speed at tripod 1's last touchdown (the stride map's section), m/s.
         td_speed,

@@ -24,23 +24,6 @@ impl Stride {
     }
 }
 
-fn diff(a: &Counters, b: &Counters) -> Counters {
-    Counters {
-        ticks: b.ticks - a.ticks,
-        steps: b.steps - a.steps,
-        rejected_steps: b.rejected_steps - a.rejected_steps,
-        rhs_evals: b.rhs_evals - a.rhs_evals,
-        guard_evals: b.guard_evals - a.guard_evals,
-        events: b.events - a.events,
-        touchdowns: b.touchdowns - a.touchdowns,
-        liftoffs: b.liftoffs - a.liftoffs,
-        liftoff_below_ground: b.liftoff_below_ground - a.liftoff_below_ground,
-        stretched_steps: b.stretched_steps - a.stretched_steps,
-        liftoff_spring_loss: b.liftoff_spring_loss - a.liftoff_spring_loss,
-        mode_time: [0, 1, 2].map(|i| b.mode_time[i] - a.mode_time[i]),
-    }
-}
-
 /// Longest time allowed between two tripod-1 touchdowns, in clock periods.
 pub const MAX_STRIDE_PERIODS: f64 = 4.0;
 
@@ -75,7 +58,7 @@ pub fn next_stride(sim: &mut Sim) -> Result<Stride, RunEnd> {
         _ => return Err(RunEnd::NoTouchdown),
     }
     let end = sim.last_touchdown.unwrap_or(start);
-    Ok(Stride { start, end, counters: diff(&c0, &sim.counters), energy_change: sim.mechanical_energy() - e0 })
+    Ok(Stride { start, end, counters: sim.counters.since(&c0), energy_change: sim.mechanical_energy() - e0 })
 }
 
 /// Runs up to `n` strides; stops at the first failure.

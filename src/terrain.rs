@@ -1,7 +1,7 @@
 //! The ground: a piecewise-constant height profile h(y) in the sagittal plane (issue 16), beyond the
 //! paper's flat ground (Sec. 3.2 and 4 name irregular ground as what the model leaves out).
 //!
-//! Assumptions (also in the README's terrain section):
+//! Assumptions (also in docs/TERRAIN.md):
 //! - The ground is a sequence of level patches joined by vertical risers; there is no slope and no
 //!   friction model. A stance foot is pinned where it touched down (as on flat ground in the paper),
 //!   so a foot never slides off a tread or down a riser.

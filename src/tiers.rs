@@ -114,7 +114,7 @@ pub fn compare_stride(reference: &Sim, tested: &Sim) -> (StrideComparison, Sim) 
             let err = if ea == eb { 0.0 } else { f64::INFINITY };
             let cnt = |r: &Result<crate::stride::Stride, RunEnd>, s: &Sim, s0: &Sim| match r {
                 Ok(st) => st.counters,
-                Err(_) => diff(&s0.counters, &s.counters),
+                Err(_) => s.counters.since(&s0.counters),
             };
             (err, [ea, eb], [cnt(&ra, &a, reference), cnt(&rb, &b, tested)])
         }
@@ -128,18 +128,6 @@ pub fn compare_stride(reference: &Sim, tested: &Sim) -> (StrideComparison, Sim) 
         _ => true,
     };
     (StrideComparison { error, ends, counters, ill_conditioned }, a)
-}
-
-fn diff(a: &Counters, b: &Counters) -> Counters {
-    Counters {
-        ticks: b.ticks - a.ticks,
-        steps: b.steps - a.steps,
-        rejected_steps: b.rejected_steps - a.rejected_steps,
-        rhs_evals: b.rhs_evals - a.rhs_evals,
-        guard_evals: b.guard_evals - a.guard_evals,
-        events: b.events - a.events,
-        ..Counters::default()
-    }
 }
 
 /// Strides of one gait compared: `strides` strides from `start`, each from the reference tier's state

@@ -4,7 +4,10 @@ here as the reference (``StepThenReset``, ``SB3StepThenReset``: the vector env's
 step as they were), and both are run side by side on seeded random actions with many episode ends
 (falls under uniform actions, short time limits, perturbations, domain randomisation), compared bit
 for bit: observations, rewards, flags, final observations and infos, and the SB3 reset infos. Then
-determinism: env i of a batch equals a batch of one seeded with seed + i, whatever the thread count."""
+determinism: env i of a batch equals a batch of one seeded with seed + i, whatever the thread count.
+
+The reference classes repeat, on purpose, code that the package no longer has: they are the old
+behaviour frozen as the oracle, so they must not be refactored onto the code under test."""
 
 import gymnasium as gym
 import numpy as np

@@ -101,22 +101,9 @@ fn explicit_settings_win_over_the_tier() {
     assert!(e.contains("plant.max_step") && e.contains("5"), "{e}");
 }
 
-/// Uniform actions over the action box, one row per env and step.
+/// Uniform actions over the action box, one row per env and step (`random_gaits`' stream, row by row).
 fn box_actions(seed: u64, n: usize, steps: usize) -> Vec<Vec<Gait>> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..steps)
-        .map(|_| {
-            (0..n)
-                .map(|_| {
-                    let mut a = [0.0; 6];
-                    for (v, (lo, hi)) in a.iter_mut().zip(ACTION_BOX) {
-                        *v = rng.random_range(lo..=hi);
-                    }
-                    Gait::from_array(a)
-                })
-                .collect()
-        })
-        .collect()
+    random_gaits(seed, n * steps).chunks(n).map(<[Gait]>::to_vec).collect()
 }
 
 /// A seeded batch run with resets of the ended envs: per step and env (terminated, truncated, reason)

@@ -30,7 +30,7 @@ from rhex_gym.rl.config import CONDITIONS
 
 HELP = ("trained policies and baselines on the same unseen seeds per condition: IQM across seeds with bootstrap "
         "95% intervals, performance profiles, closed-loop eigenvalues")
-# The default conditions; `rough` (rough ground, README "Terrain") is allowed besides them.
+# The default conditions; `rough` (rough ground, docs/TERRAIN.md) is allowed besides them.
 DEFAULT_CONDITIONS = tuple(c for c in CONDITIONS if c != "rough")
 
 
@@ -190,35 +190,37 @@ def _ci(st, scale: float = 1.0, spec: str = ".4f") -> str:
     return f"{st['iqm'] * scale:{spec}} [{lo * scale:{spec}}, {hi * scale:{spec}}]"
 
 
+def _group_rows(summary, conditions):
+    """Per condition, its groups' cells: (condition, group, runs, speed error, falls, falls over episodes),
+    each as text: IQM across runs [95% CI over runs], and the falls' interval over the episodes."""
+    for c in conditions:
+        rows = []
+        for lab, g in summary[c]["groups"].items():
+            f = g["metrics"]["fall_rate"]
+            e = f.get("episode_ci95") or [None, None]
+            ep = "-" if e[0] is None else f"[{100 * e[0]:.1f}, {100 * e[1]:.1f}]"
+            rows.append((c, lab, g["n_runs"], _ci(g["metrics"]["speed_error"]), _ci(f, 100.0, ".1f"), ep))
+        yield rows
+
+
 def format_groups(summary, conditions) -> str:
     """Per condition and group: IQM across runs [95% CI over runs] of the speed error and the falls."""
     head = (f"{'condition':<14}{'group':<24}{'runs':>5}  {'|err| m/s: IQM [95% CI]':<32}"
             f"{'falls %: IQM [95% CI]':<26}falls %, CI over episodes")
     lines = [head, "-" * len(head)]
-    for c in conditions:
-        for lab, g in summary[c]["groups"].items():
-            f = g["metrics"]["fall_rate"]
-            e = f.get("episode_ci95") or [None, None]
-            ep = "-" if e[0] is None else f"[{100 * e[0]:.1f}, {100 * e[1]:.1f}]"
-            lines.append(f"{c:<14}{lab:<24}{g['n_runs']:>5}  {_ci(g['metrics']['speed_error']):<32}"
-                         f"{_ci(f, 100.0, '.1f'):<26}{ep}")
+    for rows in _group_rows(summary, conditions):
+        lines += [f"{c:<14}{lab:<24}{n:>5}  {err:<32}{falls:<26}{ep}" for c, lab, n, err, falls, ep in rows]
         lines.append("")
     return "\n".join(lines)
 
 
 def markdown_table(summary, conditions, episodes: int) -> str:
-    """The comparison as a Markdown table (evaluate.md; the README's table is this one): per condition and
-    group, IQM across runs [95% CI over runs] of the speed error and of the falls, and the falls' interval
-    over evaluation episodes."""
+    """The comparison as a Markdown table (evaluate.md; the README's table is this one): the cells of
+    `format_groups`, one row per condition and group."""
     lines = [f"| condition | group | runs | speed error, m/s: IQM [95% CI] | falls, %: IQM [95% CI] | falls, %: 95% CI "
              f"over the {episodes} episodes |", "| --- | --- | --- | --- | --- | --- |"]
-    for c in conditions:
-        for lab, g in summary[c]["groups"].items():
-            f = g["metrics"]["fall_rate"]
-            e = f.get("episode_ci95") or [None, None]
-            ep = "-" if e[0] is None else f"[{100 * e[0]:.1f}, {100 * e[1]:.1f}]"
-            lines.append(f"| {c} | {lab} | {g['n_runs']} | {_ci(g['metrics']['speed_error'])} | "
-                         f"{_ci(f, 100.0, '.1f')} | {ep} |")
+    for rows in _group_rows(summary, conditions):
+        lines += ["| " + " | ".join(str(v) for v in row) + " |" for row in rows]
     return "\n".join(lines) + "\n"
 
 

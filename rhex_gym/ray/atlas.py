@@ -7,7 +7,7 @@ in memory until the rows before it are in (an interrupted run loses at most thos
 Where it pays: a row of the default 40 x 40 grid is 1-3 s of Newton iterations, so a task's overhead
 (milliseconds, plus a worker's start) is small against it; on one machine the local thread pool has
 the same cores without Ray's start-up (several seconds), so ``--ray`` wins only when the cluster has
-more cores than this machine. Measured numbers are in the README (Scaling out)."""
+more cores than this machine. Measured numbers are in docs/SCALING.md."""
 
 from __future__ import annotations
 

@@ -56,7 +56,7 @@ RHEX_KEYS = ("algo", "max_episode_steps", "domain", "condition", "env_kwargs", "
 VECNORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
 DOMAIN_SECTIONS = ("perturbations", "strong_perturbations", "randomisation", "rough")
 PERTURBATION_KEYS = ("perturbation_probability", "perturbation_speed", "perturbation_heading", "perturbation_phase")
-# The rough-ground kwargs of the `rough` section (random_steps ground drawn per episode, README "Terrain").
+# The rough-ground kwargs of the `rough` section (random_steps ground drawn per episode, docs/TERRAIN.md).
 ROUGH_KEYS = ("terrain_height_std", "terrain_patch_length")
 
 # The built-in domain spec: configs/domain_default.yaml is the same (checked by tests/test_train.py); the

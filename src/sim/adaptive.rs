@@ -24,10 +24,6 @@ const MAX_STALLED_PASSES: u32 = 10_000;
 const KINK_ITER: usize = 8;
 /// Safety factor on the stages' largest vertical acceleration when bounding a guard's curvature.
 const CURVATURE_SAFETY: f64 = 2.0;
-/// Spacing of the dense-output grid on which a stance tripod's liftoff guard, positive at both ends of
-/// a step, is checked for a dip through zero inside it, s (a dip shorter than this may pass unseen; the
-/// fixed-step reference of tests/events.rs at 128 kHz finds none in its cases).
-const LIFTOFF_GRID: f64 = 2e-3;
 /// How far past a step aimed short of a kink its dense output is continued to find the kink, as a
 /// fraction of the step (the aim is 2% short, `ode::KINK_SHORT_FIRST`).
 const KINK_LOOKAHEAD: f64 = 0.1;
@@ -229,9 +225,11 @@ impl Sim {
                     return Some(Root::Fire(self.root_on_step(j, st, g_end)));
                 }
                 // Positive at both ends: a liftoff guard (a force, or the leg's compression) has no curvature
-                // bound, so a dip through zero and back inside the step is looked for first at the step's
-                // stage probes (free in single stance under `vertical_force`, where the guard is m (z'' + g)
-                // and the stages hold z''), then on a grid of the dense output (`LIFTOFF_GRID`).
+                // bound, so a dip through zero and back inside the step is looked for at the step's stage
+                // probes (free in single stance under `vertical_force`, where the guard is m (z'' + g) and the
+                // stages hold z''). A grid of the dense output every 2 ms on top of them found no liftoff more
+                // in tests/events.rs (the 128 kHz fixed-step reference) and cost 16% of a jogging stride's
+                // evaluations (docs/EVENTS.md), so there is none.
                 let t0 = st.t0();
                 let single = !self.contact[1 - j].in_stance() && self.plant.lo_rule == LiftoffRule::VerticalForce;
                 let probed = match st.probe_accel_z().filter(|_| single) {
@@ -248,31 +246,12 @@ impl Sim {
                         })
                         .map(|(c, _)| c),
                 };
-                if let Some(c) = probed {
-                    self.counters.rhs_evals += st.prepare(&*self);
-                    let f = |s: f64| self.guard_value(j, t0 + s, &st.at(t0 + s));
-                    let (s, gs) = (c * h, f(c * h));
-                    // On the dense output the dip may not reach zero (the probe's state is of lower order).
-                    if gs <= 0.0 {
-                        return Some(Root::Fire(crossing_root(&f, 0.0, g0, s, gs)));
-                    }
-                }
-                let n = (h / LIFTOFF_GRID).ceil();
-                if n < 2.0 {
-                    return None;
-                }
+                let c = probed?;
                 self.counters.rhs_evals += st.prepare(&*self);
                 let f = |s: f64| self.guard_value(j, t0 + s, &st.at(t0 + s));
-                let (mut a, mut fa) = (0.0, g0);
-                for i in 1..n as usize {
-                    let b = h * i as f64 / n;
-                    let fb = f(b);
-                    if fb <= 0.0 {
-                        return Some(Root::Fire(crossing_root(&f, a, fa, b, fb)));
-                    }
-                    (a, fa) = (b, fb);
-                }
-                None
+                let (s, gs) = (c * h, f(c * h));
+                // On the dense output the dip may not reach zero (the probe's state is of lower order).
+                (gs <= 0.0).then(|| Root::Fire(crossing_root(&f, 0.0, g0, s, gs)))
             }
             Contact::Flight { armed } => {
                 let accel = CURVATURE_SAFETY * st.max_accel_z();

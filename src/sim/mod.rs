@@ -138,6 +138,27 @@ pub struct Counters {
     pub mode_time: [f64; 3],
 }
 
+impl Counters {
+    /// What was counted since the snapshot `before` (a stride's counters from two snapshots).
+    pub fn since(&self, before: &Counters) -> Counters {
+        let (a, b) = (before, self);
+        Counters {
+            ticks: b.ticks - a.ticks,
+            steps: b.steps - a.steps,
+            rejected_steps: b.rejected_steps - a.rejected_steps,
+            rhs_evals: b.rhs_evals - a.rhs_evals,
+            guard_evals: b.guard_evals - a.guard_evals,
+            events: b.events - a.events,
+            touchdowns: b.touchdowns - a.touchdowns,
+            liftoffs: b.liftoffs - a.liftoffs,
+            liftoff_below_ground: b.liftoff_below_ground - a.liftoff_below_ground,
+            stretched_steps: b.stretched_steps - a.stretched_steps,
+            liftoff_spring_loss: b.liftoff_spring_loss - a.liftoff_spring_loss,
+            mode_time: [0, 1, 2].map(|i| b.mode_time[i] - a.mode_time[i]),
+        }
+    }
+}
+
 /// Tripod 1's touchdown state, the stride map's section coordinates (Sec. 3.1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Touchdown {
