@@ -4,8 +4,8 @@
 //! SciPy's `dop853_coefficients.py`).
 #![allow(clippy::excessive_precision)]
 
-use super::{controlled, Control, Controller, Crossing, DenseStep, Method, Stats, System, Tolerances, NORM_DIM};
-use crate::integrator::{State, DIM};
+use super::{controlled, Control, Controller, Crossing, DenseStep, Method, Stats, System, Tolerances};
+use crate::integrator::DIM;
 
 const C: [f64; 16] = [
     0.0,
@@ -382,45 +382,46 @@ const CONTROL: Control = Control { order: 8.0, safety: 0.9, beta: 0.0, fac_min: 
 const STAGES: usize = 12;
 const EXTENDED: usize = 16;
 
-/// An accepted step with its stages; the dense output is built by `prepare`.
+/// An accepted step with its stages; the dense output is built by `prepare` (on `N` components, the
+/// point plant's 7 by default).
 #[derive(Debug, Clone, Copy)]
-pub struct Step {
+pub struct Step<const N: usize = DIM> {
     pub t0: f64,
     pub h: f64,
-    pub x0: State,
-    pub x1: State,
-    k: [State; EXTENDED],
+    pub x0: [f64; N],
+    pub x1: [f64; N],
+    k: [[f64; N]; EXTENDED],
     max_accel_z: f64,
-    cont: Option<[State; 7]>,
+    cont: Option<[[f64; N]; 7]>,
 }
 
-impl DenseStep for Step {
+impl<const N: usize> DenseStep<N> for Step<N> {
     fn t0(&self) -> f64 {
         self.t0
     }
     fn h(&self) -> f64 {
         self.h
     }
-    fn x1(&self) -> &State {
+    fn x1(&self) -> &[f64; N] {
         &self.x1
     }
-    fn k_end(&self) -> &State {
+    fn k_end(&self) -> &[f64; N] {
         &self.k[STAGES]
     }
     fn max_accel_z(&self) -> f64 {
         self.max_accel_z
     }
-    fn probes(&self) -> [(f64, State); 4] {
+    fn probes(&self) -> [(f64, [f64; N]); 4] {
         PROBE_STAGES.map(|s| {
             let mut xs = self.x0;
-            stage_state(&mut xs, &self.x0, &self.k, s, self.h, DIM);
+            stage_state(&mut xs, &self.x0, &self.k, s, self.h, N);
             (C[s], xs)
         })
     }
     fn probe_accel_z(&self) -> Option<[(f64, f64); 4]> {
         Some(PROBE_STAGES.map(|s| (C[s], self.k[s][3])))
     }
-    fn prepare<S: System + ?Sized>(&mut self, sys: &S) -> u64 {
+    fn prepare<S: System<N> + ?Sized>(&mut self, sys: &S) -> u64 {
         if self.cont.is_some() {
             return 0;
         }
@@ -434,12 +435,12 @@ impl DenseStep for Step {
                 }
                 xs[i] += h * acc;
             }
-            let mut d = [0.0; DIM];
+            let mut d = [0.0; N];
             sys.rhs(t + C[s] * h, &xs, &mut d);
             self.k[s] = d;
         }
-        let mut f = [[0.0; DIM]; 7];
-        for i in 0..DIM {
+        let mut f = [[0.0; N]; 7];
+        for i in 0..N {
             let dy = self.x1[i] - self.x0[i];
             f[0][i] = dy;
             f[1][i] = h * self.k[0][i] - dy;
@@ -455,22 +456,22 @@ impl DenseStep for Step {
         self.cont = Some(f);
         3
     }
-    fn at(&self, t: f64) -> State {
+    fn at(&self, t: f64) -> [f64; N] {
         self.dense(((t - self.t0) / self.h).clamp(0.0, 1.0))
     }
-    fn extrapolated(&self, t: f64) -> State {
+    fn extrapolated(&self, t: f64) -> [f64; N] {
         self.dense((t - self.t0) / self.h)
     }
 }
 
-impl Step {
+impl<const N: usize> Step<N> {
     /// The continuous extension at `th = (t - t0) / h`.
-    fn dense(&self, th: f64) -> State {
+    fn dense(&self, th: f64) -> [f64; N] {
         let Some(f) = self.cont.as_ref() else {
             return self.x1;
         };
-        let mut out = [0.0; DIM];
-        for i in 0..DIM {
+        let mut out = [0.0; N];
+        for i in 0..N {
             let mut y = 0.0;
             for (n, row) in f.iter().rev().enumerate() {
                 y += row[i];
@@ -482,8 +483,15 @@ impl Step {
     }
 }
 
-fn stages<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> ([State; EXTENDED], State) {
-    let mut k = [[0.0; DIM]; EXTENDED];
+#[allow(clippy::type_complexity)]
+fn stages<const N: usize, S: System<N> + ?Sized>(
+    sys: &S,
+    t: f64,
+    x: &[f64; N],
+    k1: &[f64; N],
+    h: f64,
+) -> ([[f64; N]; EXTENDED], [f64; N]) {
+    let mut k = [[0.0; N]; EXTENDED];
     k[0] = *k1;
     let mut xs = *x;
     for s in 1..STAGES {
@@ -492,15 +500,15 @@ fn stages<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) ->
     }
     // Row 12 of A holds the eighth-order weights: the last stage is evaluated at the solution (FSAL),
     // and is the one whose quadrature components are used.
-    stage_state(&mut xs, x, &k, STAGES, h, DIM);
+    stage_state(&mut xs, x, &k, STAGES, h, N);
     sys.rhs(t + C[STAGES] * h, &xs, &mut k[STAGES]);
     (k, xs)
 }
 
 /// The state at stage `s`, its first `n` components (A is sparse: its zeros are skipped).
 #[inline(always)]
-fn stage_state(xs: &mut State, x: &State, k: &[State; EXTENDED], s: usize, h: f64, n: usize) {
-    let mut acc = [0.0; DIM];
+fn stage_state<const N: usize>(xs: &mut [f64; N], x: &[f64; N], k: &[[f64; N]; EXTENDED], s: usize, h: f64, n: usize) {
+    let mut acc = [0.0; N];
     for r in 0..s {
         let a = A[s][r];
         if a != 0.0 {
@@ -518,9 +526,17 @@ fn stage_state(xs: &mut State, x: &State, k: &[State; EXTENDED], s: usize, h: f6
 /// either, stage 13 none in the estimate.
 const WEIGHTED: [usize; 8] = [0, 5, 6, 7, 8, 9, 10, 11];
 
-fn error_norm(x0: &State, x1: &State, k: &[State; EXTENDED], h: f64, tol: &Tolerances) -> f64 {
+/// The error norm over the first `norm` components (`System::NORM`).
+fn error_norm<const N: usize>(
+    x0: &[f64; N],
+    x1: &[f64; N],
+    k: &[[f64; N]; EXTENDED],
+    h: f64,
+    tol: &Tolerances,
+    norm: usize,
+) -> f64 {
     let (mut e5, mut e3) = (0.0, 0.0);
-    for i in 0..NORM_DIM {
+    for i in 0..norm {
         let inv_sc = 1.0 / tol.scale(i, x0, x1);
         let mut a = 0.0;
         let mut b = 0.0;
@@ -537,10 +553,10 @@ fn error_norm(x0: &State, x1: &State, k: &[State; EXTENDED], h: f64, tol: &Toler
     if e5 == 0.0 && e3 == 0.0 {
         return 0.0;
     }
-    h.abs() * e5 / ((e5 + 0.01 * e3) * NORM_DIM as f64).sqrt()
+    h.abs() * e5 / ((e5 + 0.01 * e3) * norm as f64).sqrt()
 }
 
-fn finish(t: f64, x: &State, x1: State, k: [State; EXTENDED], h: f64) -> Step {
+fn finish<const N: usize>(t: f64, x: &[f64; N], x1: [f64; N], k: [[f64; N]; EXTENDED], h: f64) -> Step<N> {
     let max_accel_z = k[..=STAGES].iter().map(|s| s[3].abs()).fold(0.0, f64::max);
     Step { t0: t, h, x0: *x, x1, k, max_accel_z, cont: None }
 }
@@ -548,19 +564,19 @@ fn finish(t: f64, x: &State, x1: State, k: [State; EXTENDED], h: f64) -> Step {
 /// Dormand-Prince 8(5,3).
 pub struct Dop853;
 
-impl Method for Dop853 {
-    type Step = Step;
+impl<const N: usize> Method<N> for Dop853 {
+    type Step = Step<N>;
 
-    fn step<S: System + ?Sized, K: Fn(&Step) -> Option<Crossing>>(
+    fn step<S: System<N> + ?Sized, K: Fn(&Step<N>) -> Option<Crossing>>(
         sys: &S,
         ctl: &mut Controller,
         tol: &Tolerances,
         t: f64,
-        x: &State,
-        k1: &State,
+        x: &[f64; N],
+        k1: &[f64; N],
         h_max: f64,
         kink: K,
-    ) -> (Step, Stats) {
+    ) -> (Step<N>, Stats) {
         controlled(
             &CONTROL,
             ctl,
@@ -569,14 +585,14 @@ impl Method for Dop853 {
             STAGES as u64,
             |hs| {
                 let (k, x1) = stages(sys, t, x, k1, hs);
-                let err = error_norm(x, &x1, &k, hs, tol);
+                let err = error_norm(x, &x1, &k, hs, tol, S::NORM);
                 (finish(t, x, x1, k, hs), err)
             },
             kink,
         )
     }
 
-    fn step_exact<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> (Step, Stats) {
+    fn step_exact<S: System<N> + ?Sized>(sys: &S, t: f64, x: &[f64; N], k1: &[f64; N], h: f64) -> (Step<N>, Stats) {
         let (k, x1) = stages(sys, t, x, k1, h);
         (finish(t, x, x1, k, h), Stats { evals: STAGES as u64, ..Stats::default() })
     }

@@ -9,17 +9,21 @@
 //! stop hook at step ends but no step-end constraint or event location, so the loop would have been
 //! rewritten around it anyway.
 
-use crate::integrator::State;
+use crate::integrator::DIM;
 
 pub mod dop853;
 pub mod dopri5;
 
-/// A system `x' = f(t, x)` with the derivative written into the caller's buffer.
-pub trait System {
+/// A system `x' = f(t, x)` on `N` components (the point plant's 7 by default) with the derivative
+/// written into the caller's buffer.
+pub trait System<const N: usize = DIM> {
     /// The right-hand side reads only `x[..READS]`; the components after them are quadratures, whose
     /// stage values the steppers need not form (3 of the plant's 7 components).
-    const READS: usize = crate::integrator::DIM;
-    fn rhs(&self, t: f64, x: &State, dx: &mut State);
+    const READS: usize = N;
+    /// The first `NORM` components are error-controlled (`Tolerances`; the point plant's `[y, z, vy,
+    /// vz]`). `dop853` reads it; `dopri5` runs on the point plant only and keeps `NORM_DIM`.
+    const NORM: usize = NORM_DIM;
+    fn rhs(&self, t: f64, x: &[f64; N], dx: &mut [f64; N]);
 }
 
 /// Error tolerances. Only the mechanical state `[y, z, vy, vz]` is error-controlled: the energy
@@ -39,7 +43,7 @@ pub struct Tolerances {
 impl Tolerances {
     /// Scale of component `i` of the error-controlled state between `x0` and `x1`.
     #[inline]
-    pub fn scale(&self, i: usize, x0: &State, x1: &State) -> f64 {
+    pub fn scale<const N: usize>(&self, i: usize, x0: &[f64; N], x1: &[f64; N]) -> f64 {
         let j = if i == 0 { 1 } else { i };
         self.atol + self.rtol * x0[j].abs().max(x1[j].abs())
     }
@@ -72,54 +76,56 @@ pub struct Stats {
     pub kink_ahead: bool,
 }
 
-/// An accepted step: its end, the FSAL stage, and a dense output built on demand.
-pub trait DenseStep: Copy {
+/// An accepted step: its end, the FSAL stage, and a dense output built on demand (on `N` components,
+/// the point plant's 7 by default).
+pub trait DenseStep<const N: usize = DIM>: Copy {
     fn t0(&self) -> f64;
     fn h(&self) -> f64;
-    fn x1(&self) -> &State;
+    fn x1(&self) -> &[f64; N];
     /// `f(t0 + h, x1)`: the first stage of the next step while the right-hand side is unchanged.
-    fn k_end(&self) -> &State;
+    fn k_end(&self) -> &[f64; N];
     /// Largest |z''| over the stages, m/s^2 (bounds the curvature of a foot-height guard).
     fn max_accel_z(&self) -> f64;
     /// States inside the step at no extra evaluation, with their times as fractions of the step (stage
     /// states for `dop853`, the dense output for `dopri5`): where a guard that dips below zero and back
     /// inside a step is looked for (`sim::adaptive`, a stance tripod's liftoff guard).
-    fn probes(&self) -> [(f64, State); 4];
+    fn probes(&self) -> [(f64, [f64; N]); 4];
     /// The companion of `probes`: vertical acceleration `f(t, x)[3]` at each probe when the
     /// stepper evaluated the right-hand side there (`dop853`'s stages), so a guard that is a function of it
     /// costs nothing to probe.
     fn probe_accel_z(&self) -> Option<[(f64, f64); 4]>;
     /// Builds the dense output (extra stages for `dop853`); returns the evaluations it took.
-    fn prepare<S: System + ?Sized>(&mut self, sys: &S) -> u64;
+    fn prepare<S: System<N> + ?Sized>(&mut self, sys: &S) -> u64;
     /// The dense output at `t` in `[t0, t0 + h]` (after `prepare`).
-    fn at(&self, t: f64) -> State;
+    fn at(&self, t: f64) -> [f64; N];
     /// The dense output's polynomial continued past the step's end (after `prepare`); close to the end
     /// it is as accurate as inside, while the right-hand side stays on its branch.
-    fn extrapolated(&self, t: f64) -> State;
+    fn extrapolated(&self, t: f64) -> [f64; N];
     fn t1(&self) -> f64 {
         self.t0() + self.h()
     }
 }
 
-/// An embedded pair: one accepted step under the controller, or one step of a given size.
-pub trait Method {
-    type Step: DenseStep;
+/// An embedded pair: one accepted step under the controller, or one step of a given size (on `N`
+/// components, the point plant's 7 by default).
+pub trait Method<const N: usize = DIM> {
+    type Step: DenseStep<N>;
     /// One accepted step from `(t, x)` (with `k1 = f(t, x)`) of at most `h_max`. `kink(step)` says which
     /// switching function of the right-hand side changed sign over a rejected attempt, if one did (see
     /// `controlled`).
     #[allow(clippy::too_many_arguments)]
-    fn step<S: System + ?Sized, K: Fn(&Self::Step) -> Option<Crossing>>(
+    fn step<S: System<N> + ?Sized, K: Fn(&Self::Step) -> Option<Crossing>>(
         sys: &S,
         ctl: &mut Controller,
         tol: &Tolerances,
         t: f64,
-        x: &State,
-        k1: &State,
+        x: &[f64; N],
+        k1: &[f64; N],
         h_max: f64,
         kink: K,
     ) -> (Self::Step, Stats);
     /// One step of exactly `h` without error control (a re-step to a point inside an accepted step).
-    fn step_exact<S: System + ?Sized>(sys: &S, t: f64, x: &State, k1: &State, h: f64) -> (Self::Step, Stats);
+    fn step_exact<S: System<N> + ?Sized>(sys: &S, t: f64, x: &[f64; N], k1: &[f64; N], h: f64) -> (Self::Step, Stats);
 }
 
 /// The shared controller: PI step-size control (Hairer's), landing on the step-end constraint.
