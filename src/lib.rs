@@ -11,6 +11,7 @@ pub mod integrator;
 pub mod leg;
 pub mod ode;
 pub mod params;
+pub mod pitching;
 pub mod schema;
 pub mod sim;
 pub mod stride;

@@ -1,0 +1,23 @@
+//! The pitching (3-DOF) RHex-SLIP plant of issue 25: a rigid body of mass `m` and pitch inertia `I` with
+//! the COM at the middle hip, each tripod's three legs at hips `+d, 0, -d` along the body, each leg with
+//! its own spring, damper, PD and motor (eqs. 5-10) on its tripod's clock, and its own touchdown and
+//! liftoff. The paper's point model is its limit (`Body::lock_pitch`, or `I -> infinity`):
+//! tests/pitching.rs holds it to that, to energy conservation in the conservative limit, and to
+//! closed-form event times in flight.
+//!
+//! - `body`: the `[body]` parameters and their reader;
+//! - `dynamics`: the legs' forces, Newton-Euler (derived in its doc comment), switching functions;
+//! - `plant`: the state, the stepper and the events;
+//! - `stride`: strides from one section (tripod 1's middle-leg touchdown) to the next.
+//!
+//! Not wired into `Config`, the env or the CLI yet: the plant takes a `Config` and a `Body`.
+
+mod body;
+mod dynamics;
+mod plant;
+mod stride;
+
+pub use body::{from_toml_str, Body, BodyModel};
+pub use dynamics::{LegForce, PState, DIM, LEGS, MIDDLE};
+pub use plant::{Contact, Counters, LegEvent, LegEventKind, Pitching, Section, Stop};
+pub use stride::{next_stride, run_strides, PitchStride};
