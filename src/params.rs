@@ -247,6 +247,65 @@ named_enum! {
     }
 }
 
+named_enum! {
+    /// Which body the plant has (`[plant] body`): the paper's point mass, or the pitching rigid body of
+    /// `crate::pitching` (issue 25, docs/PITCHING.md) whose parameters are the `[body]` table.
+    pub enum BodyModel ("plant.body") {
+        /// The paper's non-pitching body: a point mass with one lumped leg per tripod (`crate::sim`).
+        Point = "point",
+        /// A rigid body that pitches, three legs per tripod at their own hips (`crate::pitching`).
+        Pitching = "pitching",
+    }
+}
+
+impl Default for BodyModel {
+    fn default() -> Self {
+        BodyModel::Point
+    }
+}
+
+impl BodyModel {
+    fn is_point(&self) -> bool {
+        *self == BodyModel::Point
+    }
+}
+
+/// The rigid body of the pitching plant (`[body]`, read when `plant.body = "pitching"`). The COM sits at
+/// the middle hip (the paper's Fig. 1b). Values and sources: configs/pitching.toml, docs/PITCHING.md.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BodySpec {
+    /// Pitch moment of inertia about the COM, kg m^2 (default `0.177`: a uniform 7 kg box 0.53 m long and
+    /// 0.15 m high, m (L^2 + h^2) / 12; a reading, docs/PITCHING.md).
+    pub inertia: f64,
+    /// Fore-aft distance d from the middle hip to the front and rear hips, m (default `0.20`; a reading).
+    pub hip_spacing: f64,
+    /// Body length, m: its ends at +-length/2 from the COM are a fall if they touch the ground (default
+    /// `0.53`, RHex 0.0's body, Saranli, Buehler & Koditschek 2001, Table 1).
+    pub length: f64,
+    /// Hold theta = 0 and omega = 0 (the point model's limit, I -> infinity) (default `false`).
+    pub lock_pitch: bool,
+}
+
+impl Default for BodySpec {
+    fn default() -> Self {
+        BodySpec { inertia: 0.177, hip_spacing: 0.20, length: 0.53, lock_pitch: false }
+    }
+}
+
+impl BodySpec {
+    fn is_default(&self) -> bool {
+        *self == BodySpec::default()
+    }
+
+    /// Every field in range; errors name `body.<field>`, the value and the range.
+    pub fn validate(&self) -> Result<()> {
+        check_range("body.inertia", self.inertia, 0.0, 1e6, true, false)?;
+        check_range("body.length", self.length, 0.0, 10.0, true, false)?;
+        check_range("body.hip_spacing", self.hip_spacing, 0.0, 0.5 * self.length, false, false)
+    }
+}
+
 /// Which way a positive `phi_o` moves the slow sweep. Sec. 2.1 defines `phi_o` only in words ("an angle
 /// offset to break symmetry in the gait") and in Fig. 4, which the text does not carry; Table 3 uses
 /// both signs. Leg angles themselves are fixed by eqs. (3)-(4): `phi > 0` is the foot behind the hip.
@@ -462,6 +521,10 @@ pub struct Plant {
     pub min_height: f64,
     /// A stance leg shorter than this fraction of zeta_0 is a fall (default `0.3`).
     pub min_leg_fraction: f64,
+    /// The body: `"point"` (the paper's, default) or `"pitching"` (`crate::pitching`, with `[body]`).
+    /// Left out of a written config when it is the default, so point-model outputs are unchanged.
+    #[serde(skip_serializing_if = "BodyModel::is_point")]
+    pub body: BodyModel,
 }
 
 impl Plant {
@@ -519,6 +582,7 @@ impl Default for Plant {
             max_steps_per_stride: 100_000,
             min_height: 0.02,
             min_leg_fraction: 0.3,
+            body: BodyModel::Point,
         }
     }
 }
@@ -586,6 +650,10 @@ pub struct Config {
     pub initial: Initial,
     /// The ground (default flat, the paper's).
     pub terrain: TerrainSpec,
+    /// The pitching body's parameters (used when `plant.body = "pitching"`; left out of a written config
+    /// at their defaults).
+    #[serde(skip_serializing_if = "BodySpec::is_default")]
+    pub body: BodySpec,
 }
 
 impl Config {
@@ -665,6 +733,7 @@ impl Config {
         let phase = format!("initial.phase (gait t_c = {}, duty = {})", g.t_c, g.duty);
         check_range(&phase, self.initial.phase, -(g.t_c - g.t_s()), g.t_s(), false, true)?;
         self.terrain.validate(r.leg_length)?;
+        self.body.validate()?;
         Ok(())
     }
 

@@ -3,8 +3,6 @@
 //! the same terminations on a seeded 10^4-stride batch run), each tier is deterministic across batch
 //! sizes and thread counts, and the defaults are the callers' (analysis for `Sim`, env for an env).
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
 use _rhex::batch::Batch;
 use _rhex::env::StepResult;

@@ -15,7 +15,7 @@ use crate::clock::{wrap_angle, Clock};
 use crate::error::{Result, SimError};
 use crate::integrator::State;
 use crate::ode::Controller;
-use crate::params::{Config, Gait, Motor, PdMode, Plant, Robot, TouchdownRule};
+use crate::params::{BodyModel, Config, Gait, Motor, PdMode, Plant, Robot, TouchdownRule};
 use crate::terrain::Terrain;
 
 mod adaptive;
@@ -298,8 +298,20 @@ pub struct Sim {
 
 impl Sim {
     /// A robot at the first touchdown of tripod 1 given by `cfg.initial` (see docs/MODEL.md).
+    /// This simulator is the point model's: a pitching config is refused by name, not run as a point.
+    fn check_point_body(cfg: &Config) -> Result<()> {
+        if cfg.plant.body != BodyModel::Point {
+            return Err(SimError::Config(format!(
+                "plant.body = {:?} runs on the pitching plant (`crate::pitching`: `rhex-gym analyze`, docs/PITCHING.md);                  the point-model simulator, BatchSim and the env take only plant.body = \"point\" so far",
+                cfg.plant.body.name()
+            )));
+        }
+        Ok(())
+    }
+
     pub fn new(cfg: &Config) -> Result<Sim> {
         cfg.validate()?;
+        Sim::check_point_body(cfg)?;
         let gait = cfg.gait();
         Sim::at_touchdown(cfg, gait, cfg.initial_speed(), cfg.initial.heading, cfg.initial.phase, Tripod2::Auto)
     }
@@ -307,6 +319,7 @@ impl Sim {
     /// A robot at a tripod-1 touchdown with section coordinates `(v, delta, tau)` and tripod 2 as
     /// given, clock with constant `gait` and tripod 1's cycle starting at t = 0.
     pub fn at_touchdown(cfg: &Config, gait: Gait, v: f64, delta: f64, tau: f64, tripod2: Tripod2) -> Result<Sim> {
+        Sim::check_point_body(cfg)?;
         gait.validate("gait")?;
         for (name, val) in [("speed", v), ("heading", delta), ("phase", tau)] {
             if !val.is_finite() {
