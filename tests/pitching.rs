@@ -286,3 +286,135 @@ fn body_values_are_validated_with_their_names() {
     let (_, body) = _rhex::pitching::from_toml_str(&text).unwrap();
     assert_eq!(body.model, _rhex::pitching::BodyModel::Pitching);
 }
+
+/// The point model's period-1 fixed point and its stride map's eigenvalues (`_rhex::analysis`).
+fn point_fixed_point(cfg: &Config) -> (Vec<f64>, Vec<[f64; 2]>) {
+    use _rhex::analysis::{eigen, find_orbit, MapSetup, EIGEN_FD_STEP, SETTLE_STRIDES};
+    let setup = MapSetup::new(cfg);
+    let o = find_orbit(&setup, SETTLE_STRIDES).unwrap();
+    assert_eq!(o.period, 1);
+    assert!(o.tightened.is_none());
+    let e = eigen::eigen(&setup, &o.points[0], 1, EIGEN_FD_STEP).unwrap();
+    (o.points[0].clone(), e.eigenvalues)
+}
+
+#[test]
+fn the_locked_pitching_fixed_point_and_eigenvalues_are_the_point_models() {
+    use _rhex::analysis::EIGEN_FD_STEP;
+    use _rhex::pitching::periodic::{self, PitchMap};
+    for pr in PRESETS.iter() {
+        // Both plants at rtol 1e-13: a finite-difference Jacobian amplifies the maps' difference by
+        // 1 / (2 h) = 12500, and at the analysis tier the two differ by up to ~1e-9 near grazing events
+        // (see the stride comparison above), which moves eigenvalues by up to 4e-5.
+        let cfg = tight(&Config::for_preset(pr.name).unwrap());
+        let (xp, ep) = point_fixed_point(&cfg);
+        // Newton on the locked pitching map from its own start: the section after 100 strides of the
+        // locked plant from the preset's start (not from the point model's answer).
+        let map = PitchMap::new(&cfg, &locked());
+        let o = periodic::find_fixed_point(&map, None, 100).unwrap_or_else(|e| panic!("{}: {e}", pr.name));
+        assert!(o.residual <= 1e-10, "{}: residual {:e}", pr.name, o.residual);
+        let at = |l: &str| o.labels.iter().position(|x| x == l).unwrap();
+        let mut common = vec![o.x[at("v")], o.x[at("delta")], o.x[at("tau")]];
+        if xp.len() == 4 {
+            common.push(o.x[at("a2m")]);
+        }
+        let err = common.iter().zip(&xp).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        println!("{}: fixed point {:?} vs point {:?}: {err:e} ({})", pr.name, common, xp, o.note);
+        assert!(err <= 1e-9, "{}: fixed point differs by {err:e}", pr.name);
+        // (Newton's minimum-norm steps may leave rounding in theta and omega, which the lock ignores.)
+        let (th0, om0) = (o.x[at("theta")], o.x[at("omega")]);
+        assert!(th0.abs() <= 1e-15 && om0.abs() <= 1e-15, "{}: theta {th0:e}, omega {om0:e}", pr.name);
+        // Eigenvalues. The locked map's image is the point model's section embedded (theta = omega = 0, a
+        // tripod's anchors equal: `PitchMap::level`), so its Jacobian along that embedding is the point
+        // model's, and its eigenvalues are the point model's. Off the embedding (one leg's anchor moved
+        // alone) a level tripod's three liftoffs are simultaneous and a perturbation reorders them: the
+        // map is only piecewise smooth there, so the full Jacobian is not the quantity to compare.
+        let h = EIGEN_FD_STEP;
+        let n = xp.len();
+        let common_out = |c: &[f64]| -> Vec<f64> {
+            let (x, pat) = map.level(c).unwrap();
+            let s = map.step(&x, &pat).unwrap();
+            // The image is on the embedding: tripod 1's and tripod 2's anchors each equal to the bit.
+            let (y, lab) = (&s.x, map.labels(&s.pattern));
+            let a = |l: &str| y[lab.iter().position(|x| x == l).unwrap()];
+            assert_eq!((a("theta"), a("omega")), (0.0, 0.0));
+            assert_eq!(a("a1f"), a("a1r"), "{}", pr.name);
+            if n == 4 {
+                assert!(a("a2f") == a("a2m") && a("a2m") == a("a2r"), "{}", pr.name);
+            }
+            let mut out = vec![a("v"), a("delta"), a("tau")];
+            if n == 4 {
+                out.push(a("a2m"));
+            }
+            out
+        };
+        let mut jac = nalgebra::DMatrix::zeros(n, n);
+        for c in 0..n {
+            let (mut up, mut dn) = (xp.clone(), xp.clone());
+            up[c] += h;
+            dn[c] -= h;
+            let (u, d) = (common_out(&up), common_out(&dn));
+            for r in 0..n {
+                jac[(r, c)] = (u[r] - d[r]) / (2.0 * h);
+            }
+        }
+        let e = _rhex::analysis::eigen::eigenvalues(&jac);
+        println!("{}: eigenvalues on the embedding {e:?} vs point {ep:?}", pr.name);
+        for (a, b) in e.iter().zip(&ep) {
+            let d = (a[0] - b[0]).hypot(a[1] - b[1]);
+            assert!(d <= 1e-6, "{}: eigenvalue {a:?} vs the point model's {b:?}: {d:e}", pr.name);
+        }
+        // The full Jacobian: theta and omega's rows and columns are exactly zero (the lock sets them to 0
+        // at the start and keeps them there), so two of its eigenvalues are exactly 0; its rank is the
+        // point model's, so the other extra ones are 0 to the differences' precision.
+        let full = periodic::jacobian(&map, &o.x, &o.pattern, h).unwrap();
+        let (th, om) = (at("theta"), at("omega"));
+        for k in 0..o.x.len() {
+            assert_eq!([full[(th, k)], full[(om, k)], full[(k, th)], full[(k, om)]], [0.0; 4], "{}", pr.name);
+        }
+        let fe = _rhex::analysis::eigen::eigenvalues(&full);
+        let extra = fe[n..].iter().map(|c| c[0].hypot(c[1])).fold(0.0f64, f64::max);
+        let moved = fe[..n].iter().zip(&ep).map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1])).fold(0.0f64, f64::max);
+        println!(
+            "{}: full {}-coordinate Jacobian: its {} extra eigenvalues are at most {extra:.1e}; its leading {n} are \
+             within {moved:.1e} of the point model's (piecewise smooth off the embedding)",
+            pr.name,
+            o.x.len(),
+            o.x.len() - n
+        );
+        assert!(extra <= 1e-6, "{}: extra eigenvalues up to {extra:e}", pr.name);
+    }
+}
+
+#[test]
+fn every_pitching_fixed_point_found_is_one() {
+    use _rhex::pitching::periodic::{self, PitchMap};
+    let mut found = 0;
+    for pr in PRESETS.iter() {
+        let cfg = Config::for_preset(pr.name).unwrap();
+        let (xp, _) = point_fixed_point(&cfg);
+        let map = PitchMap::new(&cfg, &Body::pitching());
+        let Ok(o) = periodic::find_fixed_point(&map, Some(&xp), 100) else { continue };
+        found += 1;
+        assert!(o.residual <= 1e-10, "{}: residual {:e}", pr.name, o.residual);
+        // Independently of Newton's bookkeeping: one stride of the plant from the point returns to it,
+        // with the same legs in stance, and the plant's stride gives the reported speed and period.
+        let mut p = o.map.start(&o.x, &o.pattern).unwrap();
+        let s = next_stride(&mut p).unwrap();
+        let (x1, pat1) = o.map.coords(&p);
+        assert_eq!(pat1, o.pattern, "{}", pr.name);
+        let r = stride::distance(&x1, &o.x);
+        println!("{}: pitching fixed point residual {r:e} ({}), speed {}", pr.name, o.note, o.speed);
+        assert!(r <= 1e-10, "{}: P(x) - x = {r:e}", pr.name);
+        assert!((s.duration() - o.period).abs() <= 1e-12 && (s.distance() / s.duration() - o.speed).abs() <= 1e-12);
+        // An entrained period-1 gait: one clock period per stride.
+        assert!(
+            (o.period - cfg.gait().t_c).abs() <= 1e-9,
+            "{}: period {} vs t_c {}",
+            pr.name,
+            o.period,
+            cfg.gait().t_c
+        );
+    }
+    assert!(found > 0, "no preset has a pitching fixed point to check");
+}

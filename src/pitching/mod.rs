@@ -8,12 +8,14 @@
 //! - `body`: the `[body]` parameters and their reader;
 //! - `dynamics`: the legs' forces, Newton-Euler (derived in its doc comment), switching functions;
 //! - `plant`: the state, the stepper and the events;
-//! - `stride`: strides from one section (tripod 1's middle-leg touchdown) to the next.
+//! - `stride`: strides from one section (tripod 1's middle-leg touchdown) to the next;
+//! - `periodic`: the stride map's period-1 gaits (Newton) and their eigenvalues.
 //!
 //! Not wired into `Config`, the env or the CLI yet: the plant takes a `Config` and a `Body`.
 
 mod body;
 mod dynamics;
+pub mod periodic;
 mod plant;
 mod stride;
 

@@ -250,6 +250,55 @@ impl Pitching {
         Ok(p)
     }
 
+    /// The plant at a section state of the stride map (`pitching::periodic`): tripod 1's middle leg
+    /// touching down with `(v, delta, tau, theta, omega)` as in `at_touchdown`, and every other leg in
+    /// stance with its anchor at `anchors[j][i]` relative to the COM (`Some`: the foot's fore-aft position
+    /// minus its hip's level position `y + s_i`, m; `Pitching::anchors` reads it back) or in flight
+    /// (`None`). `anchors[0][MIDDLE]` is ignored (the touchdown places that foot). Legs are armed where
+    /// their guard is positive, as after any event.
+    #[allow(clippy::too_many_arguments)]
+    pub fn at_section(
+        cfg: &Config,
+        body: &Body,
+        gait: Gait,
+        v: f64,
+        delta: f64,
+        tau: f64,
+        theta: f64,
+        omega: f64,
+        anchors: &[[Option<f64>; LEGS]; 2],
+    ) -> Result<Pitching> {
+        let mut p = Pitching::at_touchdown(cfg, body, gait, v, delta, tau, theta, omega)?;
+        for (j, row) in anchors.iter().enumerate() {
+            for (i, a) in row.iter().enumerate() {
+                if (j, i) == (0, MIDDLE) {
+                    continue;
+                }
+                p.legs[j][i] = match a {
+                    Some(a) if a.is_finite() => Contact::Stance { anchor: p.x[0] + a, foot_z: 0.0, armed: false },
+                    Some(a) => return Err(SimError::Config(format!("anchor of leg ({j}, {i}) = {a} must be finite"))),
+                    None => Contact::Flight { armed: false },
+                };
+            }
+        }
+        p.refresh_guards();
+        p.last_touchdown = Some(p.section());
+        p.reset_pitch_range();
+        Ok(p)
+    }
+
+    /// Every stance leg's anchor relative to the COM (`anchor - y`, the coordinate `at_section` takes),
+    /// `None` for a flight leg, `[tripod][leg]`.
+    pub fn anchors(&self) -> [[Option<f64>; LEGS]; 2] {
+        let y = self.x[0];
+        self.legs.map(|row| {
+            row.map(|c| match c {
+                Contact::Stance { anchor, .. } => Some(anchor - y),
+                Contact::Flight { .. } => None,
+            })
+        })
+    }
+
     /// The plant in flight at time `t0` with `q = [y, z, vy, vz, theta, omega]`, the clock with constant
     /// `gait` and tripod 1's cycle at t = 0 (a test's pitched landing); under `fixed_angle` tripod 1
     /// touches down first.
