@@ -258,6 +258,8 @@ named_enum! {
     }
 }
 
+// By hand: `named_enum!` writes the enum, so `#[default]` cannot mark a variant.
+#[allow(clippy::derivable_impls)]
 impl Default for BodyModel {
     fn default() -> Self {
         BodyModel::Point

@@ -275,16 +275,23 @@ fn a_pitched_landing_touches_down_in_the_order_and_at_the_times_of_ballistic_fli
 
 #[test]
 fn body_values_are_validated_with_their_names() {
-    let cfg = Config::default();
-    let e = Body { inertia: -1.0, ..Body::pitching() }.validate(&cfg).unwrap_err().to_string();
+    let e = Body { inertia: -1.0, ..Body::pitching() }.validate().unwrap_err().to_string();
     assert!(e.contains("body.inertia") && e.contains("-1"), "{e}");
-    let e = Body { hip_spacing: 0.4, ..Body::pitching() }.validate(&cfg).unwrap_err().to_string();
+    let e = Body { hip_spacing: 0.4, ..Body::pitching() }.validate().unwrap_err().to_string();
     assert!(e.contains("body.hip_spacing") && e.contains("0.265"), "{e}");
-    let e = _rhex::pitching::from_toml_str("[body]\nmodel = \"pitching\"\ninertai = 0.2\n").unwrap_err().to_string();
+    let e = _rhex::pitching::from_toml_str("[plant]\nbody = \"pitching\"\n[body]\ninertai = 0.2\n")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("inertai"), "{e}");
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/pitching.toml")).unwrap();
-    let (_, body) = _rhex::pitching::from_toml_str(&text).unwrap();
-    assert_eq!(body.model, _rhex::pitching::BodyModel::Pitching);
+    let (cfg, body) = _rhex::pitching::from_toml_str(&text).unwrap();
+    assert_eq!(cfg.plant.body, _rhex::pitching::BodyModel::Pitching);
+    assert_eq!(body, Body::pitching());
+    let e = _rhex::pitching::from_toml_str("[plant]\nbody = \"pitchin\"\n").unwrap_err().to_string();
+    assert!(e.contains("pitchin") && e.contains("point") && e.contains("pitching"), "{e}");
+    // The point-model simulator refuses a pitching config by name instead of running it as a point.
+    let e = _rhex::Sim::new(&cfg).unwrap_err().to_string();
+    assert!(e.contains("plant.body") && e.contains("pitching"), "{e}");
 }
 
 /// The point model's period-1 fixed point and its stride map's eigenvalues (`_rhex::analysis`).

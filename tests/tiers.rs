@@ -3,7 +3,6 @@
 //! the same terminations on a seeded 10^4-stride batch run), each tier is deterministic across batch
 //! sizes and thread counts, and the defaults are the callers' (analysis for `Sim`, env for an env).
 
-
 use _rhex::batch::Batch;
 use _rhex::env::StepResult;
 use _rhex::params::{Config, Gait, Numerics, Plant};

@@ -11,7 +11,8 @@
 //! - `stride`: strides from one section (tripod 1's middle-leg touchdown) to the next;
 //! - `periodic`: the stride map's period-1 gaits (Newton) and their eigenvalues.
 //!
-//! Not wired into `Config`, the env or the CLI yet: the plant takes a `Config` and a `Body`.
+//! `[plant] body = "pitching"` and `[body]` select it in a config (`crate::params::BodySpec`); the env
+//! and the point-model `Sim` refuse such a config by name (not wired into them yet).
 
 mod body;
 mod dynamics;
@@ -19,7 +20,7 @@ pub mod periodic;
 mod plant;
 mod stride;
 
-pub use body::{from_toml_str, Body, BodyModel};
+pub use body::{check_supported, from_toml_str, Body, BodyModel};
 pub use dynamics::{LegForce, PState, DIM, LEGS, MIDDLE};
 pub use plant::{Contact, Counters, LegEvent, LegEventKind, Pitching, Section, Stop};
 pub use stride::{next_stride, run_strides, PitchStride};

@@ -322,7 +322,8 @@ impl Pitching {
 
     fn blank(cfg: &Config, body: &Body, clock: Clock, t0: f64) -> Result<Pitching> {
         cfg.validate()?;
-        body.validate(cfg)?;
+        body.validate()?;
+        super::body::check_supported(cfg)?;
         Ok(Pitching {
             robot: cfg.robot,
             motor: cfg.motor,
