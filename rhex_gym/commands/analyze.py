@@ -27,7 +27,41 @@ def _recovery_text(r: dict) -> str:
     return f"{what}: " + (f"{r['strides']} strides" if r["strides"] is not None else r["outcome"])
 
 
+def format_pitching(r: dict) -> str:
+    """A gait under the pitching body (schema rhex-gym.analyze.pitching/1) beside the point model's."""
+    b, pm = r["body"], r["point_model"]
+    robot = f", robot {r['robot_speed']:.2f} m/s" if r["robot_speed"] is not None else ""
+    lines = [f"{r['gait']} (LO rule {r['lo_rule']}; pitching body I = {b['inertia']} kg m^2, d = {b['hip_spacing']} m, "
+             f"L = {b['length']} m{', pitch locked' if b['lock_pitch'] else ''}{robot})"]
+    if pm["periodic"]:
+        eig = ", ".join(f"{m:.4f}" for m in pm["eigenvalues_abs"])
+        lines.append(f"  point model:  period {pm['period_strides']}, {pm['mean_speed']:.4f} m/s, stride period "
+                     f"{pm['stride_period']:.4f} s, |eigenvalues| {eig}")
+    else:
+        lines.append(f"  point model:  no periodic gait ({pm['note']})")
+    if not r["periodic"]:
+        lines.append(f"  pitching:     {r['note']}")
+        run = r.get("run")
+        if run:
+            amp = max(run["amplitude"], default=0.0)
+            lines.append(f"                from the preset's start: {run['end']} after {run['strides']} strides, "
+                         f"largest pitch amplitude {amp:.3f} rad")
+        return "\n".join(lines)
+    eig = ", ".join(f"{m:.4f}" for m in r["eigenvalues_abs"])
+    lo, hi = r["pitch_range"]
+    stable = "stable" if r["stable"] else "NOT stable"
+    lines += [
+        f"  pitching:     period 1, {r['mean_speed']:.4f} m/s, stride period {r['stride_period']:.4f} s, pitch "
+        f"{lo:+.4f}..{hi:+.4f} rad (amplitude {r['pitch_amplitude']:.4f}), Newton residual {r['residual']:.1e}",
+        f"                |eigenvalues| {eig}   (±{r['eigen_precision']:.1e}; {stable}); stance at the section: "
+        f"{r['stance_at_section']}",
+    ]
+    return "\n".join(lines)
+
+
 def format_result(r: dict) -> str:
+    if r.get("schema") == "rhex-gym.analyze.pitching/1":
+        return format_pitching(r)
     lines = [f"{r['gait']} (LO rule {r['lo_rule']})"]
     if not r["periodic"]:
         return "\n".join(lines + [f"  no periodic gait found: {r['note']}"])
@@ -68,7 +102,9 @@ def main(args) -> int:
         print(json.dumps(results if args.gait == "all" else results[0], indent=2))
     else:
         print("\n\n".join(format_result(r) for r in results))
-    if args.plot:
+    if args.plot and any(r.get("schema") == "rhex-gym.analyze.pitching/1" for r in results):
+        print("--plot: Figs. 9-11 are drawn for the point model only (plant.body = \"point\")")
+    elif args.plot:
         for p in plots(results, args.plot, args.config):
             print(f"wrote {p}")
     return 0

@@ -9,7 +9,8 @@
 //! - `dynamics`: the legs' forces, Newton-Euler (derived in its doc comment), switching functions;
 //! - `plant`: the state, the stepper and the events;
 //! - `stride`: strides from one section (tripod 1's middle-leg touchdown) to the next;
-//! - `periodic`: the stride map's period-1 gaits (Newton) and their eigenvalues.
+//! - `periodic`: the stride map's period-1 gaits (Newton) and their eigenvalues;
+//! - `report`: the `rhex-gym analyze` record of a gait under the pitching body.
 //!
 //! `[plant] body = "pitching"` and `[body]` select it in a config (`crate::params::BodySpec`); the env
 //! and the point-model `Sim` refuse such a config by name (not wired into them yet).
@@ -18,6 +19,7 @@ mod body;
 mod dynamics;
 pub mod periodic;
 mod plant;
+pub mod report;
 mod stride;
 
 pub use body::{check_supported, from_toml_str, Body, BodyModel};

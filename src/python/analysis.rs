@@ -7,7 +7,7 @@ use super::convert::{config_from, samples_dict};
 use super::errors::{internal, to_py, ConfigError};
 use super::functions::with_rule;
 use crate::analysis::{atlas, attractor, MapSetup};
-use crate::params::{Config, GaitSpec};
+use crate::params::{BodyModel, Config, GaitSpec};
 use crate::sim::Tripod2;
 use crate::stride::run_strides;
 
@@ -29,7 +29,8 @@ fn json<T: serde::Serialize>(v: &T) -> PyResult<String> {
     serde_json::to_string(v).map_err(internal)
 }
 
-/// Periodic gait, eigenvalues and perturbation recovery of one configuration, as JSON.
+/// Periodic gait, eigenvalues and perturbation recovery of one configuration, as JSON; under
+/// `plant.body = "pitching"` the pitching plant's record (`pitching::report`) instead.
 #[pyfunction]
 #[pyo3(signature = (config=None, gait=None, lo_rule=None))]
 pub fn analyze_json(
@@ -39,8 +40,10 @@ pub fn analyze_json(
     lo_rule: Option<&str>,
 ) -> PyResult<String> {
     let (cfg, name) = resolve(config, gait, lo_rule)?;
-    let a = py.detach(|| crate::analysis::analyze(&cfg, &name));
-    json(&a)
+    match cfg.plant.body {
+        BodyModel::Point => json(&py.detach(|| crate::analysis::analyze(&cfg, &name))),
+        BodyModel::Pitching => json(&py.detach(|| crate::pitching::report::analyze(&cfg, &name))),
+    }
 }
 
 /// A long run classified as periodic, quasi-periodic or chaotic, with its touchdown sequence, as JSON.

@@ -1,0 +1,155 @@
+//! The pitching plant's analysis record (`rhex-gym analyze` with `plant.body = "pitching"`, schema
+//! `rhex-gym.analyze.pitching/1`): the period-1 gait of the pitching stride map beside the point model's
+//! at the same config, or, where Newton finds none, what a run from the preset's start does.
+
+use serde::Serialize;
+
+use super::periodic::{self, PitchMap, Settle, EIGEN_FD_STEP};
+use super::Body;
+use crate::analysis::{eigen as point_eigen, find_orbit, MapSetup, SETTLE_STRIDES};
+use crate::params::{BodyModel, Config};
+
+/// Strides of the settling run that gives Newton its second start, and that a failed search reports.
+const SETTLE_PITCHING: usize = 100;
+const REPORT_STRIDES: usize = 40;
+
+/// The point model's period-1 gait at the same config (`plant.body = "point"`).
+#[derive(Debug, Clone, Serialize)]
+pub struct PointSummary {
+    pub periodic: bool,
+    pub period_strides: Option<usize>,
+    pub mean_speed: Option<f64>,
+    pub stride_period: Option<f64>,
+    pub eigenvalues_abs: Vec<f64>,
+    pub stable: Option<bool>,
+    pub note: String,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FixedPoint {
+    pub labels: Vec<String>,
+    pub values: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct PitchAnalysis {
+    pub schema: &'static str,
+    pub gait: String,
+    pub lo_rule: String,
+    pub body: Body,
+    pub robot_speed: Option<f64>,
+    /// A period-1 gait of the pitching map was found (Newton residual <= 1e-10).
+    pub periodic: bool,
+    pub mean_speed: Option<f64>,
+    pub stride_period: Option<f64>,
+    /// Peak-to-peak pitch over the periodic stride, rad, and its range.
+    pub pitch_amplitude: Option<f64>,
+    pub pitch_range: Option<(f64, f64)>,
+    pub fixed_point: Option<FixedPoint>,
+    pub residual: Option<f64>,
+    /// Which legs are in stance at the section (`periodic::pattern_name`).
+    pub stance_at_section: Option<String>,
+    pub eigenvalues_abs: Vec<f64>,
+    pub eigen_precision: Option<f64>,
+    pub stable: Option<bool>,
+    /// Where Newton started and how it converged, or why no gait was found.
+    pub note: String,
+    /// Where no gait was found: a run of `REPORT_STRIDES` strides from the preset's start.
+    pub run: Option<Settle>,
+    pub point_model: PointSummary,
+}
+
+fn point_summary(cfg: &Config) -> (PointSummary, Option<Vec<f64>>) {
+    let cfg = Config { plant: crate::params::Plant { body: BodyModel::Point, ..cfg.plant }, ..cfg.clone() };
+    let setup = MapSetup::new(&cfg);
+    match find_orbit(&setup, SETTLE_STRIDES) {
+        Ok(o) => {
+            let used = match o.tightened {
+                Some(p) => MapSetup::new(&Config { plant: p, ..cfg.clone() }),
+                None => setup.clone(),
+            };
+            let ev = point_eigen::eigen(&used, &o.points[0], o.period, point_eigen::EIGEN_FD_STEP).ok();
+            let summary = PointSummary {
+                periodic: true,
+                period_strides: Some(o.period),
+                mean_speed: Some(o.mean_speed),
+                stride_period: Some(o.stride_period),
+                eigenvalues_abs: ev.as_ref().map(|e| e.eigenvalues_abs.clone()).unwrap_or_default(),
+                stable: ev.as_ref().map(|e| e.stable),
+                note: String::new(),
+            };
+            (summary, (o.period == 1).then(|| o.points[0].clone()))
+        }
+        Err(e) => (
+            PointSummary {
+                periodic: false,
+                period_strides: None,
+                mean_speed: None,
+                stride_period: None,
+                eigenvalues_abs: vec![],
+                stable: None,
+                note: e,
+            },
+            None,
+        ),
+    }
+}
+
+/// The record of `name` (a preset, or the config's own gait) under the pitching body `cfg.body`.
+pub fn analyze(cfg: &Config, name: &str) -> PitchAnalysis {
+    let (point_model, point_fp) = point_summary(cfg);
+    let body = cfg.body;
+    let robot_speed = crate::params::preset(name).ok().map(|p| p.robot_speed);
+    let mut a = PitchAnalysis {
+        schema: "rhex-gym.analyze.pitching/1",
+        gait: name.to_string(),
+        lo_rule: cfg.plant.lo_rule.name().to_string(),
+        body,
+        robot_speed,
+        periodic: false,
+        mean_speed: None,
+        stride_period: None,
+        pitch_amplitude: None,
+        pitch_range: None,
+        fixed_point: None,
+        residual: None,
+        stance_at_section: None,
+        eigenvalues_abs: vec![],
+        eigen_precision: None,
+        stable: None,
+        note: String::new(),
+        run: None,
+        point_model,
+    };
+    if let Err(e) = super::check_supported(cfg) {
+        a.note = e.to_string();
+        return a;
+    }
+    let map = PitchMap::new(cfg, &body);
+    match periodic::find_fixed_point(&map, point_fp.as_deref(), SETTLE_PITCHING) {
+        Ok(o) => {
+            a.periodic = true;
+            a.mean_speed = Some(o.speed);
+            a.stride_period = Some(o.period);
+            a.pitch_amplitude = Some(o.pitch_amplitude());
+            a.pitch_range = Some(o.pitch_range);
+            a.residual = Some(o.residual);
+            a.stance_at_section = Some(periodic::pattern_name(&o.pattern));
+            a.note = o.note.clone();
+            match periodic::eigen(&o.map, &o.x, &o.pattern, EIGEN_FD_STEP) {
+                Ok(e) => {
+                    a.eigenvalues_abs = e.eigenvalues_abs;
+                    a.eigen_precision = Some(e.precision);
+                    a.stable = Some(e.stable);
+                }
+                Err(e) => a.note = format!("{}; eigenvalues failed: {}", a.note, e.describe()),
+            }
+            a.fixed_point = Some(FixedPoint { labels: o.labels, values: o.x });
+        }
+        Err(e) => {
+            a.note = format!("no period-1 gait found: {e}");
+            a.run = Some(periodic::settle(&map, REPORT_STRIDES));
+        }
+    }
+    a
+}
