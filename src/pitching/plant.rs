@@ -23,9 +23,9 @@ use crate::error::{Result, SimError};
 use crate::ode::dop853::{Dop853, Step};
 use crate::ode::{Controller, Crossing, DenseStep, Method, Tolerances};
 use crate::params::{Config, Gait, Motor, Plant, Robot, TouchdownRule};
-use crate::sim::Termination;
+use crate::sim::{crossing_root, illinois, Termination};
 
-/// Events are located to this, s.
+/// Events are located to this, s (the point model's `ROOT_TIME_TOL`).
 const ROOT_TIME_TOL: f64 = 1e-12;
 /// Roots within this of the first are one event instant, s.
 const SIMULTANEOUS: f64 = 1e-12;
@@ -120,6 +120,23 @@ pub struct Counters {
     pub liftoffs: u64,
     /// Time with 0, 1..=6 legs in stance, s.
     pub mode_time: [f64; 7],
+}
+
+impl Counters {
+    /// What was counted since the snapshot `before` (a stride's counters, as `crate::sim::Counters::since`).
+    pub fn since(&self, before: &Counters) -> Counters {
+        let (a, b) = (before, self);
+        Counters {
+            steps: b.steps - a.steps,
+            rejected_steps: b.rejected_steps - a.rejected_steps,
+            rhs_evals: b.rhs_evals - a.rhs_evals,
+            guard_evals: b.guard_evals - a.guard_evals,
+            events: b.events - a.events,
+            touchdowns: b.touchdowns - a.touchdowns,
+            liftoffs: b.liftoffs - a.liftoffs,
+            mode_time: std::array::from_fn(|i| b.mode_time[i] - a.mode_time[i]),
+        }
+    }
 }
 
 /// Why `advance` returned.
@@ -946,42 +963,4 @@ fn grid_root(f: &impl Fn(f64) -> f64, g0: f64, h: f64, g_end: f64) -> Search {
         (a, fa) = (b, fb);
     }
     Search::Clear
-}
-
-/// Illinois (modified regula falsi) on a bracket with `fa > 0 >= fb`; returns the far side.
-fn illinois(f: &impl Fn(f64) -> f64, mut a: f64, mut fa: f64, mut b: f64, mut fb: f64) -> f64 {
-    let mut side = 0i8;
-    for _ in 0..ROOT_MAX_ITER {
-        if b - a <= ROOT_TIME_TOL {
-            break;
-        }
-        let mut c = (a * fb - b * fa) / (fb - fa);
-        if !(c > a && c < b) {
-            c = 0.5 * (a + b);
-        }
-        let fc = f(c);
-        if fc > 0.0 {
-            (a, fa) = (c, fc);
-            if side == 1 {
-                fb *= 0.5;
-            }
-            side = 1;
-        } else {
-            (b, fb) = (c, fc);
-            if side == -1 {
-                fa *= 0.5;
-            }
-            side = -1;
-        }
-    }
-    b
-}
-
-/// The root of a function that changes sign either way between `a` and `b` (a saturation margin).
-fn crossing_root(f: &impl Fn(f64) -> f64, a: f64, fa: f64, b: f64, fb: f64) -> f64 {
-    if fa > 0.0 {
-        illinois(f, a, fa, b, fb)
-    } else {
-        illinois(&|s| -f(s), a, -fa, b, -fb)
-    }
 }

@@ -30,19 +30,6 @@ impl PitchStride {
     }
 }
 
-fn diff(a: &Counters, b: &Counters) -> Counters {
-    Counters {
-        steps: b.steps - a.steps,
-        rejected_steps: b.rejected_steps - a.rejected_steps,
-        rhs_evals: b.rhs_evals - a.rhs_evals,
-        guard_evals: b.guard_evals - a.guard_evals,
-        events: b.events - a.events,
-        touchdowns: b.touchdowns - a.touchdowns,
-        liftoffs: b.liftoffs - a.liftoffs,
-        mode_time: std::array::from_fn(|i| b.mode_time[i] - a.mode_time[i]),
-    }
-}
-
 /// Runs one stride from the current section (tripod 1's middle-leg touchdown).
 pub fn next_stride(p: &mut Pitching) -> Result<PitchStride, RunEnd> {
     let start = p.last_touchdown.unwrap_or_else(|| panic!("a stride starts at a touchdown"));
@@ -59,7 +46,7 @@ pub fn next_stride(p: &mut Pitching) -> Result<PitchStride, RunEnd> {
     Ok(PitchStride {
         start,
         end,
-        counters: diff(&c0, &p.counters),
+        counters: p.counters.since(&c0),
         energy_change: p.mechanical_energy() - e0,
         pitch_range: p.pitch_range,
     })

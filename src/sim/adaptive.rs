@@ -30,7 +30,7 @@ const KINK_LOOKAHEAD: f64 = 0.1;
 
 /// The root of `f` in `[a, b]`, where it changes sign from `fa` to `fb` either way (saturation margins
 /// cross both ways): Illinois on the side that starts positive; returns the far side.
-fn crossing_root(f: &impl Fn(f64) -> f64, a: f64, fa: f64, b: f64, fb: f64) -> f64 {
+pub(crate) fn crossing_root(f: &impl Fn(f64) -> f64, a: f64, fa: f64, b: f64, fb: f64) -> f64 {
     if fa > 0.0 {
         illinois(f, a, fa, b, fb)
     } else {

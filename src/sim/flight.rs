@@ -145,7 +145,7 @@ pub(super) fn first_root(
 }
 
 /// Illinois (modified regula falsi) on a bracket with `fa > 0 >= fb`; returns the far side.
-pub(super) fn illinois(f: &impl Fn(f64) -> f64, a: f64, fa: f64, b: f64, fb: f64) -> f64 {
+pub(crate) fn illinois(f: &impl Fn(f64) -> f64, a: f64, fa: f64, b: f64, fb: f64) -> f64 {
     illinois_bracket(f, a, fa, b, fb).1
 }
 

@@ -25,6 +25,9 @@ mod flight;
 mod invariants;
 mod stepping;
 
+/// The root finders of the event location, shared with the pitching plant (`crate::pitching`).
+pub(crate) use adaptive::crossing_root;
+pub(crate) use flight::illinois;
 pub use invariants::MAX_STANCE_LEG;
 
 /// Contact state of one tripod. `armed`: the tripod's guard has been positive since the last switch,
