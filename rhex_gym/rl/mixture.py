@@ -1,7 +1,7 @@
 """Training on a mixture of conditions and with a terminal cost for falls (``rhex_gym.condition: [a, b, ...]``
 and ``rhex_gym.fall_cost`` of a training config, rhex_gym/rl/config.py).
 
-:class:`MixtureVecEnv` is one SB3 VecEnv over one :class:`~rhex_gym.sb3_vec_env.RHexSLIPVecEnv` per condition,
+:class:`MixtureVecEnv` is one SB3 VecEnv over one :class:`~rhex_gym.envs.sb3_vec_env.RHexSLIPVecEnv` per condition,
 the ``n_envs`` robots split into contiguous blocks as evenly as the count allows (the first blocks one robot
 larger): env ``j`` of the mixture is env ``j - offset`` of its block's VecEnv, and ``seed(s)`` seeds it with
 ``s + j``, so its training seeds are those of one VecEnv of ``n_envs`` robots (``[s, s + n_envs)``, what
@@ -134,7 +134,7 @@ class FallCost(VecEnvWrapper):
 
 def make_vec_env(cfg) -> VecEnv:
     """The training VecEnv of a config: one RHexSLIPVecEnv, or a MixtureVecEnv for a list of conditions."""
-    from rhex_gym.sb3_vec_env import RHexSLIPVecEnv
+    from rhex_gym.envs.sb3_vec_env import RHexSLIPVecEnv
 
     common = {"max_episode_steps": cfg.max_episode_steps, "num_threads": cfg.num_threads}
     if not cfg.mixture:
