@@ -1,5 +1,5 @@
-"""One range check for the Python fronts (the env inputs, the sweep config, the CLI's flags, the file
-checks of checkpoints and atlases): an interval and a value written as the core writes them
+"""One range check for the Python fronts (the env inputs, the training and sweep configs, the CLI's flags,
+the file checks of checkpoints and atlases): an interval and a value written as the core writes them
 (``src/error.rs``, ``check_range`` and ``readable``), so that a value Python refuses reads like one the
 core refuses: ``field = value is outside the allowed range [lo, hi]``, an open end as ``(`` or ``)``, an
 infinite end always open."""
@@ -60,7 +60,13 @@ def inside(v: float, lo: float, hi: float, lo_open: bool = False, hi_open: bool 
 
 def outside(field: str, shown: str, lo: float, hi: float, lo_open: bool = False, hi_open: bool = False) -> str:
     """The message for a value out of range: ``{field} = {shown} is outside the allowed range {interval}``."""
-    return f"{field} = {shown} is outside the allowed range {interval(lo, hi, lo_open, hi_open)}"
+    return f"{field} = {unnamed(shown, lo, hi, lo_open, hi_open)}"
+
+
+def unnamed(shown: str, lo: float, hi: float, lo_open: bool = False, hi_open: bool = False) -> str:
+    """:func:`outside` without the field, for a front that names it itself (argparse's ``argument --flag:``):
+    ``{shown} is outside the allowed range {interval}``."""
+    return f"{shown} is outside the allowed range {interval(lo, hi, lo_open, hi_open)}"
 
 
 def check(field: str, value: Any, lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False,

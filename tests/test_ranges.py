@@ -73,3 +73,67 @@ def test_the_sweep_config_uses_it(tmp_path, extra, match):
     (tmp_path / "sweep.yaml").write_text(yaml.safe_dump({"train": "train.yaml", **extra}))
     with pytest.raises(ConfigError, match=match):
         load_sweep_config(tmp_path / "sweep.yaml")
+
+
+def test_unnamed_is_outside_without_the_field():
+    assert ranges.unnamed("12.5", 0.0, 10.0) == "12.5 is outside the allowed range [0, 10]"
+    assert ranges.outside("x", "1", 0, 1, hi_open=True) == "x = " + ranges.unnamed("1", 0, 1, hi_open=True)
+
+
+def test_cli_flags_refuse_what_the_interval_excludes():
+    # The flags' test is ranges.inside: a 30-digit integer is out of [0, 2**64 - 1] (exactly, not as a float),
+    # NaN and inf are out of every interval, the ends are in.
+    big = "1" * 30
+    with pytest.raises(argparse.ArgumentTypeError) as e:
+        flags.int_in(0, flags.MAX_SEED)(big)
+    assert str(e.value) == ranges.unnamed(big[:40], 0, flags.MAX_SEED)
+    assert flags.int_in(0, flags.MAX_SEED)(str(flags.MAX_SEED)) == flags.MAX_SEED
+    for text in ("nan", "inf", "-inf"):
+        with pytest.raises(argparse.ArgumentTypeError, match=rf"^{text} is outside the allowed range \[0, 10\]$"):
+            flags.floats_in(0.0, 10.0)(text)
+    assert flags.floats_in(0.0, 10.0)("0, 10") == [0.0, 10.0]
+
+
+# The training config's keys: the value as given (repr: a YAML string stays quoted), the interval as ranges writes it.
+@pytest.mark.parametrize("key, v, lo, hi, lo_open, hi_open", [
+    ("gamma", 1.5, 0, 1, False, False),
+    ("gamma", "1.5", 0, 1, False, False),  # YAML reads 1.5e0 without a dot as a string; checked as a number
+    ("learning_rate", 0.0, 0, math.inf, True, False),
+    ("learning_rate", math.nan, 0, math.inf, True, False),
+    ("n_steps", 0, 1, math.inf, False, False),
+    ("ent_coef", 10**400, -math.inf, math.inf, False, False),  # too large for a float: out, not OverflowError
+])
+def test_the_training_config_uses_it(key, v, lo, hi, lo_open, hi_open):
+    from rhex_gym.rl.config import parse_hyperparameters
+
+    with pytest.raises(ConfigError) as e:
+        parse_hyperparameters("ppo", {key: v}, n_envs=2)
+    assert str(e.value) == ranges.outside(f"RHexSLIP-v0.{key}", repr(v), lo, hi, lo_open, hi_open)
+
+
+def test_the_training_configs_own_checks_use_it():
+    from rhex_gym.rl.config import parse_hyperparameters, parse_residual
+
+    with pytest.raises(ConfigError) as e:
+        parse_hyperparameters("ppo", {"batch_size": 1}, n_envs=2)
+    assert str(e.value).startswith(ranges.outside("RHexSLIP-v0.batch_size", "1", 2, math.inf) + " (advantage")
+    for scale in (0, 2.5, math.nan, "big", 10**400):
+        with pytest.raises(ConfigError) as e:
+            parse_residual({"base": "control:lqr", "scale": scale})
+        assert str(e.value) == ranges.outside("rhex_gym.residual.scale", repr(scale), 0, 2, lo_open=True)
+    assert parse_residual({"base": "control:lqr", "scale": 2})["scale"] == 2.0  # the closed end
+
+
+@pytest.mark.parametrize("field, v, lo, hi", [("seed", -1, 0, 2**32 - 1), ("seed", 2**32, 0, 2**32 - 1),
+                                              ("num_timesteps", -5, 0, math.inf)])
+def test_the_checkpoint_record_uses_it(tmp_path, field, v, lo, hi):
+    import json
+
+    from rhex_gym.rl import checkpoint as ck
+
+    rec = {"format": ck.FORMAT, "num_timesteps": 32, "files": {"model": "m.zip", "state": "s.json"},
+           "sha256": {"model": "0" * 64, "state": "f" * 64}, "algo": "ppo", "seed": 0, field: v}
+    (tmp_path / ck.CHECKPOINT).write_text(json.dumps(rec))
+    with pytest.raises(ConfigError) as e:
+        ck.read(tmp_path)
+    assert str(e.value) == f"{tmp_path / ck.CHECKPOINT}: {ranges.outside(field, repr(v), lo, hi)}"

@@ -24,10 +24,6 @@ ATTRACTOR_STRIDES = (10, 10_000_000)  # src/python/analysis.rs, attractor_json
 TARGET_SPEED = (0.0, 10.0)  # task.target_speed, m/s (rhex_gym._rhex.limits())
 
 
-def _range(lo: float, hi: float) -> str:
-    return ranges.interval(lo, hi)
-
-
 def _shown(text: str) -> str:
     """A value as given, cut short if it is long (a thousand-digit number is not read)."""
     return text if len(text) <= 40 else text[:40] + "..."
@@ -41,11 +37,10 @@ def int_in(lo: int, hi: float = math.inf):
             v = int(text)
         except ValueError:
             if text.strip().lstrip("+-").isdigit():  # too many digits for int(): out of any range here
-                raise argparse.ArgumentTypeError(f"{_shown(text.strip())} is outside the allowed range "
-                                                 f"{_range(lo, hi)}") from None
+                raise argparse.ArgumentTypeError(ranges.unnamed(_shown(text.strip()), lo, hi)) from None
             raise argparse.ArgumentTypeError(f"{_shown(text)!r} is not an integer") from None
-        if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"{_shown(text.strip())} is outside the allowed range {_range(lo, hi)}")
+        if not ranges.inside(v, lo, hi):
+            raise argparse.ArgumentTypeError(ranges.unnamed(_shown(text.strip()), lo, hi))
         return v
 
     return parse
@@ -92,8 +87,8 @@ def floats_in(lo: float, hi: float):
                 v = float(part)
             except ValueError:
                 raise argparse.ArgumentTypeError(f"{_shown(part)!r} is not a number") from None
-            if not (math.isfinite(v) and lo <= v <= hi):
-                raise argparse.ArgumentTypeError(f"{_shown(part)} is outside the allowed range {_range(lo, hi)}")
+            if not ranges.inside(v, lo, hi):
+                raise argparse.ArgumentTypeError(ranges.unnamed(_shown(part), lo, hi))
             out.append(v)
         return out
 

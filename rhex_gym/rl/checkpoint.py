@@ -22,6 +22,7 @@ import base64
 import hashlib
 import io
 import json
+import math
 import pathlib
 import pickle
 import random
@@ -29,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from rhex_gym import ConfigError
+from rhex_gym import ConfigError, ranges
 from rhex_gym.io import read_json, write_atomic, write_json
 from rhex_gym.rl.config import ALGOS
 
@@ -238,8 +239,10 @@ def read(run_dir: str | pathlib.Path) -> dict[str, Any]:
     if rec.get("format") != FORMAT:
         raise ConfigError(f"{p}: checkpoint format {rec.get('format')!r} is not {FORMAT}")
     n = rec.get("num_timesteps")
-    if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+    if isinstance(n, bool) or not isinstance(n, int):
         raise ConfigError(f"{p}: num_timesteps = {n!r} must be an integer >= 0")
+    if not ranges.inside(n, 0, math.inf):
+        raise ConfigError(f"{p}: {ranges.outside('num_timesteps', repr(n), 0, math.inf)}")
     files, sums = rec.get("files"), rec.get("sha256")
     if not isinstance(files, dict) or not {"model", "state"} <= set(files) <= {"model", "state", "replay"} \
             or not all(isinstance(v, str) for v in files.values()):
@@ -248,8 +251,8 @@ def read(run_dir: str | pathlib.Path) -> dict[str, Any]:
             isinstance(v, str) and len(v) == 64 and all(c in "0123456789abcdef" for c in v) for v in sums.values()):
         raise ConfigError(f"{p}: sha256 = {sums!r} must map each of files' keys to a SHA-256 (64 hex digits)")
     seed = rec.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
-        raise ConfigError(f"{p}: seed = {seed!r} is outside the allowed range [0, 4294967295]")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not ranges.inside(seed, 0, 2**32 - 1):
+        raise ConfigError(f"{p}: {ranges.outside('seed', repr(seed), 0, 2**32 - 1)}")
     if rec.get("algo", "ppo") not in ALGOS:
         raise ConfigError(f"{p}: algo = {rec.get('algo')!r}; allowed: {', '.join(ALGOS)}")
     return rec

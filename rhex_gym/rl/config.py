@@ -38,7 +38,7 @@ from typing import Any
 
 import yaml
 
-from rhex_gym import ConfigError
+from rhex_gym import ConfigError, ranges
 from rhex_gym.envs.rhex_slip import DOMAIN_KEYS, TASK_KWARGS, env_settings
 from rhex_gym.envs.spaces import MAX_EPISODE_STEPS
 
@@ -125,19 +125,10 @@ def load_yaml(path: str | pathlib.Path) -> dict[str, Any]:
     return data
 
 
-def _interval(lo: float, hi: float, lo_open: bool = False, hi_open: bool = False) -> str:
-    def show(v: float) -> str:
-        return "inf" if v == math.inf else "-inf" if v == -math.inf else f"{v:g}"
-
-    left = "(" if lo_open or lo == -math.inf else "["
-    right = ")" if hi_open or hi == math.inf else "]"
-    return f"{left}{show(lo)}, {show(hi)}{right}"
-
-
 def _number(where: str, v: Any, integer: bool = False, lo: float = -math.inf, hi: float = math.inf,
             lo_open: bool = False, hi_open: bool = False) -> float | int:
     """``v`` as a finite number (an int with ``integer``) in the interval from ``lo`` to ``hi``; else a
-    ``ConfigError`` naming ``where``, the value (as given) and the allowed range."""
+    ``ConfigError`` naming ``where``, the value (as given) and the allowed range (:mod:`rhex_gym.ranges`)."""
     given = v
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         # YAML reads 1e6 (no dot) as a string; accept numeric strings without eval.
@@ -150,9 +141,8 @@ def _number(where: str, v: Any, integer: bool = False, lo: float = -math.inf, hi
             raise ConfigError(f"{where} = {v!r} must be a number")
     if not integer and isinstance(v, int):
         v = float(v) if abs(v) < 2**1000 else math.inf  # (an int may be too large for a float)
-    finite = isinstance(v, int) or math.isfinite(v)
-    if not finite or v < lo or v > hi or (lo_open and v == lo) or (hi_open and v == hi):
-        raise ConfigError(f"{where} = {given!r} is outside the allowed range {_interval(lo, hi, lo_open, hi_open)}")
+    if not ranges.inside(v, lo, hi, lo_open, hi_open):
+        raise ConfigError(ranges.outside(where, repr(given), lo, hi, lo_open, hi_open))
     if integer:
         if isinstance(v, float) and not v.is_integer():
             raise ConfigError(f"{where} = {given!r} must be an integer")
@@ -270,8 +260,9 @@ def parse_residual(spec: Any) -> dict[str, Any] | None:
         raise ConfigError(f"rhex_gym.residual = {spec!r} must be a mapping with base (e.g. control:lqr) and "
                           "optionally scale")
     scale = spec.get("scale", RESIDUAL_SCALE)
-    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0.0 < float(scale) <= 2.0:
-        raise ConfigError(f"rhex_gym.residual.scale = {scale!r} is outside the allowed range (0, 2]")
+    number = not isinstance(scale, bool) and isinstance(scale, (int, float))
+    if not number or not ranges.inside(scale, 0.0, 2.0, lo_open=True):
+        raise ConfigError(ranges.outside("rhex_gym.residual.scale", repr(scale), 0.0, 2.0, lo_open=True))
     base = str(spec["base"])
     if not (base.startswith(("control:", "gait:")) or base == "lqr"):
         raise ConfigError(f"rhex_gym.residual.base = {base!r}; allowed: control:lqr, control:library, gait:NAME")
@@ -478,8 +469,8 @@ def parse_hyperparameters(algo: str, given: Mapping[str, Any], n_envs: int, wher
     # What SB3 asserts on construction, checked here so that it is an error naming the keys.
     if algo == "ppo" and out.get("normalize_advantage", True):
         if out.get("batch_size", 64) < 2:
-            raise ConfigError(f"{where}.batch_size = {out['batch_size']} is outside the allowed range [2, inf) "
-                              "(advantage normalisation needs 2 samples; normalize_advantage: false allows 1)")
+            raise ConfigError(ranges.outside(f"{where}.batch_size", str(out["batch_size"]), 2, math.inf)
+                              + " (advantage normalisation needs 2 samples; normalize_advantage: false allows 1)")
         if out.get("n_steps", 2048) * n_envs < 2:
             raise ConfigError(f"{where}.n_steps = {out['n_steps']} with n_envs = {n_envs}: n_steps * n_envs must be "
                               ">= 2 (advantage normalisation needs 2 samples)")
