@@ -136,7 +136,7 @@ def test_actions_are_clipped_and_non_finite_raises():
     env.reset(seed=0)
     obs_edge = env.step(np.ones(6, dtype=np.float32))[0]
     np.testing.assert_array_equal(obs_clipped, obs_edge)
-    np.testing.assert_allclose(obs_edge[15:21], high, rtol=1e-6)
+    np.testing.assert_allclose(obs_edge[GAIT_COLS], high, rtol=1e-6)
     for bad in (np.nan, np.inf, -np.inf):
         a = np.zeros(6, dtype=np.float32)
         a[2] = bad

@@ -78,14 +78,14 @@ def test_seed_options_attrs_and_methods():
     assert env.reset_infos[2]["c"] == 9.0 and env.reset_infos[1]["c"] == 17.5
     env.seed(0)
     again = env.reset()  # options were used once; seeds again
-    assert again[0, 21] == pytest.approx(0.55)
+    assert again[0, target] == pytest.approx(0.55)
     np.testing.assert_array_equal(again[1], obs[1])
     env.env_method("set_domain", indices=[1], mass=9.0)
     env.reset()
     assert [d["mass"] for d in env.env_method("get_domain")][1] == 9.0
     assert env.reset_infos[1]["mass"] == 9.0 and env.reset_infos[0]["mass"] != 9.0
     env.env_method("set_task", target_speed=1.4)
-    assert env.reset()[:, 21] == pytest.approx(1.4)
+    assert env.reset()[:, target] == pytest.approx(1.4)
     with pytest.raises(rhex_gym.ConfigError, match="every env"):
         env.env_method("set_task", indices=[0], target_speed=1.0)
     gait = env.env_method("physical_to_action", "running", indices=[2])[0]

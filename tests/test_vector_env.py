@@ -13,6 +13,7 @@ from rhex_gym import ActionError, RHexSLIPVectorEnv
 
 ENV = "RHexSLIP-v0"
 N = 4
+TARGET = list(rhex_gym.BatchSim.obs_names).index("target_speed")
 
 
 def assert_same(a, b, path="info"):
@@ -245,7 +246,7 @@ def test_domain_and_task_methods():
     env.set_task(target_speed=1.1, perturbation_probability=1.0)
     obs, _ = env.reset(seed=0)
     assert env.task["target_speed"] == 1.1
-    np.testing.assert_allclose(obs[:, 21], 1.1, rtol=1e-6)
+    np.testing.assert_allclose(obs[:, TARGET], 1.1, rtol=1e-6)
     _, _, _, _, info = env.step(np.zeros((3, 6), dtype=np.float32))
     assert (info["perturbed"] == 1).all()
     env.max_episode_steps = 2  # from the next reset, like set_task
