@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{check_range, Result, SimError};
 use crate::params::{preset, Config, Gait, LiftoffRule, Numerics, GAIT_BOUNDS};
 pub use crate::records::{Diagnostics, Observation, Rewards};
-use crate::sim::{Sim, Stop, StopAt, Termination, Touchdown, Tripod2};
+use crate::sim::{Counters, Sim, Stop, StopAt, Termination, Touchdown, Tripod2};
 use crate::task::{limit, Range, TaskSpec, DOMAIN_LIMITS, TASK_LIMITS};
 use crate::terrain::{TerrainKind, TerrainSpec};
 
@@ -182,6 +182,56 @@ pub struct RobotEnv {
     /// The ground of this episode (a `random_steps` one with its seed drawn from `rng`).
     #[serde(default)]
     pub terrain: TerrainSpec,
+}
+
+/// What `RobotEnv::run_stride` saw of one env stride: the plant at its start, tripod 1's touchdown before
+/// any perturbation, the perturbation drawn and how the stride ended.
+#[derive(Debug, Clone, Copy)]
+struct StrideRun {
+    /// Time (s), fore-aft position (m), electrical energy drawn (J) and the plant's counters at the start.
+    t0: f64,
+    y0: f64,
+    energy0: f64,
+    counters0: Counters,
+    td_pre: Option<Touchdown>,
+    /// `[perturbed (0 or 1), speed kick (m/s), heading kick (rad), clock kick (s)]`.
+    perturbation: [f64; 4],
+    /// `None` at the stride boundary.
+    end: Option<Termination>,
+    /// The episode's stride limit is reached (Gymnasium's TimeLimit).
+    at_limit: bool,
+}
+
+/// One env stride (boundary to boundary), summarised at its end: what the reward
+/// (`RobotEnv::rewards`), the observation (`RobotEnv::observation`) and the diagnostics
+/// (`RobotEnv::diagnostics`) are built from.
+#[derive(Debug, Clone, Copy)]
+struct StrideSummary {
+    /// s, at least 0.
+    duration: f64,
+    /// Mean fore-aft speed over the stride, m/s (0 for a stride of no duration).
+    speed: f64,
+    /// Electrical energy drawn over the stride, J.
+    energy: f64,
+    /// `energy / (m g max(distance, 0.01 m))`, clamped to [-10, 10].
+    cost_of_transport: f64,
+    /// Tripod 1's last touchdown (after any perturbation); without one, a stand-in at the stride's start.
+    td: Touchdown,
+    /// |dv| + |d delta| + |d tau| / period between this stride's unperturbed touchdown and the previous
+    /// stride's; 1 when either is missing.
+    deviation: f64,
+    /// The foothold's ground height minus the previous stride's, m (0 at the first).
+    ground_change: f64,
+    /// The ground height one commanded clock period ahead of the foothold at the stride's speed, m.
+    next_ground: f64,
+    perturbation: [f64; 4],
+    /// What the plant counted during the stride.
+    counts: Counters,
+    end: Option<Termination>,
+    /// `end` is a termination (a fall, a divergence, ...), not a cut.
+    terminal: bool,
+    /// At the stride limit, or cut for a reason that is not terminal.
+    truncated: bool,
 }
 
 fn sample(rng: &mut ChaCha8Rng, r: Range) -> f64 {
@@ -407,8 +457,7 @@ impl RobotEnv {
             pert =
                 [1.0, sample(&mut self.rng, p.speed), sample(&mut self.rng, p.heading), sample(&mut self.rng, p.phase)];
         }
-        let (t0, y0, e0) = (self.sim.t, self.sim.x[0], self.sim.x[6]);
-        let c0 = self.sim.counters;
+        let (t0, y0, energy0, counters0) = (self.sim.t, self.sim.x[0], self.sim.x[6], self.sim.counters);
         let mut td_pre: Option<Touchdown> = None;
         let t_end =
             self.sim.t + ENV_STRIDE_TIMEOUT_PERIODS * self.sim.clock.commanded.t_c.max(self.sim.clock.active[0].t_c);
@@ -435,109 +484,130 @@ impl RobotEnv {
         // Gymnasium's TimeLimit rule: truncated at the limit, also when the episode terminates there;
         // the warm-up stride of a reset does not count.
         let at_limit = gait.is_some() && self.strides >= self.task.max_strides;
-        self.finish(t0, y0, e0, c0, td_pre, pert, end, at_limit)
+        self.finish(StrideRun { t0, y0, energy0, counters0, td_pre, perturbation: pert, end, at_limit })
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn finish(
-        &mut self,
-        t0: f64,
-        y0: f64,
-        e0: f64,
-        c0: crate::sim::Counters,
-        td_pre: Option<Touchdown>,
-        pert: [f64; 4],
-        end: Option<Termination>,
-        at_limit: bool,
-    ) -> StepResult {
-        let sim = &self.sim;
-        let dur = (sim.t - t0).max(0.0);
-        let dist = sim.x[0] - y0;
-        let speed = if dur > 0.0 { dist / dur } else { 0.0 };
-        let energy = sim.x[6] - e0;
-        let mg = self.domain.mass * sim.robot.gravity;
-        let cot = (energy / (mg * dist.max(0.01))).clamp(-10.0, 10.0);
-        let td = sim.last_touchdown.unwrap_or(Touchdown {
-            t: t0,
-            v: 0.0,
-            delta: 0.0,
-            tau: 0.0,
-            p_rel: None,
-            y: y0,
-            z: sim.x[1],
-            foot_y: y0,
-            ground: sim.terrain.height(y0),
-        });
-        let period = sim.clock.active[0].t_c;
-        // Steadiness: the unperturbed touchdown state of this stride against the previous stride's.
-        let deviation = match (td_pre, self.prev_td) {
-            (Some(a), Some(b)) => (a.v - b.v).abs() + (a.delta - b.delta).abs() + ((a.tau - b.tau) / period).abs(),
-            _ => 1.0,
-        };
-        let prev_ground = self.prev_td.map_or(td.ground, |p| p.ground);
-        self.prev_td = sim.last_touchdown;
-        let next_ground = sim.terrain.height(td.foot_y + speed.max(0.0) * sim.clock.commanded.t_c);
-        let terminal = end.is_some_and(Termination::is_terminal);
-        let t = &self.task;
-        let rewards = Rewards {
-            reward_speed: -t.speed_weight * (speed - self.target_speed).abs(),
-            reward_stability: -t.stability_weight * deviation.min(10.0),
-            reward_energy: -t.energy_weight * cot.max(0.0),
-            reward_survive: if terminal { 0.0 } else { t.survive_bonus },
-        };
-        let ahead = if self.task.terrain_sensor { next_ground - td.ground } else { 0.0 };
-        let obs = self.observation(&td, speed, dur, td.ground - prev_ground, ahead);
-        let rough = self.terrain.kind == TerrainKind::RandomSteps;
-        let spec = &self.terrain;
-        let c = sim.counters;
-        let diag = Diagnostics {
-            x_position: sim.x[0],
-            x_velocity: speed,
-            stride_duration: dur,
-            td_speed: td.v,
-            td_heading: td.delta,
-            td_phase: td.tau,
-            td_height: td.z,
-            touchdowns: (c.touchdowns - c0.touchdowns) as f64,
-            events: (c.events - c0.events) as f64,
-            rhs_evals: (c.rhs_evals - c0.rhs_evals) as f64,
-            electrical_energy: energy,
-            cost_of_transport: cot,
-            perturbed: pert[0],
-            perturb_speed: pert[1],
-            perturb_heading: pert[2],
-            perturb_phase: pert[3],
-            c: self.domain.c,
-            k: self.domain.k,
-            mass: self.domain.mass,
-            supply_voltage: self.domain.supply_voltage,
-            lo_rule: self.domain.lo_rule.index() as f64,
-            clock_jitter: self.domain.clock_jitter,
-            reason: Termination::code(end),
-            strides: self.strides as f64,
-            liftoff_below_ground: (c.liftoff_below_ground - c0.liftoff_below_ground) as f64,
-            time: sim.t,
-            stretched_steps: (c.stretched_steps - c0.stretched_steps) as f64,
-            td_ground: td.ground,
-            next_ground,
-            terrain_height_std: if rough { spec.height_std } else { 0.0 },
-            terrain_patch_length: if rough { 0.5 * (spec.patch_length[0] + spec.patch_length[1]) } else { 0.0 },
-        };
+    /// The step's result from the stride just run: its summary, then the reward, the observation and
+    /// the diagnostics built from it; the env remembers this stride's touchdown and result.
+    fn finish(&mut self, run: StrideRun) -> StepResult {
+        let s = self.summarise(&run);
+        self.prev_td = self.sim.last_touchdown;
+        let rewards = self.rewards(&s);
+        let obs = self.observation(&s);
+        let diag = self.diagnostics(&s);
         // As in the observation: a diverged state (terminated as non_finite) leaves no NaN or inf in
         // the reward or the diagnostics; finite values are untouched.
         let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
         let (rewards, diag) = (rewards.map(finite), diag.map(finite));
-        let truncated = at_limit || (end.is_some() && !terminal);
-        let r = StepResult { obs, rewards, terminated: terminal, truncated, diag };
+        let r = StepResult { obs, rewards, terminated: s.terminal, truncated: s.truncated, diag };
         self.done = r.terminated || r.truncated;
         self.last = r;
         r
     }
 
+    /// How the stride of `run` went, read off the plant at its end (and the previous stride's
+    /// touchdown, `prev_td`, not yet replaced by this one's).
+    fn summarise(&self, run: &StrideRun) -> StrideSummary {
+        let sim = &self.sim;
+        let duration = (sim.t - run.t0).max(0.0);
+        let dist = sim.x[0] - run.y0;
+        let speed = if duration > 0.0 { dist / duration } else { 0.0 };
+        let energy = sim.x[6] - run.energy0;
+        let mg = self.domain.mass * sim.robot.gravity;
+        let cost_of_transport = (energy / (mg * dist.max(0.01))).clamp(-10.0, 10.0);
+        let td = sim.last_touchdown.unwrap_or(Touchdown {
+            t: run.t0,
+            v: 0.0,
+            delta: 0.0,
+            tau: 0.0,
+            p_rel: None,
+            y: run.y0,
+            z: sim.x[1],
+            foot_y: run.y0,
+            ground: sim.terrain.height(run.y0),
+        });
+        let period = sim.clock.active[0].t_c;
+        // Steadiness: the unperturbed touchdown state of this stride against the previous stride's.
+        let deviation = match (run.td_pre, self.prev_td) {
+            (Some(a), Some(b)) => (a.v - b.v).abs() + (a.delta - b.delta).abs() + ((a.tau - b.tau) / period).abs(),
+            _ => 1.0,
+        };
+        let prev_ground = self.prev_td.map_or(td.ground, |p| p.ground);
+        let next_ground = sim.terrain.height(td.foot_y + speed.max(0.0) * sim.clock.commanded.t_c);
+        let terminal = run.end.is_some_and(Termination::is_terminal);
+        StrideSummary {
+            duration,
+            speed,
+            energy,
+            cost_of_transport,
+            td,
+            deviation,
+            ground_change: td.ground - prev_ground,
+            next_ground,
+            perturbation: run.perturbation,
+            counts: sim.counters.since(&run.counters0),
+            end: run.end,
+            terminal,
+            truncated: run.at_limit || (run.end.is_some() && !terminal),
+        }
+    }
+
+    /// The stride's reward terms (`TaskSpec`'s weights).
+    fn rewards(&self, s: &StrideSummary) -> Rewards {
+        let t = &self.task;
+        Rewards {
+            reward_speed: -t.speed_weight * (s.speed - self.target_speed).abs(),
+            reward_stability: -t.stability_weight * s.deviation.min(10.0),
+            reward_energy: -t.energy_weight * s.cost_of_transport.max(0.0),
+            reward_survive: if s.terminal { 0.0 } else { t.survive_bonus },
+        }
+    }
+
+    /// The stride's diagnostics (the `info` entries): the summary, the plant's counts and the episode's
+    /// domain and terrain.
+    fn diagnostics(&self, s: &StrideSummary) -> Diagnostics {
+        let (sim, td, c, d) = (&self.sim, &s.td, &s.counts, &self.domain);
+        let rough = self.terrain.kind == TerrainKind::RandomSteps;
+        let spec = &self.terrain;
+        Diagnostics {
+            x_position: sim.x[0],
+            x_velocity: s.speed,
+            stride_duration: s.duration,
+            td_speed: td.v,
+            td_heading: td.delta,
+            td_phase: td.tau,
+            td_height: td.z,
+            touchdowns: c.touchdowns as f64,
+            events: c.events as f64,
+            rhs_evals: c.rhs_evals as f64,
+            electrical_energy: s.energy,
+            cost_of_transport: s.cost_of_transport,
+            perturbed: s.perturbation[0],
+            perturb_speed: s.perturbation[1],
+            perturb_heading: s.perturbation[2],
+            perturb_phase: s.perturbation[3],
+            c: d.c,
+            k: d.k,
+            mass: d.mass,
+            supply_voltage: d.supply_voltage,
+            lo_rule: d.lo_rule.index() as f64,
+            clock_jitter: d.clock_jitter,
+            reason: Termination::code(s.end),
+            strides: self.strides as f64,
+            liftoff_below_ground: c.liftoff_below_ground as f64,
+            time: sim.t,
+            stretched_steps: c.stretched_steps as f64,
+            td_ground: td.ground,
+            next_ground: s.next_ground,
+            terrain_height_std: if rough { spec.height_std } else { 0.0 },
+            terrain_patch_length: if rough { 0.5 * (spec.patch_length[0] + spec.patch_length[1]) } else { 0.0 },
+        }
+    }
+
     /// The observation; heights are measured from tripod 1's last foothold (on flat ground, from the
     /// ground), so that they stay bounded on any terrain.
-    fn observation(&self, td: &Touchdown, speed: f64, dur: f64, ground_change: f64, ahead: f64) -> Observation {
-        let sim = &self.sim;
+    fn observation(&self, s: &StrideSummary) -> Observation {
+        let (sim, td) = (&self.sim, &s.td);
         let [y, z, vy, vz, ..] = sim.x;
         let foot = |j: usize| match sim.contact[j] {
             crate::sim::Contact::Stance { foot_y, .. } => (1.0, foot_y - y),
@@ -568,8 +638,8 @@ impl RobotEnv {
             stance_2,
             foot_1,
             foot_2,
-            stride_mean_speed: speed,
-            stride_duration: dur,
+            stride_mean_speed: s.speed,
+            stride_duration: s.duration,
             t_c: g.t_c,
             duty: g.duty,
             phi_s: g.phi_s,
@@ -577,8 +647,8 @@ impl RobotEnv {
             k_p: g.k_p,
             k_d: g.k_d,
             target_speed: self.target_speed,
-            td_ground_change: ground_change,
-            ground_ahead: ahead,
+            td_ground_change: s.ground_change,
+            ground_ahead: if self.task.terrain_sensor { s.next_ground - td.ground } else { 0.0 },
             prev_t_c: prev.t_c,
             prev_duty: prev.duty,
             prev_phi_s: prev.phi_s,
