@@ -82,7 +82,7 @@ def sync_case(n: int) -> Case:
 
 
 def sb3_case(n: int, threads: int) -> Case:
-    from rhex_gym.sb3_vec_env import RHexSLIPVecEnv  # needs stable_baselines3 (the sb3 extra)
+    from rhex_gym.envs.sb3_vec_env import RHexSLIPVecEnv  # needs stable_baselines3 (the sb3 extra)
 
     env = RHexSLIPVecEnv(num_envs=n, max_episode_steps=None, num_threads=threads, **START)
     acts = np.tile(env.vector_env.physical_to_action(JOGGING), (n, 1))

@@ -171,7 +171,7 @@ def vector_layer(actions: Actions, seed: int) -> Layer:
 
 
 def sb3_layer(actions: Actions, seed: int) -> Layer:
-    from rhex_gym.sb3_vec_env import RHexSLIPVecEnv
+    from rhex_gym.envs.sb3_vec_env import RHexSLIPVecEnv
 
     env = RHexSLIPVecEnv(num_envs=actions.n, num_threads=1)
     env.seed(seed)
@@ -281,7 +281,7 @@ def layer_overhead(n: int, steps: int, say: Say) -> dict[str, Any]:
         return step
 
     def sb3():
-        from rhex_gym.sb3_vec_env import RHexSLIPVecEnv
+        from rhex_gym.envs.sb3_vec_env import RHexSLIPVecEnv
 
         env = RHexSLIPVecEnv(num_envs=n, num_threads=1)
         env.seed(0)
