@@ -16,6 +16,7 @@ __all__ = [
     "observation_bounds",
     "gait_table_json",
     "analyze_json",
+    "pitching_trace_json",
     "attractor_json",
     "atlas_json",
     "section_trajectory",
@@ -197,6 +198,9 @@ def gait_table_json(config: Any = None, strides: int = 100, lo_rule: str | None 
 
 def analyze_json(config: Any = None, gait: str | None = None, lo_rule: str | None = None) -> str:
     """Periodic gait, eigenvalues and recovery, as JSON."""
+
+def pitching_trace_json(config: Any = None, gait: str | None = None, dt: float = 0.002) -> str:
+    """One stride of the pitching body beside the point model's, as JSON."""
 
 def attractor_json(
     config: Any = None, gait: str | None = None, lo_rule: str | None = None, strides: int = 6000

@@ -44,6 +44,13 @@ def analyze(gait: str | None = None, lo_rule: str | None = None, config=None) ->
     return json.loads(_rhex.analyze_json(config, gait, lo_rule))
 
 
+def pitching_trace(gait: str | None = None, config=None, dt: float = 0.002) -> dict:
+    """One stride of the pitching body (``plant.body = "pitching"``) from its periodic gait, or from the preset's
+    start where it has none, beside the point model's stride from its periodic gait, sampled every ``dt`` s:
+    ``{"pitching": [[t, y, z, theta], ...], "point": [[t, y, z], ...], "pitching_start": ...}``."""
+    return json.loads(_rhex.pitching_trace_json(config, gait, float(dt)))
+
+
 def attractor(gait: str | None = None, lo_rule: str | None = None, strides: int = 6000, config=None) -> dict:
     """A long run from the config's starting state, classified as periodic, quasi-periodic or chaotic."""
     return json.loads(_rhex.attractor_json(config, gait, lo_rule, strides))

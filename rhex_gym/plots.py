@@ -87,6 +87,28 @@ def fig11(results: list[dict], out) -> pathlib.Path:
     return _save(fig, out)
 
 
+def pitching_stride(trace: dict, out) -> pathlib.Path:
+    """(a) The COM path of one pitching stride and of the point model's; (b) the body's pitch over it."""
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 3.8))
+    q = np.asarray(trace["pitching"])
+    a.plot(q[:, 1], q[:, 2], color="C0", label=f"pitching body ({trace['pitching_start']})")
+    if trace["point"]:
+        p = np.asarray(trace["point"])
+        a.plot(p[:, 1], p[:, 2], "--", color="C1", label="point model (periodic gait)")
+    a.set_xlabel("y from the section (m)")
+    a.set_ylabel("COM height z (m)")
+    a.set_title(f"{trace['gait']}: one stride from tripod 1's touchdown", fontsize=9)
+    a.legend(fontsize=8)
+    a.grid(alpha=0.3)
+    b.plot(q[:, 0], np.degrees(q[:, 3]), color="C0")
+    b.axhline(0.0, color="C1", ls="--", lw=1, label="point model (no pitch)")
+    b.set_xlabel("t from the section (s)")
+    b.set_ylabel("pitch theta (deg, nose up)")
+    b.legend(fontsize=8)
+    b.grid(alpha=0.3)
+    return _save(fig, out)
+
+
 def fig12(result: dict, segment: dict | None, out) -> pathlib.Path:
     """(a) Touchdown speed and height over the run; (b) a (y, z) segment of the gait."""
     fig, ax = plt.subplots(1, 2 if segment else 1, figsize=(11 if segment else 7, 4), squeeze=False)

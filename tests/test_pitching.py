@@ -67,3 +67,22 @@ def test_bad_body_values_name_the_field(tmp_path):
     bad.write_text("[plant]\nbody = \"pitchng\"\n")
     with pytest.raises(ConfigError, match=r"pitchng"):
         analysis.analyze("jogging", config=str(bad))
+
+
+def test_the_stride_trace_closes_on_the_periodic_gait(tmp_path):
+    # A trace from the pitching fixed point must end a stride later where it started (pitch, height) and
+    # have covered the record's mean speed times its period: the record and the trace agree.
+    r = analysis.analyze("medium_walking", config=str(PITCHING))
+    tr = analysis.pitching_trace("medium_walking", config=str(PITCHING), dt=0.002)
+    assert tr["pitching_start"] == "periodic gait"
+    t, y, z, theta = tr["pitching"][-1]
+    _, _, z0, theta0 = tr["pitching"][0]
+    assert abs(t - r["stride_period"]) < 1e-9
+    assert abs(y - r["mean_speed"] * r["stride_period"]) < 1e-6
+    assert abs(z - z0) < 1e-8 and abs(theta - theta0) < 1e-8
+    assert max(abs(s[3]) for s in tr["pitching"]) > 1e-3  # it pitches within the stride
+    pt = tr["point"][-1]
+    assert abs(pt[0] - r["point_model"]["stride_period"]) < 1e-9
+    from rhex_gym import plots
+
+    assert plots.pitching_stride(tr, tmp_path / "p.png").stat().st_size > 10_000

@@ -103,7 +103,13 @@ def main(args) -> int:
     else:
         print("\n\n".join(format_result(r) for r in results))
     if args.plot and any(r.get("schema") == "rhex-gym.analyze.pitching/1" for r in results):
-        print("--plot: Figs. 9-11 are drawn for the point model only (plant.body = \"point\")")
+        from rhex_gym import plots as P
+
+        # Figs. 9-11 are the point model's; under the pitching body each gait's stride beside the point model's.
+        for r in results:
+            trace = analysis.pitching_trace(r["gait"], args.config)
+            path = P.pitching_stride(trace, pathlib.Path(args.plot) / f"pitching_{r['gait']}.png")
+            print(f"wrote {path}")
     elif args.plot:
         for p in plots(results, args.plot, args.config):
             print(f"wrote {p}")

@@ -153,3 +153,56 @@ pub fn analyze(cfg: &Config, name: &str) -> PitchAnalysis {
     }
     a
 }
+
+/// One stride of each body from its periodic gait (or, where the pitching map has none, from the preset's
+/// start), sampled every `dt`: for `rhex-gym analyze --plot` (the pitching stride beside the point model's).
+#[derive(Debug, Clone, Serialize)]
+pub struct StrideTrace {
+    pub gait: String,
+    /// Where the pitching stride starts: "periodic gait" or "preset start".
+    pub pitching_start: String,
+    /// `[t, y, z, theta]` from the section, s, m, m, rad.
+    pub pitching: Vec<[f64; 4]>,
+    /// `[t, y, z]` of the point model from its section, s, m, m (empty when it has no periodic gait).
+    pub point: Vec<[f64; 3]>,
+}
+
+/// `StrideTrace` of `name` under `cfg` (its `[body]`), sampled every `dt` s.
+pub fn stride_trace(cfg: &Config, name: &str, dt: f64) -> crate::error::Result<StrideTrace> {
+    super::check_supported(cfg)?;
+    let dt = dt.clamp(1e-4, 0.05);
+    let point_cfg = Config { plant: crate::params::Plant { body: BodyModel::Point, ..cfg.plant }, ..cfg.clone() };
+    let setup = MapSetup::new(&point_cfg);
+    let mut point = Vec::new();
+    let point_fp = find_orbit(&setup, SETTLE_STRIDES).ok().filter(|o| o.period == 1).map(|o| o.points[0].clone());
+    if let Some(x) = &point_fp {
+        if let Ok(mut sim) = setup.start(x) {
+            let (t0, y0) = (sim.t, sim.x[0]);
+            point.push([0.0, 0.0, sim.x[1]]);
+            loop {
+                let stop = sim.advance(sim.t + dt, crate::sim::StopAt { touchdown_1: true, stride_boundary: false });
+                point.push([sim.t - t0, sim.x[0] - y0, sim.x[1]]);
+                if stop != crate::sim::Stop::Time || sim.t - t0 > 4.0 {
+                    break;
+                }
+            }
+        }
+    }
+    let map = PitchMap::new(cfg, &cfg.body);
+    let found = periodic::find_fixed_point(&map, point_fp.as_deref(), SETTLE_PITCHING).ok();
+    let (mut p, pitching_start) = match &found {
+        Some(o) => (o.map.start(&o.x, &o.pattern).map_err(|e| crate::SimError::Config(e.describe()))?, "periodic gait"),
+        None => (super::Pitching::new(cfg, &cfg.body)?, "preset start"),
+    };
+    let (t0, y0) = (p.t(), p.state()[0]);
+    let mut pitching = vec![[0.0, 0.0, p.state()[1], p.state()[4]]];
+    loop {
+        let stop = p.advance(p.t() + dt, true);
+        let x = p.state();
+        pitching.push([p.t() - t0, x[0] - y0, x[1], x[4]]);
+        if stop != super::Stop::Time || p.t() - t0 > 4.0 {
+            break;
+        }
+    }
+    Ok(StrideTrace { gait: name.to_string(), pitching_start: pitching_start.to_string(), pitching, point })
+}

@@ -46,6 +46,27 @@ pub fn analyze_json(
     }
 }
 
+/// One stride of the pitching body beside the point model's, sampled every `dt` s, as JSON
+/// (`pitching::report::stride_trace`; the config must have `plant.body = "pitching"`).
+#[pyfunction]
+#[pyo3(signature = (config=None, gait=None, dt=0.002))]
+pub fn pitching_trace_json(
+    py: Python<'_>,
+    config: Option<&Bound<'_, PyAny>>,
+    gait: Option<&str>,
+    dt: f64,
+) -> PyResult<String> {
+    let (cfg, name) = resolve(config, gait, None)?;
+    if cfg.plant.body != BodyModel::Pitching {
+        return Err(ConfigError::new_err(format!(
+            "plant.body = {:?}: a pitching trace needs plant.body = \"pitching\"",
+            cfg.plant.body.name()
+        )));
+    }
+    let trace = py.detach(|| crate::pitching::report::stride_trace(&cfg, &name, dt)).map_err(to_py)?;
+    json(&trace)
+}
+
 /// A long run classified as periodic, quasi-periodic or chaotic, with its touchdown sequence, as JSON.
 #[pyfunction]
 #[pyo3(signature = (config=None, gait=None, lo_rule=None, strides=6000))]
