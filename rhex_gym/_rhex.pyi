@@ -17,6 +17,7 @@ __all__ = [
     "gait_table_json",
     "analyze_json",
     "pitching_trace_json",
+    "pitching_cost_json",
     "attractor_json",
     "atlas_json",
     "section_trajectory",
@@ -201,6 +202,9 @@ def analyze_json(config: Any = None, gait: str | None = None, lo_rule: str | Non
 
 def pitching_trace_json(config: Any = None, gait: str | None = None, dt: float = 0.002) -> str:
     """One stride of the pitching body beside the point model's, as JSON."""
+
+def pitching_cost_json(config: Any = None, gait: str | None = None, strides: int = 200, rounds: int = 3) -> str:
+    """The cost of a stride of each body at a gait's periodic gait, as JSON."""
 
 def attractor_json(
     config: Any = None, gait: str | None = None, lo_rule: str | None = None, strides: int = 6000

@@ -139,3 +139,14 @@ def test_workload_ppo_is_measured_or_skipped_with_the_reason(workload):
         assert positive(p[k]), (k, p[k])
     assert 0.0 <= p["env_share_of_wall_time"] <= 1.0
     assert p["num_envs"] == 32 and p["timesteps"] >= 2048
+
+
+def test_pitching_section_times_both_bodies(report):
+    p = report["pitching"]
+    assert p["available"], p
+    rows = {r["gait"]: r for r in p["rows"]}
+    assert set(rows) == {"slow_walking", "medium_walking", "running"}
+    for g, r in rows.items():
+        assert r["available"], g
+        for k in ("point_us", "point_rhs_evals", "pitching_us", "pitching_rhs_evals", "time_ratio", "evals_ratio"):
+            assert r[k] > 0, (g, k, r[k])

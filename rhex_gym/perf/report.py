@@ -59,6 +59,10 @@ def format_report(r: dict) -> str:
     ]
     if "throughput" in r:
         lines += stride_lines(r)
+    if "pitching" in r:
+        from rhex_gym.perf.pitching import format_pitching
+
+        lines += format_pitching(r["pitching"])
     if "workload" in r:
         from rhex_gym.perf.workload import format_workload
 

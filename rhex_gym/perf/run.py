@@ -312,6 +312,10 @@ def run(
         scipy_ratios(ratios, out["scipy"], sb, x, rust_rows, default, rounds, block, say)
         out["ratios"] = ratios
         out["targets"] = targets(ratios)
+    if stride:
+        from rhex_gym.perf.pitching import run_pitching
+
+        out["pitching"] = run_pitching(quick, say=say)
     if workload:
         from rhex_gym.perf.workload import run_workload
 

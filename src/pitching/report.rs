@@ -206,3 +206,57 @@ pub fn stride_trace(cfg: &Config, name: &str, dt: f64) -> crate::error::Result<S
     }
     Ok(StrideTrace { gait: name.to_string(), pitching_start: pitching_start.to_string(), pitching, point })
 }
+
+/// What a stride of each body costs at a gait's periodic gait (`rhex-gym perf`, the pitching section).
+#[derive(Debug, Clone, Serialize)]
+pub struct StrideCost {
+    pub gait: String,
+    pub strides: usize,
+    /// Per stride of the point model and of the pitching body, each from its own periodic gait.
+    pub point_us: f64,
+    pub point_rhs_evals: f64,
+    pub pitching_us: f64,
+    pub pitching_rhs_evals: f64,
+}
+
+/// `strides` strides of each body from its periodic gait at `name`, each from the same cloned state, timed
+/// in `rounds` interleaved rounds (best round kept, as the rest of `rhex-gym perf` does). `None` when either
+/// body has no period-1 gait there.
+pub fn stride_cost(cfg: &Config, name: &str, strides: usize, rounds: usize) -> Option<StrideCost> {
+    use std::time::Instant;
+    super::check_supported(cfg).ok()?;
+    let point_cfg = Config { plant: crate::params::Plant { body: BodyModel::Point, ..cfg.plant }, ..cfg.clone() };
+    let setup = MapSetup::new(&point_cfg);
+    let fp = find_orbit(&setup, SETTLE_STRIDES).ok().filter(|o| o.period == 1)?.points[0].clone();
+    let sim = setup.start(&fp).ok()?;
+    let map = PitchMap::new(cfg, &cfg.body);
+    let o = periodic::find_fixed_point(&map, Some(&fp), SETTLE_PITCHING).ok()?;
+    let plant = o.map.start(&o.x, &o.pattern).ok()?;
+    let (n, mut best) = (strides.max(1), [f64::INFINITY; 2]);
+    let mut evals = [0u64; 2];
+    for _ in 0..rounds.max(1) {
+        let t = Instant::now();
+        evals[0] = 0;
+        for _ in 0..n {
+            let mut s = sim.clone();
+            evals[0] += crate::stride::next_stride(&mut s).ok()?.counters.rhs_evals;
+        }
+        best[0] = best[0].min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        evals[1] = 0;
+        for _ in 0..n {
+            let mut p = plant.clone();
+            evals[1] += super::next_stride(&mut p).ok()?.counters.rhs_evals;
+        }
+        best[1] = best[1].min(t.elapsed().as_secs_f64());
+    }
+    let per = |v: f64| v / n as f64;
+    Some(StrideCost {
+        gait: name.to_string(),
+        strides: n,
+        point_us: per(best[0]) * 1e6,
+        point_rhs_evals: per(evals[0] as f64),
+        pitching_us: per(best[1]) * 1e6,
+        pitching_rhs_evals: per(evals[1] as f64),
+    })
+}

@@ -67,6 +67,26 @@ pub fn pitching_trace_json(
     json(&trace)
 }
 
+/// The cost of a stride of each body at `gait`'s periodic gait, as JSON (`pitching::report::stride_cost`;
+/// `null` when either body has none), for `rhex-gym perf`.
+#[pyfunction]
+#[pyo3(signature = (config=None, gait=None, strides=200, rounds=3))]
+pub fn pitching_cost_json(
+    py: Python<'_>,
+    config: Option<&Bound<'_, PyAny>>,
+    gait: Option<&str>,
+    strides: usize,
+    rounds: usize,
+) -> PyResult<String> {
+    let (cfg, name) = resolve(config, gait, None)?;
+    if !(1..=100_000).contains(&strides) || !(1..=100).contains(&rounds) {
+        return Err(ConfigError::new_err(format!(
+            "strides = {strides}, rounds = {rounds}: allowed 1-100000 strides and 1-100 rounds"
+        )));
+    }
+    json(&py.detach(|| crate::pitching::report::stride_cost(&cfg, &name, strides, rounds)))
+}
+
 /// A long run classified as periodic, quasi-periodic or chaotic, with its touchdown sequence, as JSON.
 #[pyfunction]
 #[pyo3(signature = (config=None, gait=None, lo_rule=None, strides=6000))]

@@ -24,6 +24,7 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(functions::gait_table_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::analyze_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::pitching_trace_json, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::pitching_cost_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::attractor_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::atlas_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::section_trajectory, m)?)?;
