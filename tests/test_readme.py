@@ -16,7 +16,7 @@ TEXT = " ".join(README.split())  # one line: sentences wrap anywhere
 PENDING = {"docs/EVENTS.md", "docs/STRIDE_CONTROL.md"}
 # Docs moved out of the README, whose wording this test holds to the no-change-log rule.
 MOVED = ("CLI.md", "CONTROL.md", "LAYOUT.md", "PERFORMANCE.md", "PYTHON.md", "RELIABILITY.md", "RESULTS.md",
-         "SCALING.md", "TERRAIN.md", "TRAINING.md")
+         "SCALING.md", "TERRAIN.md", "TRAINING.md", "PITCHING.md")
 
 
 def _json(name):
@@ -74,6 +74,31 @@ def test_rl_line_is_the_evaluation_figure():
     assert dr_gait == f"{s['perturbed_dr']['best_gait']['speed_error'][0]:.4f}"
     assert falls == f"{100 * s['perturbed_dr']['policy']['fall_rate'][0]:.1f}"
     assert gait_falls == f"{100 * s['perturbed_dr']['best_gait']['fall_rate'][0]:.1f}"
+
+
+# The baselines of the one-controller comparison (docs/RL.md): the open-loop gait, the two stride-map
+# controllers and the residual trained on randomisation; the candidate is the mixture-trained residual.
+BASELINES = ("best_gait", "control:lqr", "control:library", "ppo_residual_lqr")
+CANDIDATE = "ppo_residual_mixture"
+
+
+def test_one_controller_line_is_the_comparison_figure():
+    ev = _json("rl_compare/evaluate.json")
+    s = ev["summary"]
+
+    def gap(cond, metric):
+        groups = s[cond]["groups"]
+        best = min(groups[b]["metrics"][metric]["iqm"] for b in BASELINES)
+        return groups[CANDIDATE]["metrics"][metric]["iqm"] - best
+
+    seeds, speed, strong, rough = _find(
+        r"`configs/ppo_residual_mixture.yaml`, (\d+) seeds\) loses to the best baseline by ([\d.]+) m/s of nominal "
+        r"speed\s+error, by ([\d.]+) points of falls under doubled kicks and by ([\d.]+) points on rough ground")
+    runs = [m for m in ev["models"] if m.get("config_name") == CANDIDATE]
+    assert int(seeds) == len(runs) and all(m["num_timesteps"] >= 10**6 for m in runs)
+    assert speed == f"{gap('nominal', 'speed_error'):.4f}"
+    assert strong == f"{100 * gap('strong', 'fall_rate'):.1f}"
+    assert rough == f"{100 * gap('rough', 'fall_rate'):.1f}"
 
 
 def test_snippet_eigenvalues_are_the_analyze_figure():
