@@ -91,12 +91,15 @@ def test_one_controller_line_is_the_comparison_figure():
         best = min(groups[b]["metrics"][metric]["iqm"] for b in BASELINES)
         return groups[CANDIDATE]["metrics"][metric]["iqm"] - best
 
-    seeds, speed, strong, rough = _find(
+    seeds, speed, kick_lo, kick_hi, strong, rough = _find(
         r"`configs/ppo_residual_mixture.yaml`, (\d+) seeds\) loses to the best baseline by ([\d.]+) m/s of nominal "
-        r"speed\s+error, by ([\d.]+) points of falls under doubled kicks and by ([\d.]+) points on rough ground")
+        r"speed error and ([\d.]+)-([\d.]+) m/s under kicks, by ([\d.]+) points of falls under doubled kicks and "
+        r"by ([\d.]+) points on rough ground")
     runs = [m for m in ev["models"] if m.get("config_name") == CANDIDATE]
     assert int(seeds) == len(runs) and all(m["num_timesteps"] >= 10**6 for m in runs)
     assert speed == f"{gap('nominal', 'speed_error'):.4f}"
+    kicks = [gap(c, "speed_error") for c in ("perturbed", "perturbed_dr", "strong")]
+    assert all(k > 0 for k in kicks) and (kick_lo, kick_hi) == (f"{min(kicks):.4f}", f"{max(kicks):.4f}")
     assert strong == f"{100 * gap('strong', 'fall_rate'):.1f}"
     assert rough == f"{100 * gap('rough', 'fall_rate'):.1f}"
 
