@@ -12,6 +12,7 @@ __all__ = [
     "load_config",
     "config_json",
     "task_defaults_json",
+    "schema_json",
     "limits",
     "observation_bounds",
     "gait_table_json",
@@ -193,6 +194,10 @@ def config_json(config: Any = None) -> str:
 
 def task_defaults_json() -> str:
     """The task spec's defaults (``BatchSim(task=...)``) as JSON."""
+
+def schema_json() -> str:
+    """The core's schema as JSON (``rhex_gym.schema``): task, domain, action, lo_rules, observation,
+    rewards, diagnostics; each entry's name, default, range or choices, unit and doc."""
 
 def gait_table_json(config: Any = None, strides: int = 100, lo_rule: str | None = None) -> str:
     """Every preset gait simulated for ``strides`` strides, as JSON rows."""

@@ -188,13 +188,13 @@ pub enum TouchdownRule {
 }
 
 /// A unit enum whose variants, names and order are written once, in one list: `ALL` and `NAMES`
-/// (their length counted from the list, as `COUNT`), `name`, `index` (the variant's position, so it
+/// (their length counted from the list, as `COUNT`), `DOCS`, `name`, `index` (the variant's position, so it
 /// cannot fall back to another), `parse` (whose error lists the names) and serde through the names.
 macro_rules! named_enum {
-    ($(#[$m:meta])* pub enum $E:ident ($field:literal) { $($(#[$vm:meta])* $V:ident = $n:literal,)+ }) => {
+    ($(#[$m:meta])* pub enum $E:ident ($field:literal) { $($(#[doc = $vd:literal])* $V:ident = $n:literal,)+ }) => {
         $(#[$m])*
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-        pub enum $E { $($(#[$vm])* $V,)+ }
+        pub enum $E { $($(#[doc = $vd])* $V,)+ }
 
         impl $E {
             /// Every variant, in the order of `NAMES` (the order of indices and weights).
@@ -202,6 +202,9 @@ macro_rules! named_enum {
             /// The names, as config files and the Python side spell them.
             pub const NAMES: [&'static str; [$($n),+].len()] = [$($n),+];
             pub const COUNT: usize = [$($n),+].len();
+            /// Each variant's doc comment (its lines joined by newlines), in the order of `NAMES`:
+            /// the one-line docs of the core's schema (`crate::schema::export`).
+            pub const DOCS: [&'static str; [$($n),+].len()] = [$(concat!("" $(, $vd, "\n")*)),+];
             pub fn name(self) -> &'static str {
                 Self::NAMES[self as usize]
             }

@@ -6,17 +6,20 @@
 use serde::{Deserialize, Serialize};
 
 macro_rules! record {
-    ($(#[$meta:meta])* pub struct $name:ident { $($(#[$fmeta:meta])* $field:ident,)* }) => {
+    ($(#[$meta:meta])* pub struct $name:ident { $($(#[doc = $fdoc:literal])* $field:ident,)* }) => {
         $(#[$meta])*
         #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
         #[serde(try_from = "Vec<f64>", into = "Vec<f64>")]
         pub struct $name {
-            $($(#[$fmeta])* pub $field: f64,)*
+            $($(#[doc = $fdoc])* pub $field: f64,)*
         }
 
         impl $name {
             /// Entry names, in array order.
             pub const NAMES: &'static [&'static str] = &[$(stringify!($field)),*];
+            /// Each entry's doc comment (lines joined by newlines; empty where one comment above a
+            /// group of entries covers it), in array order: the core's schema (`crate::schema`).
+            pub const DOCS: &'static [&'static str] = &[$(concat!("" $(, $fdoc, "\n")*)),*];
             pub const LEN: usize = $name::NAMES.len();
 
             pub fn to_array(&self) -> [f64; $name::LEN] {

@@ -20,9 +20,14 @@ pub const DOMAIN_LIMITS: [(&str, f64, f64); 7] = [
     ("terrain_patch_length", 2.0 * MIN_LENGTH, 100.0),
 ];
 
-/// Allowed values of the task's ranges (closed).
-pub const TASK_LIMITS: [(&str, f64, f64); 7] = [
+/// Allowed values of the task's numbers and ranges (closed; `fall_height` is `FALL_HEIGHT_LIMIT`).
+pub const TASK_LIMITS: [(&str, f64, f64); 12] = [
     ("target_speed", 0.0, 10.0),
+    ("speed_weight", 0.0, 1e6),
+    ("stability_weight", 0.0, 1e6),
+    ("energy_weight", 0.0, 1e6),
+    ("survive_bonus", 0.0, 1e6),
+    ("perturbation.probability", 0.0, 1.0),
     ("perturbation.speed", -5.0, 5.0),
     ("perturbation.heading", -1.5, 1.5),
     ("perturbation.phase", -1.0, 1.0),
@@ -30,6 +35,13 @@ pub const TASK_LIMITS: [(&str, f64, f64); 7] = [
     ("initial_heading", -1.5, 1.5),
     ("initial_phase", -0.5, 0.5),
 ];
+
+/// `fall_height`, m: `[0, 0.17)`, below Table 1's rest leg length (a fall height at or above it would
+/// end every stance).
+pub const FALL_HEIGHT_LIMIT: (f64, f64) = (0.0, 0.17);
+
+/// `max_strides`: `[1, 1e9]` (the single env's core runs at the top, leaving truncation to TimeLimit).
+pub const MAX_STRIDES_LIMIT: (f64, f64) = (1.0, 1e9);
 
 /// The limits of a named entry of one of the tables above.
 pub fn limit(table: &[(&str, f64, f64)], name: &str) -> (f64, f64) {
@@ -213,18 +225,21 @@ impl TaskSpec {
             r.check(&format!("task.{f}"), lo, hi)
         };
         check(&self.target_speed, "target_speed")?;
-        for (f, v) in [
-            ("task.speed_weight", self.speed_weight),
-            ("task.stability_weight", self.stability_weight),
-            ("task.energy_weight", self.energy_weight),
-            ("task.survive_bonus", self.survive_bonus),
-        ] {
-            check_range(f, v, 0.0, 1e6, false, false)?;
-        }
-        check_range("task.fall_height", self.fall_height, 0.0, 0.17, false, true)?;
-        check_range("task.max_strides", self.max_strides as f64, 1.0, 1e9, false, false)?;
         let p = &self.perturbation;
-        check_range("task.perturbation.probability", p.probability, 0.0, 1.0, false, false)?;
+        for (f, v) in [
+            ("speed_weight", self.speed_weight),
+            ("stability_weight", self.stability_weight),
+            ("energy_weight", self.energy_weight),
+            ("survive_bonus", self.survive_bonus),
+            ("perturbation.probability", p.probability),
+        ] {
+            let (lo, hi) = limit(&TASK_LIMITS, f);
+            check_range(&format!("task.{f}"), v, lo, hi, false, false)?;
+        }
+        let (lo, hi) = FALL_HEIGHT_LIMIT;
+        check_range("task.fall_height", self.fall_height, lo, hi, false, true)?;
+        let (lo, hi) = MAX_STRIDES_LIMIT;
+        check_range("task.max_strides", self.max_strides as f64, lo, hi, false, false)?;
         check(&p.speed, "perturbation.speed")?;
         check(&p.heading, "perturbation.heading")?;
         check(&p.phase, "perturbation.phase")?;

@@ -11,7 +11,7 @@ import argparse
 import math
 import pathlib
 
-from rhex_gym import ranges
+from rhex_gym import ranges, schema
 
 # src/batch.rs, check_sizes: threads of a BatchSim, analysis or atlas pool; envs of a batch (an episode each).
 MAX_THREADS = 1024
@@ -21,7 +21,7 @@ MAX_TRAIN_SEED = 2**32 - 1  # SB3 seeds NumPy's global RNG, which takes 32 bits
 MAX_EPISODE_STRIDES = 10**9  # task.max_strides (rhex_gym.envs.settings.CORE_MAX_STRIDES)
 GAITS_STRIDES = (1, 1_000_000)  # src/python/functions.rs, gait_table_json
 ATTRACTOR_STRIDES = (10, 10_000_000)  # src/python/analysis.rs, attractor_json
-TARGET_SPEED = (0.0, 10.0)  # task.target_speed, m/s (rhex_gym._rhex.limits())
+TARGET_SPEED = schema.closed_range("task", "target_speed")  # m/s, the core's (src/task.rs TASK_LIMITS)
 
 
 def _shown(text: str) -> str:

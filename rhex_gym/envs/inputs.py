@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from rhex_gym import ranges
+from rhex_gym import ranges, schema
 from rhex_gym._rhex import ConfigError
 
 
@@ -111,8 +111,9 @@ def seed_list(value: Any, num_envs: int) -> list[int | None]:
     return [seed(f"seed[{i}]", s) for i, s in enumerate(seeds)]
 
 
-#: Reset options the core takes as numbers (``lo_rule`` is a rule name, which the core checks).
-NUMERIC_OPTIONS = ("target_speed", "c", "k", "mass", "supply_voltage", "clock_jitter")
+#: Reset options the core takes as numbers: the target speed and the numeric domain keys (the core's
+#: schema; ``lo_rule`` is a rule name, which the core checks).
+NUMERIC_OPTIONS: tuple[str, ...] = ("target_speed", *(k for k in schema.names("domain") if k != "lo_rule"))
 
 
 def reset_options(options: Any) -> dict[str, Any] | None:

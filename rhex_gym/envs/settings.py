@@ -8,6 +8,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from rhex_gym._rhex import BatchSim, ConfigError, config_json, limits
+from rhex_gym import schema
 from rhex_gym.envs import inputs
 
 # The single env leaves truncation to Gymnasium's TimeLimit, which gymnasium.make adds with its own
@@ -16,33 +17,9 @@ from rhex_gym.envs import inputs
 # truncates by TimeLimit's rule.
 CORE_MAX_STRIDES = 10**9
 
-# Keyword arguments that make up the core's task (the others are the plant, the action map and rendering).
-TASK_KWARGS = (
-    "target_speed",
-    "speed_weight",
-    "stability_weight",
-    "energy_weight",
-    "survive_bonus",
-    "fall_height",
-    "perturbation_probability",
-    "perturbation_speed",
-    "perturbation_heading",
-    "perturbation_phase",
-    "c",
-    "k",
-    "mass",
-    "supply_voltage",
-    "lo_rule",
-    "clock_jitter",
-    "initial_gait",
-    "initial_speed",
-    "initial_heading",
-    "initial_phase",
-    "terrain",
-    "terrain_height_std",
-    "terrain_patch_length",
-    "terrain_sensor",
-)
+#: Keyword arguments that make up the core's task (the others are the plant, the action map and
+#: rendering), in the env's signature order: the core's schema (`src/schema.rs` `TASK_FIELDS`).
+TASK_KWARGS: tuple[str, ...] = schema.task_kwargs()
 #: The domain parameters (`set_domain`, `get_domain`), the core's (`DomainOverride::KEYS`).
 DOMAIN_KEYS: tuple[str, ...] = tuple(limits()["domain_keys"])
 
@@ -76,8 +53,8 @@ def task_dict(settings: Mapping[str, Any], max_strides: int = CORE_MAX_STRIDES) 
     """The core's task dict (``BatchSim(task=...)``) for the task kwargs of :class:`RHexSLIPEnv`."""
     s = settings
     domain: dict[str, Any] = {}
-    for key in ("c", "k", "mass", "supply_voltage", "clock_jitter", "terrain_height_std", "terrain_patch_length"):
-        if s[key] is not None:
+    for key in schema.task_kwargs("domain."):
+        if key != "lo_rule" and s[key] is not None:
             domain[key] = inputs.number_or_pair(key, s[key])
     rule = _lo_rule_weights(s["lo_rule"])
     if rule is not None:

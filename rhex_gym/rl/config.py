@@ -38,7 +38,7 @@ from typing import Any
 
 import yaml
 
-from rhex_gym import ConfigError, ranges
+from rhex_gym import ConfigError, ranges, schema
 from rhex_gym.envs.rhex_slip import DOMAIN_KEYS, TASK_KWARGS, env_settings
 from rhex_gym.envs.spaces import MAX_EPISODE_STEPS
 
@@ -55,9 +55,10 @@ RHEX_KEYS = ("algo", "max_episode_steps", "domain", "condition", "env_kwargs", "
              "residual", "fall_cost")
 VECNORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
 DOMAIN_SECTIONS = ("perturbations", "strong_perturbations", "randomisation", "rough")
-PERTURBATION_KEYS = ("perturbation_probability", "perturbation_speed", "perturbation_heading", "perturbation_phase")
+# The perturbation kwargs (the core's schema: the task entries under `perturbation.`).
+PERTURBATION_KEYS = schema.task_kwargs("perturbation.")
 # The rough-ground kwargs of the `rough` section (random_steps ground drawn per episode, docs/TERRAIN.md).
-ROUGH_KEYS = ("terrain_height_std", "terrain_patch_length")
+ROUGH_KEYS = schema.task_kwargs("domain.terrain_")
 
 # The built-in domain spec: configs/domain_default.yaml is the same (checked by tests/test_train.py); the
 # copy here lets an installed package run without the repository's configs/.

@@ -130,3 +130,11 @@ pub fn alloc_stats<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("live_bytes", live)?;
     Ok(d)
 }
+
+/// The core's schema (`crate::schema::export`) as JSON: for the task (as the env's kwargs), the domain
+/// keys, the action fields, the liftoff rules, the observation, the reward terms and the diagnostics,
+/// each name with its default, allowed range or choices, unit and one-line doc.
+#[pyfunction]
+pub fn schema_json() -> PyResult<String> {
+    serde_json::to_string(&crate::schema::export()).map_err(internal)
+}

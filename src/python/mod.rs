@@ -17,6 +17,7 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(functions::load_config, m)?)?;
     m.add_function(wrap_pyfunction!(functions::config_json, m)?)?;
     m.add_function(wrap_pyfunction!(functions::task_defaults_json, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::schema_json, m)?)?;
     #[cfg(feature = "alloc-count")]
     m.add_function(wrap_pyfunction!(functions::alloc_stats, m)?)?;
     m.add_function(wrap_pyfunction!(functions::limits, m)?)?;
