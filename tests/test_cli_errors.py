@@ -134,6 +134,19 @@ def test_flag_ranges_are_the_cores():
         np.random.seed(flags.MAX_TRAIN_SEED + 1)
 
 
+def test_every_help_page_prints(capsys):
+    """argparse %-formats every help string: a bare "95%" in one (evaluate's) broke `rhex-gym --help`."""
+    from rhex_gym.cli import build_parser
+
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    commands = build_parser()._subparsers._group_actions[0].choices
+    for cmd in commands:
+        assert cmd in out or any(cmd in line for line in out.splitlines()), cmd
+        assert main([cmd, "--help"]) == 0, cmd
+    assert "95% intervals" in out
+
+
 def test_help_states_the_thread_range(capsys):
     for cmd in ("atlas", "terrain", "baselines", "evaluate", "train"):
         assert main([cmd, "--help"]) == 0

@@ -35,7 +35,7 @@ DEFAULT_CONDITIONS = tuple(c for c in CONDITIONS if c != "rough")
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("evaluate", help=HELP, description=HELP)
+    p = sub.add_parser("evaluate", help=HELP.replace("%", "%%"), description=HELP)
     p.add_argument("models", nargs="+", metavar="MODEL",
                    help="run directory of rhex-gym train, gait:NAME, control:lqr or control:library")
     p.add_argument("--conditions", type=names(CONDITIONS, "conditions"), default=",".join(DEFAULT_CONDITIONS),
