@@ -73,6 +73,11 @@ def format_report(r: dict) -> str:
 
 def stride_lines(r: dict) -> list[str]:
     """The stride part: throughput, accuracy, agreement, the RHS limit, ratios and targets."""
+    return _throughput_lines(r) + _accuracy_lines(r) + _limit_lines(r) + _ratio_target_lines(r)
+
+
+def _throughput_lines(r: dict) -> list[str]:
+    """Strides per second of each throughput case, and SciPy's at its matched setting."""
     lines = [
         "",
         "== Throughput: jogging, defaults (one step = one stride of every env)",
@@ -100,8 +105,13 @@ def stride_lines(r: dict) -> list[str]:
         )
     elif not sp.get("available"):
         lines.append(f"{'SciPy solve_ivp':<34}  not available ({sp.get('reason')})")
-    acc = r["accuracy"]
-    lines += [
+    return lines
+
+
+def _accuracy_lines(r: dict) -> list[str]:
+    """Stride-map error against cost for each setting of the core and of SciPy; their agreement."""
+    sp, acc = r["scipy"], r["accuracy"]
+    lines = [
         "",
         "== Accuracy vs speed: stride-map error at the jogging fixed point vs a tight run of the same code",
         f"{'implementation':<16}{'setting':<22}{'map error':>11}{'RHS/stride':>12}{'us/stride':>11}",
@@ -126,8 +136,13 @@ def stride_lines(r: dict) -> list[str]:
             f" to {sp['agreement_tolerance']:g});"
             f" tight references differ by {sp['reference_difference_to_rust']:.1e}",
         ]
+    return lines
+
+
+def _limit_lines(r: dict) -> list[str]:
+    """The RHS-evaluation floor and how far the stride's time is above it."""
     lim = r["rhs_limit"]
-    lines += [
+    lines = [
         "",
         "== RHS-evaluation limit (raw batch, 1 thread, N=1024)",
         f"ns per RHS evaluation: {_f(lim['ns_per_rhs_eval'], '.1f')} ({lim['ns_per_rhs_eval_source']})"
@@ -141,9 +156,13 @@ def stride_lines(r: dict) -> list[str]:
         f"with the cost of an evaluation inside an RK4 step ({_f(lim.get('ns_per_rhs_eval_in_rk4_step'), '.1f')} ns):"
         f" {_f(lim.get('time_over_floor_in_rk4_step'), '.2f')} x"
         f" ({_f(lim.get('time_over_floor_in_rk4_step_at_own_evals'), '.2f')} x at the evaluations used)",
-        "",
-        "== Ratios (same run)",
     ]
+    return lines
+
+
+def _ratio_target_lines(r: dict) -> list[str]:
+    """The same run's ratios, then each target met or missed."""
+    lines = ["", "== Ratios (same run)"]
     for k, v in r["ratios"].items():
         if isinstance(v, dict):
             v = ", ".join(f"{a}={b:.3g}" if isinstance(b, float) else f"{a}={b}" for a, b in v.items())

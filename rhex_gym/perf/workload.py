@@ -232,100 +232,103 @@ def action_costs(sizes: tuple[int, ...], rounds: int, block: float, policy: Any 
 # -- the layers' own cost ---------------------------------------------------------------------------------
 
 
-def layer_overhead(n: int, steps: int, say: Say) -> dict[str, Any]:
-    """What each layer adds to the raw batch per step, measured against a twin that simulates exactly the
-    same strides: the raw BatchSim from the same seed under the same actions, resetting the ended envs by
-    a second call as the Python autoreset did (SAME_STEP: step, then reset the ended envs; NEXT_STEP: step,
-    then reset the envs that ended at the previous step). The two alternate step by step, so the machine's
-    load hits both alike; the rewards of every step are checked equal, so the
-    difference is the layer's Python and crossing cost alone. Uniform actions over the box (episodes end
-    often); one thread."""
+def _raw_twin(n: int, same_step: bool) -> Callable[[np.ndarray], np.ndarray]:
+    """The raw BatchSim stepping the strides a layer steps, resetting ended envs by a second call as the
+    Python autoreset did (SAME_STEP: step, then reset the ended envs; NEXT_STEP: step, then reset the envs
+    that ended at the previous step). Returns a step function giving the rewards."""
     import gymnasium as gym
     from gymnasium.vector import AutoresetMode
 
     from rhex_gym.envs import spaces as rspaces
 
+    sim = gym.make_vec("RHexSLIP-v0", num_envs=n, num_threads=1, autoreset_mode=AutoresetMode.DISABLED).unwrapped
+    sim_core, bounds = sim.sim, (sim._low, sim._high)
+    sim_core.reset(seed=0)
+    pending = np.zeros(n, dtype=np.bool_)
+
+    def step(a):
+        nonlocal pending
+        a = np.where(pending[:, None], 0.0, a) if not same_step else a
+        gaits = rspaces.action_to_physical(a, bounds)
+        _, reward, term, trunc, _ = sim_core.step(gaits)
+        done = term | trunc
+        if same_step and done.any():
+            sim_core.reset(mask=done.tolist())
+        elif not same_step and pending.any():
+            sim_core.reset(mask=pending.tolist())
+            reward[pending] = 0.0
+            done = done & ~pending
+        pending = done
+        return reward
+
+    return step
+
+
+def _vector_layer(n: int, mode) -> Callable[[np.ndarray], np.ndarray]:
+    import gymnasium as gym
+
+    env = gym.make_vec("RHexSLIP-v0", num_envs=n, num_threads=1, autoreset_mode=mode)
+    env.reset(seed=0)
+    return lambda a: env.step(a)[1]
+
+
+def _sb3_layer(n: int) -> Callable[[np.ndarray], np.ndarray]:
+    from rhex_gym.envs.sb3_vec_env import RHexSLIPVecEnv
+
+    env = RHexSLIPVecEnv(num_envs=n, num_threads=1)
+    env.seed(0)
+    env.reset()
+    return lambda a: env.step(a)[1]
+
+
+def _paired_times(layer, raw, n: int, steps: int) -> dict[str, Any]:
+    """The layer and its twin stepped alternately under the same uniform actions, so the machine's load
+    hits both alike; the rewards of every step are compared."""
+    rng = np.random.default_rng(1)
+    t_layer, t_raw = np.empty(steps), np.empty(steps)
+    same = True
+    for i in range(steps):
+        a = rng.uniform(-1.0, 1.0, (n, 6)).astype(np.float32)
+        t0 = _now()
+        r1 = layer(a)
+        t1 = _now()
+        r2 = raw(a)
+        t_layer[i], t_raw[i] = t1 - t0, _now() - t1
+        same = same and np.array_equal(np.asarray(r1, np.float32), np.asarray(r2, np.float32))
+    # The median of the step-by-step differences: the two steps of a pair simulate the same strides, and
+    # the median shrugs off the preemptions a busy machine puts into a few steps.
+    own = float(np.median(t_layer - t_raw))
+    return {
+        "us_per_step": float(t_layer.mean()) * 1e6,
+        "twin_us_per_step": float(t_raw.mean()) * 1e6,
+        "overhead_us_per_step": own * 1e6,
+        "overhead_share": own / float(np.median(t_layer)),
+        "over_raw": float(t_layer.sum() / t_raw.sum()),
+        "same_strides_as_twin": bool(same),
+    }
+
+
+def layer_overhead(n: int, steps: int, say: Say) -> dict[str, Any]:
+    """What each layer adds to the raw batch per step, measured against a twin that simulates exactly the
+    same strides (`_raw_twin`), the two alternating step by step (`_paired_times`): the rewards of every
+    step are checked equal, so the difference is the layer's Python and crossing cost alone. Uniform
+    actions over the box (episodes end often); one thread."""
+    from gymnasium.vector import AutoresetMode
+
     say(f"workload: the layers' own cost at N = {n}, {steps} steps")
     out: dict[str, Any] = {"num_envs": n, "steps": steps, "actions": "uniform"}
-
-    def twin(same_step: bool):
-        sim = gym.make_vec("RHexSLIP-v0", num_envs=n, num_threads=1, autoreset_mode=AutoresetMode.DISABLED).unwrapped
-        sim_core, bounds = sim.sim, (sim._low, sim._high)
-        sim_core.reset(seed=0)
-        pending = np.zeros(n, dtype=np.bool_)
-
-        def step(a):
-            nonlocal pending
-            a = np.where(pending[:, None], 0.0, a) if not same_step else a
-            gaits = rspaces.action_to_physical(a, bounds)
-            _, reward, term, trunc, _ = sim_core.step(gaits)
-            done = term | trunc
-            if same_step and done.any():
-                sim_core.reset(mask=done.tolist())
-            elif not same_step and pending.any():
-                sim_core.reset(mask=pending.tolist())
-                reward[pending] = 0.0
-                done = done & ~pending
-            pending = done
-            return reward
-
-        return step
-
-    def vector(mode):
-        env = gym.make_vec("RHexSLIP-v0", num_envs=n, num_threads=1, autoreset_mode=mode)
-        env.reset(seed=0)
-
-        def step(a):
-            return env.step(a)[1]
-
-        return step
-
-    def sb3():
-        from rhex_gym.envs.sb3_vec_env import RHexSLIPVecEnv
-
-        env = RHexSLIPVecEnv(num_envs=n, num_threads=1)
-        env.seed(0)
-        env.reset()
-
-        def step(a):
-            return env.step(a)[1]
-
-        return step
-
     layers: list[tuple[str, Callable[[], Any], bool]] = [
-        ("vector_env_same_step", lambda: vector(AutoresetMode.SAME_STEP), True),
-        ("vector_env_next_step", lambda: vector(AutoresetMode.NEXT_STEP), False),
+        ("vector_env_same_step", lambda: _vector_layer(n, AutoresetMode.SAME_STEP), True),
+        ("vector_env_next_step", lambda: _vector_layer(n, AutoresetMode.NEXT_STEP), False),
     ]
     try:
         import stable_baselines3  # noqa: F401
 
-        layers.append(("sb3_vec_env", sb3, True))
+        layers.append(("sb3_vec_env", lambda: _sb3_layer(n), True))
     except ImportError:
         pass
     for name, make, same_step in layers:
-        layer, raw = make(), twin(same_step)
-        rng = np.random.default_rng(1)
-        t_layer, t_raw = np.empty(steps), np.empty(steps)
-        same = True
-        for i in range(steps):
-            a = rng.uniform(-1.0, 1.0, (n, 6)).astype(np.float32)
-            t0 = _now()
-            r1 = layer(a)
-            t1 = _now()
-            r2 = raw(a)
-            t_layer[i], t_raw[i] = t1 - t0, _now() - t1
-            same = same and np.array_equal(np.asarray(r1, np.float32), np.asarray(r2, np.float32))
-        # The median of the step-by-step differences: the two steps of a pair simulate the same strides, and
-        # the median shrugs off the preemptions a busy machine puts into a few steps.
-        own = float(np.median(t_layer - t_raw))
-        out[name] = {
-            "us_per_step": float(t_layer.mean()) * 1e6,
-            "twin_us_per_step": float(t_raw.mean()) * 1e6,
-            "overhead_us_per_step": own * 1e6,
-            "overhead_share": own / float(np.median(t_layer)),
-            "over_raw": float(t_layer.sum() / t_raw.sum()),
-            "same_strides_as_twin": bool(same),
-        }
+        out[name] = _paired_times(make(), _raw_twin(n, same_step), n, steps)
     return out
 
 
