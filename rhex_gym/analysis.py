@@ -19,8 +19,8 @@ import numpy as np
 from rhex_gym import _rhex
 
 PAPER_GAITS = ("slow_walking", "medium_walking", "jogging", "running")
-# The paper's combined perturbation (Sec. 3): 0.4 m/s, 0.4 rad, 0.04 s.
-PAPER_PERTURBATION = {"speed": 0.4, "heading": 0.4, "phase": 0.04}
+# The paper's combined perturbation (Sec. 3): 0.4 m/s, 0.4 rad, 0.04 s (the core's params::PAPER_KICK).
+PAPER_PERTURBATION = dict(zip(("speed", "heading", "phase"), _rhex.control_constants()["paper_kick"]))
 
 
 # Strides at the end of an attractor run over which its mean speed is taken (src/analysis/attractor.rs).

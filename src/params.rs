@@ -159,6 +159,11 @@ pub const PRESETS: [Preset; 5] = [
     make_preset("jogging_table3", [0.23, 0.32, 0.70, 0.22, 34.2, 1.19], 0.58, "Table 3 as printed, t_c = 0.23 s"),
 ];
 
+/// The paper's combined touchdown kick (Sec. 3.3): 0.4 m/s of speed, 0.4 rad of heading, 0.04 s of
+/// phase. The analysis's perturbations, the controller's basin check and the task's default kick range
+/// are built from it.
+pub const PAPER_KICK: [f64; 3] = [0.4, 0.4, 0.04];
+
 /// The four gaits the paper analyses (Fig. 10, 11), in Table 3's order.
 pub const PAPER_GAITS: [&str; 4] = ["slow_walking", "medium_walking", "jogging", "running"];
 

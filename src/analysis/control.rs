@@ -522,8 +522,7 @@ pub fn basin_along(
     lo
 }
 
-/// The paper's combined kick (Sec. 3.3): 0.4 m/s of speed, 0.4 rad of heading, 0.04 s of phase.
-pub const PAPER_KICK: [f64; 3] = [0.4, 0.4, 0.04];
+pub use crate::params::PAPER_KICK;
 /// The design's basin scan along the paper's kick: sizes up to this multiple of it, in steps of
 /// `BASIN_SCAN_STEP`, the first failure's edge bisected to `BASIN_TOL`.
 pub const BASIN_MAX: f64 = 3.0;

@@ -38,16 +38,17 @@ pub struct Recovery {
 /// The paper's perturbations: the combined case (0.4 m/s, 0.4 rad, 0.04 s) of both signs, and
 /// each component alone.
 pub fn paper_perturbations() -> Vec<Perturbation> {
+    let [v, d, t] = crate::params::PAPER_KICK;
     let p = |speed, heading, phase| Perturbation { speed, heading, phase };
     vec![
-        p(0.4, 0.4, 0.04),
-        p(-0.4, -0.4, -0.04),
-        p(0.4, 0.0, 0.0),
-        p(-0.4, 0.0, 0.0),
-        p(0.0, 0.4, 0.0),
-        p(0.0, -0.4, 0.0),
-        p(0.0, 0.0, 0.04),
-        p(0.0, 0.0, -0.04),
+        p(v, d, t),
+        p(-v, -d, -t),
+        p(v, 0.0, 0.0),
+        p(-v, 0.0, 0.0),
+        p(0.0, d, 0.0),
+        p(0.0, -d, 0.0),
+        p(0.0, 0.0, t),
+        p(0.0, 0.0, -t),
     ]
 }
 

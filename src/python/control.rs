@@ -48,13 +48,15 @@ pub fn linear_design_json(
 }
 
 /// The controller's constants: `state_scale` (v, delta, tau, p_rel), `gait_scale` (the six fields) and
-/// `z_limit` (the feedback's saturation, in scale units).
+/// `z_limit` (the feedback's saturation, in scale units) and `paper_kick` (Sec. 3.3's combined kick:
+/// speed m/s, heading rad, phase s).
 #[pyfunction]
 pub fn control_constants(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
     let d = pyo3::types::PyDict::new(py);
     d.set_item("state_scale", STATE_SCALE.to_vec())?;
     d.set_item("gait_scale", GAIT_SCALE.to_vec())?;
     d.set_item("z_limit", Z_LIMIT)?;
+    d.set_item("paper_kick", crate::params::PAPER_KICK.to_vec())?;
     Ok(d)
 }
 
