@@ -171,6 +171,11 @@ impl Batch {
         self.envs.is_empty()
     }
 
+    /// Observation entries per env (the envs of a batch share one config, so one body).
+    pub fn obs_dim(&self) -> usize {
+        self.envs.first().map_or(crate::records::Observation::LEN, RobotEnv::obs_dim)
+    }
+
     /// Checks a flat `(N, 6)` row-major array of physical actions; every env is checked before any
     /// moves, and the error names the env, the field, the value and the range. The rows of envs that
     /// `mask` leaves out are not used and not checked (they stand for the env's current gait).
@@ -183,7 +188,7 @@ impl Batch {
         let mut out = Vec::with_capacity(n);
         for (i, row) in flat.chunks_exact(6).enumerate() {
             if mask.is_some_and(|m| !m[i]) {
-                out.push(self.envs[i].sim.clock.commanded);
+                out.push(self.envs[i].sim.clock().commanded);
                 continue;
             }
             for (f, v) in row.iter().enumerate() {
@@ -333,7 +338,7 @@ impl Batch {
     /// Advances every env by `ticks` control ticks with its current gait (no rewards).
     pub fn advance(&mut self, ticks: u64) {
         let _ = self.run(|_, env| {
-            let t_end = env.sim.t + ticks as f64 * env.sim.dt();
+            let t_end = env.sim.t() + ticks as f64 * env.sim.dt();
             let _ = env.sim.advance(t_end, Default::default());
             env.last
         });

@@ -9,9 +9,10 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_range, Result, SimError};
-use crate::params::{preset, Config, Gait, LiftoffRule, Numerics, GAIT_BOUNDS};
-pub use crate::records::{Diagnostics, Observation, Rewards};
-use crate::sim::{Counters, Sim, Stop, StopAt, Termination, Touchdown, Tripod2};
+use crate::params::{preset, BodyModel, BodySpec, Config, Gait, LiftoffRule, Numerics, GAIT_BOUNDS};
+use crate::pitching::{EnvCounts, EnvPlant};
+pub use crate::records::{Diagnostics, Observation, PitchObservation, Rewards};
+use crate::sim::{Stop, StopAt, Termination, Touchdown};
 use crate::task::{limit, Range, TaskSpec, DOMAIN_LIMITS, TASK_LIMITS};
 use crate::terrain::{TerrainKind, TerrainSpec};
 
@@ -36,7 +37,15 @@ pub const SET_STATE_MAX_Y: f64 = 1e6;
 pub const SET_STATE_MAX_Z: f64 = 1e3;
 pub const SET_STATE_MAX_SPEED: f64 = 100.0;
 
-/// Plant parameters in force for the episode.
+fn default_inertia() -> f64 {
+    BodySpec::default().inertia
+}
+fn default_hip_spacing() -> f64 {
+    BodySpec::default().hip_spacing
+}
+
+/// Plant parameters in force for the episode. `inertia` and `hip_spacing` are the pitching body's
+/// (`[body]`); under the point body they keep the config's `[body]` values and act on nothing.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DomainParams {
     pub c: f64,
@@ -45,6 +54,12 @@ pub struct DomainParams {
     pub supply_voltage: f64,
     pub lo_rule: LiftoffRule,
     pub clock_jitter: f64,
+    /// Pitch moment of inertia about the COM, kg m^2.
+    #[serde(default = "default_inertia")]
+    pub inertia: f64,
+    /// Front and rear hips' offset from the middle hip, m.
+    #[serde(default = "default_hip_spacing")]
+    pub hip_spacing: f64,
 }
 
 /// Per-field overrides of the domain parameters; `None` leaves a field to the randomisation spec.
@@ -56,6 +71,10 @@ pub struct DomainOverride {
     pub supply_voltage: Option<f64>,
     pub lo_rule: Option<LiftoffRule>,
     pub clock_jitter: Option<f64>,
+    #[serde(default)]
+    pub inertia: Option<f64>,
+    #[serde(default)]
+    pub hip_spacing: Option<f64>,
 }
 
 /// A value given for one domain parameter: a number, or (for `lo_rule`) a liftoff rule.
@@ -66,8 +85,12 @@ pub enum DomainValue {
 }
 
 impl DomainOverride {
-    /// The domain parameters, in `DomainParams` order.
-    pub const KEYS: [&'static str; 6] = ["c", "k", "mass", "supply_voltage", "lo_rule", "clock_jitter"];
+    /// The domain parameters, in `DomainParams` order (`inertia` and `hip_spacing`: the pitching body's
+    /// only, refused by name under the point body, `RobotEnv::check_overrides`).
+    pub const KEYS: [&'static str; 8] =
+        ["c", "k", "mass", "supply_voltage", "lo_rule", "clock_jitter", "inertia", "hip_spacing"];
+    /// The keys of the pitching body's parameters.
+    pub const PITCHING_KEYS: [&'static str; 2] = ["inertia", "hip_spacing"];
 
     /// Checks that `key` names a domain parameter.
     pub fn check_key(key: &str) -> Result<()> {
@@ -93,6 +116,8 @@ impl DomainOverride {
             "k" => &mut self.k,
             "mass" => &mut self.mass,
             "supply_voltage" => &mut self.supply_voltage,
+            "inertia" => &mut self.inertia,
+            "hip_spacing" => &mut self.hip_spacing,
             _ => &mut self.clock_jitter,
         };
         *slot = match value {
@@ -125,7 +150,15 @@ impl DomainOverride {
             supply_voltage: self.supply_voltage.unwrap_or(d.supply_voltage),
             lo_rule: self.lo_rule.unwrap_or(d.lo_rule),
             clock_jitter: self.clock_jitter.unwrap_or(d.clock_jitter),
+            inertia: self.inertia.unwrap_or(d.inertia),
+            hip_spacing: self.hip_spacing.unwrap_or(d.hip_spacing),
         }
+    }
+
+    /// The pitching body's keys given here, by name.
+    fn pitching_keys(&self) -> Vec<&'static str> {
+        let given = [self.inertia.is_some(), self.hip_spacing.is_some()];
+        Self::PITCHING_KEYS.iter().zip(given).filter(|(_, g)| *g).map(|(k, _)| *k).collect()
     }
 }
 
@@ -152,6 +185,10 @@ impl ResetOptions {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct StepResult {
     pub obs: Observation,
+    /// Under the pitching body: the entries appended to `obs` (pitch and pitch rate at tripod 1's
+    /// last touchdown); `None` under the point body.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pitch: Option<PitchObservation>,
     pub rewards: Rewards,
     pub terminated: bool,
     pub truncated: bool,
@@ -169,7 +206,8 @@ pub struct RobotEnv {
     pub base: Config,
     pub task: TaskSpec,
     pub rng: ChaCha8Rng,
-    pub sim: Sim,
+    /// The plant: the point model's `Sim` or the pitching body (`[plant] body`).
+    pub sim: EnvPlant,
     pub domain: DomainParams,
     /// Values forced by the user for the next resets, field by field (override the randomisation).
     pub overrides: DomainOverride,
@@ -192,7 +230,7 @@ struct StrideRun {
     t0: f64,
     y0: f64,
     energy0: f64,
-    counters0: Counters,
+    counters0: EnvCounts,
     td_pre: Option<Touchdown>,
     /// `[perturbed (0 or 1), speed kick (m/s), heading kick (rad), clock kick (s)]`.
     perturbation: [f64; 4],
@@ -226,7 +264,7 @@ struct StrideSummary {
     next_ground: f64,
     perturbation: [f64; 4],
     /// What the plant counted during the stride.
-    counts: Counters,
+    counts: EnvCounts,
     end: Option<Termination>,
     /// `end` is a termination (a fall, a divergence, ...), not a cut.
     terminal: bool,
@@ -239,6 +277,16 @@ fn sample(rng: &mut ChaCha8Rng, r: Range) -> f64 {
         r.0
     } else {
         rng.random_range(r.0..=r.1)
+    }
+}
+
+/// An observation entry as the env hands it out: a non-finite value (a diverged, terminated state)
+/// becomes 0, and values are bounded so that they stay finite as float32.
+fn bounded(v: f64) -> f64 {
+    if v.is_finite() {
+        v.clamp(-OBS_LIMIT, OBS_LIMIT)
+    } else {
+        0.0
     }
 }
 
@@ -258,7 +306,7 @@ pub(crate) fn check_inputs(base: &Config, task: &TaskSpec) -> Result<()> {
             task.fall_height, base.robot.leg_length
         )));
     }
-    Ok(())
+    crate::pitching::check_env_inputs(base, task)
 }
 
 impl RobotEnv {
@@ -273,8 +321,11 @@ impl RobotEnv {
             supply_voltage: base.motor.supply_voltage,
             lo_rule: base.plant.lo_rule,
             clock_jitter: 0.0,
+            inertia: base.body.inertia,
+            hip_spacing: base.body.hip_spacing,
         };
-        let sim = Sim::new(&base)?;
+        let initial = (base.initial_speed(), base.initial.heading, base.initial.phase);
+        let sim = EnvPlant::at_touchdown(&base, base.gait(), initial.0, initial.1, initial.2)?;
         let mut env = RobotEnv {
             base,
             task,
@@ -310,7 +361,19 @@ impl RobotEnv {
             }
             None => self.base.plant.lo_rule,
         };
-        Ok(self.overrides.apply(DomainParams { c, k, mass, supply_voltage, lo_rule, clock_jitter }))
+        // The pitching body's parameters are drawn last, and only when randomised, so that the point
+        // body's streams are those of before the pitching body existed.
+        let body = self.base.body;
+        let inertia = d.inertia.map_or(body.inertia, |r| sample(&mut self.rng, r));
+        let hip_spacing = d.hip_spacing.map_or(body.hip_spacing, |r| sample(&mut self.rng, r));
+        let drawn = DomainParams { c, k, mass, supply_voltage, lo_rule, clock_jitter, inertia, hip_spacing };
+        Ok(self.overrides.apply(drawn))
+    }
+
+    /// Checks domain overrides against this env's body: the pitching body's keys are refused by name
+    /// under the point body, and a hip spacing must fit the body (`body.length / 2`).
+    pub fn check_overrides(&self, o: &DomainOverride) -> Result<()> {
+        crate::pitching::check_env_overrides(&self.base, &o.pitching_keys(), o.hip_spacing)
     }
 
     /// The episode's ground: the task's (or the plant's) profile, made `random_steps` by the rough-ground
@@ -352,15 +415,12 @@ impl RobotEnv {
         let phase =
             sample(&mut self.rng, self.task.initial_phase).clamp(-(gait.t_c - gait.t_s()) + 1e-6, gait.t_s() - 1e-6);
         // Trajectory capture continues across episodes, from the new starting touchdown.
-        let record = self.sim.record.take();
-        self.sim = Sim::at_touchdown(&cfg, gait, v, heading, phase, Tripod2::Auto)?;
-        if let Some(mut r) = record {
-            r.push(self.sim.sample());
-            self.sim.record = Some(r);
-        }
+        let record = self.sim.take_record();
+        self.sim = EnvPlant::at_touchdown(&cfg, gait, v, heading, phase)?;
+        self.sim.resume_record(record);
         self.strides = 0;
         self.done = false;
-        self.prev_td = self.sim.last_touchdown;
+        self.prev_td = self.sim.last_touchdown();
         let mut r = self.run_stride(None);
         self.strides = 0;
         r.rewards = Rewards::default();
@@ -377,6 +437,8 @@ impl RobotEnv {
         cfg.robot.mass = self.domain.mass;
         cfg.motor.supply_voltage = self.domain.supply_voltage;
         cfg.plant.lo_rule = self.domain.lo_rule;
+        cfg.body.inertia = self.domain.inertia;
+        cfg.body.hip_spacing = self.domain.hip_spacing;
         cfg.plant.min_height = cfg.plant.min_height.max(self.task.fall_height);
         cfg.terrain = self.terrain.clone();
         cfg.validate()?;
@@ -386,7 +448,9 @@ impl RobotEnv {
     /// A reset with one-shot options: they apply to this episode's draw and are then undone.
     pub fn reset_with(&mut self, seed: Option<u64>, once: &ResetOptions) -> Result<StepResult> {
         let (overrides, target) = (self.overrides, self.task.target_speed);
-        self.overrides = overrides.with(&once.domain)?;
+        let once_overrides = overrides.with(&once.domain)?;
+        self.check_overrides(&once_overrides)?;
+        self.overrides = once_overrides;
         if let Some(x) = once.target_speed {
             self.task.target_speed = Range::fixed(x);
         }
@@ -399,7 +463,7 @@ impl RobotEnv {
     /// Sets components of the COM state (`y`, `z`, `vy`, `vz`), each checked before any is written: |y| <=
     /// 1e6 m, 0 < z <= 1e3 m, |vy|, |vz| <= 100 m/s.
     pub fn set_com(&mut self, values: &[(String, f64)]) -> Result<()> {
-        let mut x = self.sim.x;
+        let mut x = self.sim.com();
         for (key, val) in values {
             // Bounds far outside any stride, which keep the stepper's arithmetic meaningful: a speed of
             // 1e12 m/s is finite but left no time step to take (the env ended as `internal`).
@@ -415,7 +479,7 @@ impl RobotEnv {
             check_range(&format!("state.{key}"), *val, lo, hi, lo_open, false)?;
             x[i] = *val;
         }
-        self.sim.x = x;
+        self.sim.set_com(x);
         Ok(())
     }
 
@@ -424,17 +488,22 @@ impl RobotEnv {
     /// perturbation instead moves the touchdown along the section and rebuilds the state there). The
     /// recorded touchdown phase is read back from the shifted clock: the touchdown now comes `dt`
     /// earlier relative to tripod 1's slow sweep.
+    /// The pitching body is kicked alike (`Pitching::kick`); its pitch and pitch rate are not kicked.
     fn perturb(&mut self, dv: f64, dh: f64, dt: f64) {
-        let (vy, vz) = (self.sim.x[2], self.sim.x[3]);
+        let sim = match &mut self.sim {
+            EnvPlant::Point(sim) => sim,
+            EnvPlant::Pitching(p) => return p.kick(dv, dh, dt),
+        };
+        let (vy, vz) = (sim.x[2], sim.x[3]);
         let v = (vy.hypot(vz) + dv).max(0.0);
         let h = vz.atan2(vy) + dh;
-        self.sim.x[2] = v * h.cos();
-        self.sim.x[3] = v * h.sin();
-        self.sim.clock.shift(dt);
-        if let Some(td) = self.sim.last_touchdown.as_mut() {
+        sim.x[2] = v * h.cos();
+        sim.x[3] = v * h.sin();
+        sim.clock.shift(dt);
+        if let Some(td) = sim.last_touchdown.as_mut() {
             td.v = v;
             td.delta = h;
-            td.tau = self.sim.clock.phase_1(td.t);
+            td.tau = sim.clock.phase_1(td.t);
         }
     }
 
@@ -457,15 +526,16 @@ impl RobotEnv {
             pert =
                 [1.0, sample(&mut self.rng, p.speed), sample(&mut self.rng, p.heading), sample(&mut self.rng, p.phase)];
         }
-        let (t0, y0, energy0, counters0) = (self.sim.t, self.sim.x[0], self.sim.x[6], self.sim.counters);
+        let (t0, y0) = (self.sim.t(), self.sim.com()[0]);
+        let (energy0, counters0) = (self.sim.electrical_energy(), self.sim.counts());
         let mut td_pre: Option<Touchdown> = None;
-        let t_end =
-            self.sim.t + ENV_STRIDE_TIMEOUT_PERIODS * self.sim.clock.commanded.t_c.max(self.sim.clock.active[0].t_c);
+        let clock = self.sim.clock();
+        let t_end = t0 + ENV_STRIDE_TIMEOUT_PERIODS * clock.commanded.t_c.max(clock.active[0].t_c);
         let stop = loop {
             match self.sim.advance(t_end, StopAt { touchdown_1: true, stride_boundary: true }) {
                 Stop::Touchdown1 => {
                     if td_pre.is_none() {
-                        td_pre = self.sim.last_touchdown;
+                        td_pre = self.sim.last_touchdown();
                         if pert[0] > 0.0 {
                             self.perturb(pert[1], pert[2], pert[3]);
                         }
@@ -491,15 +561,16 @@ impl RobotEnv {
     /// the diagnostics built from it; the env remembers this stride's touchdown and result.
     fn finish(&mut self, run: StrideRun) -> StepResult {
         let s = self.summarise(&run);
-        self.prev_td = self.sim.last_touchdown;
+        self.prev_td = self.sim.last_touchdown();
         let rewards = self.rewards(&s);
         let obs = self.observation(&s);
+        let pitch = self.pitch_observation();
         let diag = self.diagnostics(&s);
         // As in the observation: a diverged state (terminated as non_finite) leaves no NaN or inf in
         // the reward or the diagnostics; finite values are untouched.
         let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
         let (rewards, diag) = (rewards.map(finite), diag.map(finite));
-        let r = StepResult { obs, rewards, terminated: s.terminal, truncated: s.truncated, diag };
+        let r = StepResult { obs, pitch, rewards, terminated: s.terminal, truncated: s.truncated, diag };
         self.done = r.terminated || r.truncated;
         self.last = r;
         r
@@ -509,31 +580,32 @@ impl RobotEnv {
     /// touchdown, `prev_td`, not yet replaced by this one's).
     fn summarise(&self, run: &StrideRun) -> StrideSummary {
         let sim = &self.sim;
-        let duration = (sim.t - run.t0).max(0.0);
-        let dist = sim.x[0] - run.y0;
+        let [y, z, ..] = sim.com();
+        let duration = (sim.t() - run.t0).max(0.0);
+        let dist = y - run.y0;
         let speed = if duration > 0.0 { dist / duration } else { 0.0 };
-        let energy = sim.x[6] - run.energy0;
-        let mg = self.domain.mass * sim.robot.gravity;
+        let energy = sim.electrical_energy() - run.energy0;
+        let mg = self.domain.mass * sim.gravity();
         let cost_of_transport = (energy / (mg * dist.max(0.01))).clamp(-10.0, 10.0);
-        let td = sim.last_touchdown.unwrap_or(Touchdown {
+        let td = sim.last_touchdown().unwrap_or(Touchdown {
             t: run.t0,
             v: 0.0,
             delta: 0.0,
             tau: 0.0,
             p_rel: None,
             y: run.y0,
-            z: sim.x[1],
+            z,
             foot_y: run.y0,
-            ground: sim.terrain.height(run.y0),
+            ground: sim.terrain().height(run.y0),
         });
-        let period = sim.clock.active[0].t_c;
+        let period = sim.clock().active[0].t_c;
         // Steadiness: the unperturbed touchdown state of this stride against the previous stride's.
         let deviation = match (run.td_pre, self.prev_td) {
             (Some(a), Some(b)) => (a.v - b.v).abs() + (a.delta - b.delta).abs() + ((a.tau - b.tau) / period).abs(),
             _ => 1.0,
         };
         let prev_ground = self.prev_td.map_or(td.ground, |p| p.ground);
-        let next_ground = sim.terrain.height(td.foot_y + speed.max(0.0) * sim.clock.commanded.t_c);
+        let next_ground = sim.terrain().height(td.foot_y + speed.max(0.0) * sim.clock().commanded.t_c);
         let terminal = run.end.is_some_and(Termination::is_terminal);
         StrideSummary {
             duration,
@@ -545,7 +617,7 @@ impl RobotEnv {
             ground_change: td.ground - prev_ground,
             next_ground,
             perturbation: run.perturbation,
-            counts: sim.counters.since(&run.counters0),
+            counts: sim.counts().since(&run.counters0),
             end: run.end,
             terminal,
             truncated: run.at_limit || (run.end.is_some() && !terminal),
@@ -570,7 +642,7 @@ impl RobotEnv {
         let rough = self.terrain.kind == TerrainKind::RandomSteps;
         let spec = &self.terrain;
         Diagnostics {
-            x_position: sim.x[0],
+            x_position: sim.com()[0],
             x_velocity: s.speed,
             stride_duration: s.duration,
             td_speed: td.v,
@@ -595,7 +667,7 @@ impl RobotEnv {
             reason: Termination::code(s.end),
             strides: self.strides as f64,
             liftoff_below_ground: c.liftoff_below_ground as f64,
-            time: sim.t,
+            time: sim.t(),
             stretched_steps: c.stretched_steps as f64,
             td_ground: td.ground,
             next_ground: s.next_ground,
@@ -608,13 +680,11 @@ impl RobotEnv {
     /// ground), so that they stay bounded on any terrain.
     fn observation(&self, s: &StrideSummary) -> Observation {
         let (sim, td) = (&self.sim, &s.td);
-        let [y, z, vy, vz, ..] = sim.x;
-        let foot = |j: usize| match sim.contact[j] {
-            crate::sim::Contact::Stance { foot_y, .. } => (1.0, foot_y - y),
-            crate::sim::Contact::Flight { .. } => (0.0, 0.0),
-        };
+        let [_, z, vy, vz] = sim.com();
+        let feet = sim.feet();
+        let foot = |j: usize| feet[j].map_or((0.0, 0.0), |f| (1.0, f));
         let ((stance_1, foot_1), (stance_2, foot_2)) = (foot(0), foot(1));
-        let g = sim.clock.commanded;
+        let g = sim.clock().commanded;
         // The gait in force one stride earlier: the last observation's gait in force, or for the first
         // two strides of an episode (the warm-up and the first step) the warm-up gait, in force
         // throughout the warm-up's steady clock.
@@ -659,7 +729,20 @@ impl RobotEnv {
         // A diverged state never leaks a NaN or an inf into an observation (the episode is
         // terminated): non-finite values become 0, and values are bounded so that they stay finite
         // as float32.
-        o.map(|v| if v.is_finite() { v.clamp(-OBS_LIMIT, OBS_LIMIT) } else { 0.0 })
+        o.map(bounded)
+    }
+
+    /// Under the pitching body, the observation's appended entries: pitch and pitch rate at tripod 1's
+    /// last touchdown (the section), bounded as the observation is.
+    fn pitch_observation(&self) -> Option<PitchObservation> {
+        let [pitch, pitch_rate] = self.sim.touchdown_pitch()?;
+        Some(PitchObservation { pitch, pitch_rate }.map(bounded))
+    }
+
+    /// The number of observation entries of this env (the point model's, plus pitch and pitch rate
+    /// under the pitching body).
+    pub fn obs_dim(&self) -> usize {
+        Observation::LEN + if self.base.plant.body == BodyModel::Pitching { PitchObservation::LEN } else { 0 }
     }
 
     /// One env step. `gait` must have been validated.

@@ -115,6 +115,18 @@ record! {
 }
 
 record! {
+    /// The observation's entries appended under the pitching body (`[plant] body = "pitching"`), after
+    /// `Observation`'s: the body's attitude at tripod 1's last touchdown (its middle leg's, the pitching
+    /// stride map's section).
+    pub struct PitchObservation {
+        /// Pitch theta, rad (counter-clockwise, nose up).
+        pitch,
+        /// Pitch rate, rad/s.
+        pitch_rate,
+    }
+}
+
+record! {
     /// The reward terms of a stride; the reward is their sum, in this order.
     pub struct Rewards {
         /// `-speed_weight |mean speed - target|`.

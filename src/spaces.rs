@@ -8,7 +8,7 @@ use std::f64::consts::PI;
 use crate::env::{ENV_STRIDE_TIMEOUT_PERIODS, JITTER_CLAMP};
 use crate::error::{check_range, Result, SimError};
 use crate::params::{GAIT_BOUNDS, GAIT_FIELDS, PRESETS};
-use crate::records::Observation;
+use crate::records::{Observation, PitchObservation};
 use crate::sim::MAX_STANCE_LEG;
 use crate::task::{limit, DOMAIN_LIMITS, TASK_LIMITS};
 use crate::terrain::MAX_HEIGHT;
@@ -22,6 +22,13 @@ pub const SPEED_LIMIT: f64 = 20.0;
 pub const HEIGHT_LIMIT: f64 = 25.0;
 /// Foot minus COM, in rest leg lengths: the longest stance leg a restored state may have.
 pub const FOOT_LIMIT: f64 = MAX_STANCE_LEG;
+/// Pitch at a touchdown, rad: a half turn either way. A level body touching down has its COM within a
+/// leg length of the ground, so a body end meets the ground (a fall) once `|sin theta|` passes
+/// `2 zeta_0 / length` (0.64 for RHex, 40 degrees); only a body turned over in flight gets near this.
+pub const PITCH_LIMIT: f64 = PI;
+/// Pitch rate, rad/s: far beyond the body's physics (a 40-degree pitch swing within a 0.1 s stance is
+/// 7 rad/s); the envs clip to it, so only a diverging state reaches it.
+pub const PITCH_RATE_LIMIT: f64 = 100.0;
 /// Relative slack where a bound is a product computed differently in the stepping code.
 const ROUNDING: f64 = 1e-6;
 
@@ -126,6 +133,13 @@ pub fn observation_bounds(low: [f64; 6], high: [f64; 6], leg_length: f64) -> Res
         prev_k_d: g_hi[5],
     };
     Ok((lo, hi))
+}
+
+/// `(low, high)` of the entries the pitching body appends to the observation (`PitchObservation`):
+/// the limits above, for any task, action bounds and body the core accepts.
+pub fn pitch_bounds() -> (PitchObservation, PitchObservation) {
+    let hi = PitchObservation { pitch: PITCH_LIMIT, pitch_rate: PITCH_RATE_LIMIT };
+    (hi.map(|v| -v), hi)
 }
 
 #[cfg(test)]

@@ -9,12 +9,16 @@ use crate::params::{preset, LiftoffRule};
 use crate::terrain::{TerrainSpec, MAX_HEIGHT_STD, MIN_LENGTH};
 
 /// Allowed values of the domain parameters (closed ranges), for randomisation specs and overrides.
-pub const DOMAIN_LIMITS: [(&str, f64, f64); 7] = [
+pub const DOMAIN_LIMITS: [(&str, f64, f64); 9] = [
     ("c", 0.0, 1e4),
     ("k", 1.0, 1e6),
     ("mass", 0.1, 100.0),
     ("supply_voltage", 0.1, 100.0),
     ("clock_jitter", 0.0, 0.2),
+    // The pitching body's (`[body]`): pitch inertia, kg m^2, and hip spacing, m (also at most half the
+    // configured body length, checked against the config: `pitching::check_env_inputs`).
+    ("inertia", 1e-3, 1e3),
+    ("hip_spacing", 0.0, 5.0),
     ("terrain_height_std", 0.0, MAX_HEIGHT_STD),
     // Treads are drawn in [0.5, 1.5] of the mean length, each at least `terrain::MIN_LENGTH`.
     ("terrain_patch_length", 2.0 * MIN_LENGTH, 100.0),
@@ -97,6 +101,10 @@ pub struct DomainSpec {
     /// Rough ground: mean tread length, m, drawn per episode; treads are uniform in [0.5, 1.5] of it
     /// (default when only the height is given: the terrain spec's `patch_length`).
     pub terrain_patch_length: Option<Range>,
+    /// Pitch moment of inertia about the COM, kg m^2 (pitching body only).
+    pub inertia: Option<Range>,
+    /// Hip spacing d, m: front and rear hips at +-d from the middle hip (pitching body only).
+    pub hip_spacing: Option<Range>,
 }
 
 impl DomainSpec {
@@ -112,6 +120,8 @@ impl DomainSpec {
         opt(&self.clock_jitter, "clock_jitter")?;
         opt(&self.terrain_height_std, "terrain_height_std")?;
         opt(&self.terrain_patch_length, "terrain_patch_length")?;
+        opt(&self.inertia, "inertia")?;
+        opt(&self.hip_spacing, "hip_spacing")?;
         self.lo_rule_weights()?;
         Ok(())
     }

@@ -96,7 +96,7 @@ pub fn with_plant(sim: &Sim, plant: crate::params::Plant) -> Sim {
 pub fn switched_env(env: &crate::env::RobotEnv, change: impl Fn(&mut crate::params::Plant)) -> crate::env::RobotEnv {
     let mut e = env.clone();
     change(&mut e.base.plant);
-    change(&mut e.sim.plant);
+    change(e.sim.plant_mut());
     e
 }
 

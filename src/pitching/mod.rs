@@ -10,13 +10,18 @@
 //! - `plant`: the state, the stepper and the events;
 //! - `stride`: strides from one section (tripod 1's middle-leg touchdown) to the next;
 //! - `periodic`: the stride map's period-1 gaits (Newton) and their eigenvalues;
-//! - `report`: the `rhex-gym analyze` record of a gait under the pitching body.
+//! - `report`: the `rhex-gym analyze` record of a gait under the pitching body;
+//! - `env_plant`: the plant an env steps, the point model's `Sim` or this body (`crate::env`);
+//! - `env_inputs`: the env's inputs checked against its body (the pitching body's domain keys).
 //!
 //! `[plant] body = "pitching"` and `[body]` select it in a config (`crate::params::BodySpec`); the env
-//! and the point-model `Sim` refuse such a config by name (not wired into them yet).
+//! (`RobotEnv`, `Batch`, `BatchSim`) runs it, the point-model `Sim` refuses it by name.
 
 mod body;
 mod dynamics;
+mod env_inputs;
+mod env_plant;
+mod invariants;
 pub mod periodic;
 mod plant;
 pub mod report;
@@ -24,5 +29,7 @@ mod stride;
 
 pub use body::{check_supported, from_toml_str, Body, BodyModel};
 pub use dynamics::{LegForce, PState, DIM, LEGS, MIDDLE};
+pub use env_inputs::{check_env_inputs, check_env_overrides};
+pub use env_plant::{EnvCounts, EnvPlant, LegView};
 pub use plant::{Contact, Counters, LegEvent, LegEventKind, Pitching, Section, Stop};
 pub use stride::{next_stride, run_strides, PitchStride};

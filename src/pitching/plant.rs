@@ -18,12 +18,12 @@ use serde::{Deserialize, Serialize};
 
 use super::body::Body;
 use super::dynamics::{PState, DIM, LEGS, MIDDLE};
-use crate::clock::Clock;
+use crate::clock::{Clock, SegmentKind};
 use crate::error::{Result, SimError};
 use crate::ode::dop853::{Dop853, Step};
 use crate::ode::{Controller, Crossing, DenseStep, Method, Tolerances};
 use crate::params::{Config, Gait, Motor, Plant, Robot, TouchdownRule};
-use crate::sim::{crossing_root, illinois, Termination};
+use crate::sim::{crossing_root, illinois, Stop as SimStop, StopAt, Termination};
 
 /// Events are located to this, s (the point model's `ROOT_TIME_TOL`).
 const ROOT_TIME_TOL: f64 = 1e-12;
@@ -186,7 +186,7 @@ pub struct Pitching {
     pub(crate) clock: Clock,
     guard: Guards,
     /// `fixed_angle`: the tripod allowed to touch down next.
-    td_turn: usize,
+    pub(crate) td_turn: usize,
     ctl: Controller,
     #[serde(skip)]
     fsal: Option<PState>,
@@ -198,6 +198,9 @@ pub struct Pitching {
     pub(crate) pitch_range: (f64, f64),
     #[serde(skip)]
     event_log: Option<Vec<LegEvent>>,
+    /// Stopped exactly at a stride boundary, before the clock rolled over it (`advance_to`).
+    #[serde(default)]
+    pub(crate) paused_at_boundary: bool,
 }
 
 impl Pitching {
@@ -360,6 +363,7 @@ impl Pitching {
             last_touchdown: None,
             pitch_range: (0.0, 0.0),
             event_log: None,
+            paused_at_boundary: false,
         })
     }
 
@@ -569,11 +573,26 @@ impl Pitching {
 
     /// Advances to `t_end`, or to tripod 1's next middle-leg touchdown when `stop_at_touchdown`.
     pub fn advance(&mut self, t_end: f64, stop_at_touchdown: bool) -> Stop {
+        let stop = StopAt { touchdown_1: stop_at_touchdown, stride_boundary: false };
+        match self.advance_to(t_end, stop) {
+            SimStop::Touchdown1 => Stop::Touchdown1,
+            SimStop::Terminated(t) => Stop::Terminated(t),
+            // Only asked for with `stride_boundary`.
+            SimStop::Time | SimStop::StrideBoundary => Stop::Time,
+        }
+    }
+
+    /// Advances to `t_end` or to the first requested stop, as the point model's `Sim::advance` does
+    /// (the env's stepping): a stride boundary (the end of tripod 1's slow sweep) stops before the
+    /// clock rolls over it, so that a gait commanded there is the one tripod 1's recirculation takes;
+    /// a touchdown at that corner is reported first and the corner is handled on the next call. Without
+    /// `stride_boundary` the stepping is `advance`'s, unchanged.
+    pub fn advance_to(&mut self, t_end: f64, stop: StopAt) -> SimStop {
         self.fsal = None;
         let mut stalled = 0;
         loop {
             if let Some(term) = self.status {
-                return Stop::Terminated(term);
+                return SimStop::Terminated(term);
             }
             stalled += 1;
             if stalled > MAX_STALLED_PASSES {
@@ -581,7 +600,7 @@ impl Pitching {
                 continue;
             }
             if self.t >= t_end {
-                return Stop::Time;
+                return SimStop::Time;
             }
             let corner = self.clock.next_corner();
             let target = t_end.min(corner);
@@ -592,6 +611,10 @@ impl Pitching {
                 self.flight_segment(target)
             };
             if self.status.is_none() && self.t >= corner {
+                if let Some(early) = self.pause_at_corner(stop, td1) {
+                    self.note_pitch();
+                    return early;
+                }
                 self.fsal = None;
                 if self.clock.roll(self.t).stride_boundary {
                     self.events_in_stride = 0;
@@ -603,10 +626,48 @@ impl Pitching {
             }
             self.note_pitch();
             self.check_state();
-            if td1 && stop_at_touchdown && self.status.is_none() {
-                return Stop::Touchdown1;
+            if td1 && stop.touchdown_1 && self.status.is_none() {
+                return SimStop::Touchdown1;
             }
         }
+    }
+
+    /// At a clock corner under `stride_boundary` stops: the stop to report before the clock rolls (a
+    /// touchdown of tripod 1 here, then once the stride boundary), as `Sim::at_corner` orders them.
+    fn pause_at_corner(&mut self, stop: StopAt, td1: bool) -> Option<SimStop> {
+        if !stop.stride_boundary {
+            return None;
+        }
+        if td1 && stop.touchdown_1 {
+            return Some(SimStop::Touchdown1);
+        }
+        let s = self.clock.seg[0];
+        let at_boundary = s.kind == SegmentKind::SlowSweep && s.t1 <= self.t;
+        if at_boundary && !self.paused_at_boundary {
+            self.paused_at_boundary = true;
+            return Some(SimStop::StrideBoundary);
+        }
+        self.paused_at_boundary = false;
+        None
+    }
+
+    /// The env's perturbation at tripod 1's touchdown (`crate::env`): the COM speed changed by `dv` (not
+    /// below 0) and its heading by `dh`, the clock delayed by `dt`; the recorded section takes the new
+    /// speed, heading and phase, and the guards are re-evaluated on the changed state.
+    pub fn kick(&mut self, dv: f64, dh: f64, dt: f64) {
+        let (vy, vz) = (self.x[2], self.x[3]);
+        let v = (vy.hypot(vz) + dv).max(0.0);
+        let h = vz.atan2(vy) + dh;
+        self.x[2] = v * h.cos();
+        self.x[3] = v * h.sin();
+        self.clock.shift(dt);
+        if let Some(td) = self.last_touchdown.as_mut() {
+            td.v = v;
+            td.delta = h;
+            td.tau = self.clock.phase_1(td.t);
+        }
+        self.fsal = None;
+        self.refresh_guards();
     }
 
     /// After a discontinuity of the right-hand side (a clock corner): fires each armed stance leg

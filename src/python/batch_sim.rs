@@ -13,7 +13,8 @@ use super::errors::{internal, to_py, ActionError, ConfigError};
 use crate::batch::{check_sizes, env_seed, Autoreset, AutoresetRow, Batch};
 use crate::env::{DomainOverride, DomainParams, DomainValue, ResetOptions, RobotEnv, StepResult};
 use crate::params::LiftoffRule;
-use crate::records::{Diagnostics, Observation, Rewards};
+use crate::pitching::LegView;
+use crate::records::{Diagnostics, Observation, PitchObservation, Rewards};
 
 /// `frozen`: pyo3 keeps no borrow flag, and the batch sits behind a mutex instead, so that calls from
 /// several Python threads are serialised rather than failing with "Already borrowed" (`step` releases
@@ -78,20 +79,38 @@ fn rows<'py>(py: Python<'py>, n: usize, d: usize, v: Vec<f64>) -> Bound<'py, PyA
     Array2::from_shape_vec((n, d), v).map(|a| a.into_pyarray(py)).unwrap_or_else(|_| PyArray2::zeros(py, [n, d], false))
 }
 
+/// One env's observation row of `d` entries as float32: the observation, then under the pitching body
+/// its pitch entries (`StepResult::pitch`).
+fn obs_row(r: &StepResult, d: usize) -> impl Iterator<Item = f32> + '_ {
+    let pitch = r.pitch.map(|p| p.to_array());
+    r.obs
+        .to_array()
+        .into_iter()
+        .chain(pitch.into_iter().flatten())
+        .chain(std::iter::repeat(0.0))
+        .take(d)
+        .map(|v| v as f32)
+}
+
 /// Packs step results into four arrays and an info table: `info` maps each reward term and
 /// diagnostic to a row of one `(terms + diagnostics, N)` array (a view, no copy), so a step hands
 /// out five numpy arrays, not one per key. With `as_table` the table itself is handed out (rows in
 /// `BatchSim.info_rows` order): building the 31 views costs more than a one-env step's own packing.
-fn pack<'py>(py: Python<'py>, res: &[StepResult], as_table: bool) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+fn pack<'py>(
+    py: Python<'py>,
+    res: &[StepResult],
+    d: usize,
+    as_table: bool,
+) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
     let n = res.len();
     let rows = Rewards::LEN + Diagnostics::LEN;
-    let mut obs = Vec::with_capacity(n * Observation::LEN);
+    let mut obs = Vec::with_capacity(n * d);
     let mut rew = Vec::with_capacity(n);
     let mut term = Vec::with_capacity(n);
     let mut trunc = Vec::with_capacity(n);
     let mut table = vec![0.0; rows * n];
     for (i, r) in res.iter().enumerate() {
-        obs.extend(r.obs.to_array().iter().map(|v| *v as f32));
+        obs.extend(obs_row(r, d));
         rew.push(r.reward());
         term.push(r.terminated);
         trunc.push(r.truncated);
@@ -101,7 +120,7 @@ fn pack<'py>(py: Python<'py>, res: &[StepResult], as_table: bool) -> PyResult<Bo
     }
     let internal = |e: numpy::ndarray::ShapeError| PyRuntimeError::new_err(format!("BatchSim.step: {e}"));
     let table = Array2::from_shape_vec((rows, n), table).map_err(internal)?.into_pyarray(py);
-    let obs = Array2::from_shape_vec((n, Observation::LEN), obs).map_err(internal)?;
+    let obs = Array2::from_shape_vec((n, d), obs).map_err(internal)?;
     if as_table {
         return (obs.into_pyarray(py), rew.into_pyarray(py), term.into_pyarray(py), trunc.into_pyarray(py), table)
             .into_pyobject(py);
@@ -117,9 +136,9 @@ fn pack<'py>(py: Python<'py>, res: &[StepResult], as_table: bool) -> PyResult<Bo
 /// final_obs, final_table)`, the first five as `step_table` has them; `final_mask[i]` is true where env
 /// `i` ended and was reset within the step, with that step's own observation in `final_obs[i]` and its
 /// reward terms and diagnostics in column `i` of `final_table` (zeros elsewhere).
-fn pack_autoreset<'py>(py: Python<'py>, res: &[AutoresetRow]) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+fn pack_autoreset<'py>(py: Python<'py>, res: &[AutoresetRow], d: usize) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
     let n = res.len();
-    let (rows, d) = (Rewards::LEN + Diagnostics::LEN, Observation::LEN);
+    let rows = Rewards::LEN + Diagnostics::LEN;
     let mut obs = Vec::with_capacity(n * d);
     let mut rew = Vec::with_capacity(n);
     let mut term = Vec::with_capacity(n);
@@ -134,15 +153,15 @@ fn pack_autoreset<'py>(py: Python<'py>, res: &[AutoresetRow]) -> PyResult<Bound<
         }
     };
     for (i, a) in res.iter().enumerate() {
-        obs.extend(a.row.obs.to_array().iter().map(|v| *v as f32));
+        obs.extend(obs_row(&a.row, d));
         rew.push(a.reward);
         term.push(a.terminated);
         trunc.push(a.truncated);
         column(&mut table, i, &a.row);
         if let Some(last) = &a.last {
             final_mask[i] = true;
-            for (o, v) in final_obs[i * d..(i + 1) * d].iter_mut().zip(last.obs.to_array()) {
-                *o = v as f32;
+            for (o, v) in final_obs[i * d..(i + 1) * d].iter_mut().zip(obs_row(last, d)) {
+                *o = v;
             }
             column(&mut final_table, i, last);
         }
@@ -210,7 +229,8 @@ fn reset_options(opts: Option<&Bound<'_, PyDict>>) -> PyResult<ResetOptions> {
     Ok(once)
 }
 
-fn domain_dict<'py>(py: Python<'py>, p: &DomainParams) -> PyResult<Bound<'py, PyDict>> {
+/// The domain parameters in force (under the pitching body, with `inertia` and `hip_spacing`).
+fn domain_dict<'py>(py: Python<'py>, p: &DomainParams, pitching: bool) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("c", p.c)?;
     d.set_item("k", p.k)?;
@@ -218,7 +238,22 @@ fn domain_dict<'py>(py: Python<'py>, p: &DomainParams) -> PyResult<Bound<'py, Py
     d.set_item("supply_voltage", p.supply_voltage)?;
     d.set_item("lo_rule", p.lo_rule.name())?;
     d.set_item("clock_jitter", p.clock_jitter)?;
+    if pitching {
+        d.set_item("inertia", p.inertia)?;
+        d.set_item("hip_spacing", p.hip_spacing)?;
+    }
     Ok(d)
+}
+
+/// Env `i`'s point-model simulator, for what only it has (trajectory capture); refused by name under the
+/// pitching body.
+fn point_sim<'a>(batch: &'a mut Batch, i: usize, what: &str) -> PyResult<&'a mut crate::sim::Sim> {
+    batch.envs[i].sim.point_mut().ok_or_else(|| {
+        ConfigError::new_err(format!(
+            "{what}: trajectory capture (the renderer's frames) is not supported with plant.body = \"pitching\" \
+             (allowed: plant.body = \"point\")"
+        ))
+    })
 }
 
 fn index_of(batch: &Batch, i: i64) -> PyResult<usize> {
@@ -255,7 +290,7 @@ impl PyBatchSim {
         let flat = actions_arg(actions, batch.len())?;
         let gaits = batch.validate_actions(&flat, mask.as_deref()).map_err(to_py)?;
         let res = py.detach(|| batch.step(&gaits, mask.as_deref()));
-        pack(py, &res, as_table)
+        pack(py, &res, batch.obs_dim(), as_table)
     }
 }
 
@@ -303,14 +338,44 @@ impl PyBatchSim {
         self.lock(py).threads()
     }
 
+    /// Observation entries per env: `len(obs_names)`, plus `pitch` and `pitch_rate` under the pitching
+    /// body (`observation_names`).
     #[getter]
-    fn obs_dim(&self) -> usize {
-        Observation::LEN
+    fn obs_dim(&self, py: Python<'_>) -> usize {
+        self.lock(py).obs_dim()
     }
 
+    /// The point body's observation entries (the first entries under any body).
     #[classattr]
     fn obs_names() -> Vec<&'static str> {
         Observation::NAMES.to_vec()
+    }
+
+    /// This batch's observation entries, in array order: `obs_names`, then `pitch` and `pitch_rate`
+    /// under the pitching body.
+    #[getter]
+    fn observation_names(&self, py: Python<'_>) -> Vec<&'static str> {
+        Observation::NAMES.iter().chain(PitchObservation::NAMES).take(self.lock(py).obs_dim()).copied().collect()
+    }
+
+    /// Bounds `{name: (lo, hi)}` of the entries this batch appends to `obs_names` (empty under the point
+    /// body; `crate::spaces::pitch_bounds`).
+    #[getter]
+    fn extra_obs_bounds<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        if self.lock(py).obs_dim() > Observation::LEN {
+            let (lo, hi) = crate::spaces::pitch_bounds();
+            for (k, name) in PitchObservation::NAMES.iter().enumerate() {
+                d.set_item(*name, (lo.to_array()[k], hi.to_array()[k]))?;
+            }
+        }
+        Ok(d)
+    }
+
+    /// The body the envs run: `"point"` or `"pitching"` (`[plant] body`).
+    #[getter]
+    fn body(&self, py: Python<'_>) -> &'static str {
+        self.lock(py).envs.first().map_or("point", |e| e.base.plant.body.name())
     }
 
     #[classattr]
@@ -344,7 +409,7 @@ impl PyBatchSim {
         let once = reset_options(options)?;
         let out = py.detach(|| batch.reset_with(seeds.as_deref(), mask.as_deref(), &once));
         let res = out.map_err(to_py)?;
-        let packed = pack(py, &res, false)?;
+        let packed = pack(py, &res, batch.obs_dim(), false)?;
         let obs = packed.get_item(0)?;
         let info = packed.get_item(4)?;
         (obs, info).into_pyobject(py)
@@ -410,7 +475,7 @@ impl PyBatchSim {
         let checked: Option<Vec<bool>> = reset_mask.as_ref().map(|m| m.iter().map(|r| !r).collect());
         let gaits = batch.validate_actions(&flat, checked.as_deref()).map_err(to_py)?;
         let res = py.detach(|| batch.step_autoreset(&gaits, mode, reset_mask.as_deref())).map_err(to_py)?;
-        pack_autoreset(py, &res)
+        pack_autoreset(py, &res, batch.obs_dim())
     }
 
     /// Advances every env by `ticks` control ticks with its current gait.
@@ -425,36 +490,32 @@ impl PyBatchSim {
     }
 
     /// The body state of every env: `t`, `y`, `z`, `vy`, `vz` (N,); `stance`, `foot` (foot minus
-    /// COM), `foot_z` (a stance foot's ground height), `phi` (leg angle) and `zeta` (leg length) (N, 2).
+    /// COM), `foot_z` (a stance foot's ground height), `phi` (leg angle) and `zeta` (leg length) (N, 2),
+    /// each tripod's (under the pitching body its middle leg's), and under the pitching body `pitch` and
+    /// `pitch_rate` (N,).
     fn get_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         let guard = self.lock(py);
         let e = &guard.envs;
-        let col = |k: usize| e.iter().map(|v| v.sim.x[k]).collect::<Vec<f64>>().into_pyarray(py);
-        d.set_item("t", e.iter().map(|v| v.sim.t).collect::<Vec<f64>>().into_pyarray(py))?;
+        let n = e.len();
+        let coms: Vec<[f64; 4]> = e.iter().map(|v| v.sim.com()).collect();
+        d.set_item("t", e.iter().map(|v| v.sim.t()).collect::<Vec<f64>>().into_pyarray(py))?;
         for (k, name) in ["y", "z", "vy", "vz"].iter().enumerate() {
-            d.set_item(*name, col(k))?;
+            d.set_item(*name, coms.iter().map(|q| q[k]).collect::<Vec<f64>>().into_pyarray(py))?;
         }
-        let contact = |f: &dyn Fn(&crate::sim::Contact, f64) -> f64| {
-            rows(
-                py,
-                e.len(),
-                2,
-                e.iter().flat_map(|v| [f(&v.sim.contact[0], v.sim.x[0]), f(&v.sim.contact[1], v.sim.x[0])]).collect(),
-            )
-        };
-        d.set_item("stance", contact(&|c, _| c.in_stance() as u8 as f64))?;
-        let samples: Vec<_> = e.iter().map(|v| v.sim.sample()).collect();
-        d.set_item("phi", rows(py, e.len(), 2, samples.iter().flat_map(|s| s.phi).collect()))?;
-        d.set_item("zeta", rows(py, e.len(), 2, samples.iter().flat_map(|s| s.zeta).collect()))?;
-        d.set_item(
-            "foot",
-            contact(&|c, y| match c {
-                crate::sim::Contact::Stance { foot_y, .. } => foot_y - y,
-                _ => 0.0,
-            }),
-        )?;
-        d.set_item("foot_z", contact(&|c, _| c.foot().map_or(0.0, |f| f[1])))?;
+        let legs: Vec<[LegView; 2]> = e.iter().map(|v| v.sim.leg_views()).collect();
+        let two =
+            |f: &dyn Fn(&LegView) -> f64| rows(py, n, 2, legs.iter().flat_map(|l| [f(&l[0]), f(&l[1])]).collect());
+        d.set_item("stance", two(&|l| l.stance as u8 as f64))?;
+        d.set_item("phi", two(&|l| l.phi))?;
+        d.set_item("zeta", two(&|l| l.zeta))?;
+        d.set_item("foot", two(&|l| l.foot))?;
+        d.set_item("foot_z", two(&|l| l.foot_z))?;
+        if guard.obs_dim() > Observation::LEN {
+            let pitch: Vec<[f64; 2]> = e.iter().map(|v| v.sim.pitch().unwrap_or_default()).collect();
+            d.set_item("pitch", pitch.iter().map(|p| p[0]).collect::<Vec<f64>>().into_pyarray(py))?;
+            d.set_item("pitch_rate", pitch.iter().map(|p| p[1]).collect::<Vec<f64>>().into_pyarray(py))?;
+        }
         Ok(d)
     }
 
@@ -468,7 +529,7 @@ impl PyBatchSim {
         }
         let batch = self.lock(py);
         let i = index_of(&batch, index)?;
-        let treads = batch.envs[i].sim.terrain.treads_between(y0, y1);
+        let treads = batch.envs[i].sim.terrain().treads_between(y0, y1);
         Ok(rows(py, treads.len(), 3, treads.iter().flat_map(|&(a, b, h)| [a, b, h]).collect()))
     }
 
@@ -504,7 +565,8 @@ impl PyBatchSim {
     fn get_domain<'py>(&self, py: Python<'py>, index: i64) -> PyResult<Bound<'py, PyDict>> {
         let batch = self.lock(py);
         let i = index_of(&batch, index)?;
-        domain_dict(py, &batch.envs[i].domain)
+        let env = &batch.envs[i];
+        domain_dict(py, &env.domain, env.sim.pitching().is_some())
     }
 
     /// Fixes plant parameters of env `index` for its following episodes (overrides randomisation).
@@ -514,10 +576,12 @@ impl PyBatchSim {
         let mut batch = self.lock(py);
         let i = index_of(&batch, index)?;
         let env = &mut batch.envs[i];
-        env.overrides = match params {
+        let overrides = match params {
             None => DomainOverride::default(),
             Some(p) => env.overrides.with(&domain_changes(p)?).map_err(to_py)?,
         };
+        env.check_overrides(&overrides).map_err(to_py)?;
+        env.overrides = overrides;
         Ok(())
     }
 
@@ -538,7 +602,7 @@ impl PyBatchSim {
         let mut batch = self.lock(py);
         let indices = indices.into_iter().map(|i| index_of(&batch, i)).collect::<PyResult<Vec<usize>>>()?;
         for i in indices {
-            batch.envs[i].sim.record = if enabled { Some(Vec::new()) } else { None };
+            point_sim(&mut batch, i, "capture")?.record = if enabled { Some(Vec::new()) } else { None };
         }
         Ok(())
     }
@@ -549,7 +613,7 @@ impl PyBatchSim {
     fn trajectory<'py>(&self, py: Python<'py>, index: i64, clear: bool) -> PyResult<Bound<'py, PyDict>> {
         let mut batch = self.lock(py);
         let i = index_of(&batch, index)?;
-        let rec = &mut batch.envs[i].sim.record;
+        let rec = &mut point_sim(&mut batch, i, "trajectory")?.record;
         let samples = match rec {
             Some(v) if clear => std::mem::take(v),
             Some(v) => v.clone(),
