@@ -460,10 +460,14 @@ impl RobotEnv {
         r
     }
 
-    /// Sets components of the COM state (`y`, `z`, `vy`, `vz`), each checked before any is written: |y| <=
-    /// 1e6 m, 0 < z <= 1e3 m, |vy|, |vz| <= 100 m/s.
+    /// Sets components of the COM state (`y`, `z`, `vy`, `vz`), and under the pitching body its
+    /// attitude (`pitch`, `pitch_rate`), each checked before any is written: |y| <= 1e6 m, 0 < z <= 1e3
+    /// m, |vy|, |vz| <= 100 m/s, |pitch| <= pi rad, |pitch_rate| <= 100 rad/s (`spaces::PITCH_LIMIT`,
+    /// `PITCH_RATE_LIMIT`).
     pub fn set_com(&mut self, values: &[(String, f64)]) -> Result<()> {
-        let mut x = self.sim.com();
+        let [y, z, vy, vz] = self.sim.com();
+        let [pitch, rate] = self.sim.pitch().unwrap_or_default();
+        let mut q = [y, z, vy, vz, pitch, rate];
         for (key, val) in values {
             // Bounds far outside any stride, which keep the stepper's arithmetic meaningful: a speed of
             // 1e12 m/s is finite but left no time step to take (the env ended as `internal`).
@@ -472,15 +476,35 @@ impl RobotEnv {
                 "z" => (1, 0.0, SET_STATE_MAX_Z, true),
                 "vy" => (2, -SET_STATE_MAX_SPEED, SET_STATE_MAX_SPEED, false),
                 "vz" => (3, -SET_STATE_MAX_SPEED, SET_STATE_MAX_SPEED, false),
+                "pitch" | "pitch_rate" => self.attitude_key(key)?,
                 other => {
-                    return Err(SimError::Config(format!("unknown state key {other:?}; allowed: y, z, vy, vz")));
+                    return Err(SimError::Config(format!(
+                        "unknown state key {other:?}; allowed: y, z, vy, vz (and pitch, pitch_rate with \
+                         plant.body = \"pitching\")"
+                    )));
                 }
             };
             check_range(&format!("state.{key}"), *val, lo, hi, lo_open, false)?;
-            x[i] = *val;
+            q[i] = *val;
         }
-        self.sim.set_com(x);
+        self.sim.set_coordinates(q);
         Ok(())
+    }
+
+    /// `set_com`'s index and bounds of an attitude key, under a pitching body whose pitch is free.
+    fn attitude_key(&self, key: &str) -> Result<(usize, f64, f64, bool)> {
+        let Some(p) = self.sim.pitching() else {
+            return Err(SimError::Config(format!(
+                "state.{key}: the point body has no pitch (allowed with plant.body = \"point\": y, z, vy, vz)"
+            )));
+        };
+        if p.body().lock_pitch {
+            return Err(SimError::Config(format!("state.{key}: the pitch is held at 0 with body.lock_pitch = true")));
+        }
+        Ok(match key {
+            "pitch" => (4, -crate::spaces::PITCH_LIMIT, crate::spaces::PITCH_LIMIT, false),
+            _ => (5, -crate::spaces::PITCH_RATE_LIMIT, crate::spaces::PITCH_RATE_LIMIT, false),
+        })
     }
 
     /// Applies a perturbation at tripod 1's touchdown: speed and heading of the COM, and a clock kick

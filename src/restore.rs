@@ -93,6 +93,12 @@ impl RobotEnv {
             SimError::Config(m) => invalid(format!("sim.{m}")),
             other => other,
         })?;
+        if let Some(p) = sim.pitching() {
+            p.body().validate().map_err(|e| match e {
+                SimError::Config(m) => invalid(format!("sim.{m}")),
+                other => other,
+            })?;
+        }
         let episode = self.episode_config()?;
         let same_body = sim.pitching().is_none_or(|p| *p.body() == episode.body);
         for (part, same) in [

@@ -10,8 +10,19 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from rhex_gym._rhex import ConfigError
 from rhex_gym.envs import spaces as rspaces
 from rhex_gym.envs.settings import TASK_KWARGS, check_task_changes, task_dict
+
+
+def check_render_body(render_mode: str | None, sim: Any) -> None:
+    """The renderer draws the point model's two legs from its trajectory capture, which the pitching body
+    does not record: a render mode with ``plant.body = "pitching"`` is refused by name."""
+    if render_mode is not None and sim.body != "point":
+        raise ConfigError(
+            f'render_mode = {render_mode!r} with plant.body = "{sim.body}": the renderer draws the point body '
+            'only (allowed: render_mode = None, or plant.body = "point")'
+        )
 
 
 class EnvFront:

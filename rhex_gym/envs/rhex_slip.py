@@ -12,7 +12,7 @@ import numpy as np
 from rhex_gym._rhex import ActionError, BatchSim, ConfigError
 from rhex_gym.envs import inputs
 from rhex_gym.envs import spaces as rspaces
-from rhex_gym.envs.front import EnvFront
+from rhex_gym.envs.front import EnvFront, check_render_body
 from rhex_gym.envs.render import Frames, RobotRenderer, Window, pose_from_state, render_size, stride_rate
 from rhex_gym.envs.settings import (  # noqa: F401 - re-exported, their first home
     CORE_MAX_STRIDES,
@@ -121,6 +121,10 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     bounds any ground height. (e) The observation has only what the robot's legs sense (the foothold's
     height change, from the leg's angle and length at touchdown); `ground_ahead` needs a terrain sensor
     and is 0 unless `terrain_sensor=True`. `info` has both absolute heights (`td_ground`, `next_ground`).
+
+    Under the pitching body (`config` with `[plant] body = "pitching"`, docs/PITCHING.md) the observation
+    has 32 entries: these 30 (each tripod's foot and touchdown are its middle leg's), then `pitch` (30,
+    rad, in [-pi, pi]) and `pitch_rate` (31, rad/s, in [-100, 100]) at tripod 1's last touchdown.
 
     ## Rewards
     The reward of a stride is the sum of four terms, each returned in `info`:
@@ -288,10 +292,11 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         self._sim = build_sim(settings, 1, 1, self._max_strides())
         self._leg_length = leg_length(self._sim)
         self.action_space = rspaces.action_space()
-        obs_space = rspaces.observation_space(self._low, self._high, self._leg_length)
+        check_render_body(self.render_mode, self._sim)
+        obs_space = rspaces.observation_space(self._low, self._high, self._leg_length, self._sim)
         self._obs_low, self._obs_high = obs_space.low, obs_space.high
         self.observation_space = obs_space
-        self.obs_names: tuple[str, ...] = tuple(BatchSim.obs_names)
+        self.obs_names: tuple[str, ...] = tuple(self._sim.observation_names)
         self._core_seeded = False
         self._pending_task: dict[str, Any] | None = None
         self._domain_override: dict[str, Any] | None = None

@@ -204,10 +204,15 @@ def observation_bounds(low: np.ndarray, high: np.ndarray, leg_length: float) -> 
     return dict(core_observation_bounds(low.tolist(), high.tolist(), float(leg_length)))
 
 
-def observation_space(low: np.ndarray, high: np.ndarray, leg_length: float) -> spaces.Box:
-    """The float32 observation Box in the core's order (``BatchSim.obs_names``)."""
+def observation_space(low: np.ndarray, high: np.ndarray, leg_length: float, sim: Any = None) -> spaces.Box:
+    """The float32 observation Box in the core's order (``BatchSim.obs_names``; for a ``sim``, its
+    ``observation_names``: under the pitching body ``pitch`` and ``pitch_rate`` follow, with the bounds
+    ``sim.extra_obs_bounds``)."""
     b = observation_bounds(low, high, leg_length)
-    names = BatchSim.obs_names
+    names = list(BatchSim.obs_names)
+    if sim is not None:
+        b.update(sim.extra_obs_bounds)
+        names = list(sim.observation_names)
     lo = np.array([b[n][0] for n in names], dtype=np.float32)
     hi = np.array([b[n][1] for n in names], dtype=np.float32)
     return spaces.Box(lo, hi, dtype=np.float32)

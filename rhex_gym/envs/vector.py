@@ -13,7 +13,7 @@ from gymnasium.vector.utils import batch_space
 from rhex_gym._rhex import ActionError, BatchSim, ConfigError
 from rhex_gym.envs import inputs
 from rhex_gym.envs import spaces as rspaces
-from rhex_gym.envs.front import EnvFront
+from rhex_gym.envs.front import EnvFront, check_render_body
 from rhex_gym.envs.render import Frames, RobotRenderer, pose_from_state, render_size, stride_rate
 from rhex_gym.envs.rhex_slip import (
     CORE_MAX_STRIDES,
@@ -107,11 +107,12 @@ class RHexSLIPVectorEnv(EnvFront, VectorEnv):
         self._leg_length = leg_length(self._sim)
         self.single_action_space = rspaces.action_space()
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        obs_space = rspaces.observation_space(self._low, self._high, self._leg_length)
+        check_render_body(self.render_mode, self._sim)
+        obs_space = rspaces.observation_space(self._low, self._high, self._leg_length, self._sim)
         self._obs_low, self._obs_high = obs_space.low, obs_space.high
         self.single_observation_space = obs_space
         self.observation_space = batch_space(obs_space, self.num_envs)
-        self.obs_names: tuple[str, ...] = tuple(BatchSim.obs_names)
+        self.obs_names: tuple[str, ...] = tuple(self._sim.observation_names)
         n = self.num_envs
         self._autoreset = np.zeros(n, dtype=np.bool_)
         self._core_seeded = np.zeros(n, dtype=np.bool_)

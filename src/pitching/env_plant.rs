@@ -127,11 +127,12 @@ impl EnvPlant {
             EnvPlant::Pitching(p) => [p.x[0], p.x[1], p.x[2], p.x[3]],
         }
     }
-    /// Sets the COM's `[y, z, vy, vz]` (the env's `set_com`; the plant's next `advance` starts afresh).
-    pub fn set_com(&mut self, q: [f64; 4]) {
+    /// Sets `[y, z, vy, vz, pitch, pitch rate]` (the env's `set_com`; the point body takes the first
+    /// four; the plant's next `advance` starts afresh).
+    pub fn set_coordinates(&mut self, q: [f64; 6]) {
         match self {
-            EnvPlant::Point(s) => s.x[..4].copy_from_slice(&q),
-            EnvPlant::Pitching(p) => p.x[..4].copy_from_slice(&q),
+            EnvPlant::Point(s) => s.x[..4].copy_from_slice(&q[..4]),
+            EnvPlant::Pitching(p) => p.set_coordinates(q),
         }
     }
     /// Pitch and pitch rate now, rad and rad/s (`None` under the point body).

@@ -651,6 +651,13 @@ impl Pitching {
         None
     }
 
+    /// Sets `[y, z, vy, vz, theta, omega]` (the env's `set_com`), the guards re-evaluated there.
+    pub fn set_coordinates(&mut self, q: [f64; 6]) {
+        self.x[..6].copy_from_slice(&q);
+        self.fsal = None;
+        self.refresh_guards();
+    }
+
     /// The env's perturbation at tripod 1's touchdown (`crate::env`): the COM speed changed by `dv` (not
     /// below 0) and its heading by `dh`, the clock delayed by `dt`; the recorded section takes the new
     /// speed, heading and phase, and the guards are re-evaluated on the changed state.

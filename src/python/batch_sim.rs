@@ -533,7 +533,8 @@ impl PyBatchSim {
         Ok(rows(py, treads.len(), 3, treads.iter().flat_map(|&(a, b, h)| [a, b, h]).collect()))
     }
 
-    /// Sets the COM state of env `index` (keys among `y`, `z`, `vy`, `vz`).
+    /// Sets the COM state of env `index` (keys among `y`, `z`, `vy`, `vz`; with the pitching body also
+    /// `pitch`, `pitch_rate`).
     fn set_state(&self, py: Python<'_>, index: i64, state: &Bound<'_, PyDict>) -> PyResult<()> {
         let mut batch = self.lock(py);
         let i = index_of(&batch, index)?;
