@@ -92,6 +92,16 @@ class BatchSim:
     @property
     def obs_dim(self) -> int: ...
     @property
+    def observation_names(self) -> list[str]:
+        """This batch's observation entries: ``obs_names``, then ``pitch``, ``pitch_rate`` under the
+        pitching body."""
+    @property
+    def extra_obs_bounds(self) -> dict[str, tuple[float, float]]:
+        """Bounds of the entries appended to ``obs_names`` (empty under the point body)."""
+    @property
+    def body(self) -> str:
+        """``"point"`` or ``"pitching"`` (``[plant] body``)."""
+    @property
     def config_toml(self) -> str:
         """The plant config shared by the envs, as TOML."""
     @property

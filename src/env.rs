@@ -85,19 +85,23 @@ pub enum DomainValue {
 }
 
 impl DomainOverride {
-    /// The domain parameters, in `DomainParams` order (`inertia` and `hip_spacing`: the pitching body's
-    /// only, refused by name under the point body, `RobotEnv::check_overrides`).
-    pub const KEYS: [&'static str; 8] =
-        ["c", "k", "mass", "supply_voltage", "lo_rule", "clock_jitter", "inertia", "hip_spacing"];
-    /// The keys of the pitching body's parameters.
+    /// The domain parameters of every body, in `DomainParams` order (`limits()["domain_keys"]`, which
+    /// the Python envs' `set_domain` fills from `get_domain`).
+    pub const KEYS: [&'static str; 6] = ["c", "k", "mass", "supply_voltage", "lo_rule", "clock_jitter"];
+    /// The pitching body's own domain parameters (`[body]`), after `KEYS`: refused by name under the
+    /// point body (`RobotEnv::check_overrides`, `pitching::check_env_inputs`).
     pub const PITCHING_KEYS: [&'static str; 2] = ["inertia", "hip_spacing"];
 
     /// Checks that `key` names a domain parameter.
     pub fn check_key(key: &str) -> Result<()> {
-        if Self::KEYS.contains(&key) {
+        if Self::KEYS.contains(&key) || Self::PITCHING_KEYS.contains(&key) {
             return Ok(());
         }
-        Err(SimError::Config(format!("unknown domain parameter {key:?}; allowed: {}", Self::KEYS.join(", "))))
+        Err(SimError::Config(format!(
+            "unknown domain parameter {key:?}; allowed: {} (and with plant.body = \"pitching\": {})",
+            Self::KEYS.join(", "),
+            Self::PITCHING_KEYS.join(", ")
+        )))
     }
 
     /// Sets the override of `key` to `value` (None clears it), checked against `DOMAIN_LIMITS`.

@@ -152,7 +152,7 @@ fn the_randomised_inertia_and_hip_spacing_are_the_plants() {
 }
 
 fn config_error(r: _rhex::error::Result<RobotEnv>) -> String {
-    r.err().expect("accepted").to_string()
+    r.expect_err("accepted").to_string()
 }
 
 #[test]

@@ -52,11 +52,12 @@ def test_the_pitching_body_pitches_and_is_reported_beside_the_point_model(cli):
     assert text.returncode == 0 and "point model:" in text.stdout and "pitching:" in text.stdout, text.stderr
 
 
-def test_commands_that_run_the_point_model_refuse_a_pitching_config_by_name():
+def test_the_env_and_batchsim_run_a_pitching_config_and_refuse_rendering_it_by_name():
+    # The env under the pitching body is tested in tests/test_pitching_env.py.
+    assert rhex_gym.BatchSim(2, config=str(PITCHING)).obs_dim == len(rhex_gym.BatchSim.obs_names) + 2
+    assert gym.make("RHexSLIP-v0", config=str(PITCHING)).observation_space.shape == (32,)
     with pytest.raises(ConfigError, match=r"plant\.body"):
-        gym.make("RHexSLIP-v0", config=str(PITCHING))
-    with pytest.raises(ConfigError, match=r"plant\.body"):
-        rhex_gym.BatchSim(2, config=str(PITCHING))
+        gym.make("RHexSLIP-v0", config=str(PITCHING), render_mode="rgb_array")
 
 
 def test_bad_body_values_name_the_field(tmp_path):

@@ -21,11 +21,13 @@ use crate::terrain::Terrain;
 /// The pitching body's ground (it runs on flat ground only, `pitching::check_supported`).
 static FLAT: Terrain = Terrain::Flat;
 
+/// Both plants are of one size (about 1 kB; the pitching one 0.2 kB larger), so neither is boxed.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(untagged)]
+#[allow(clippy::large_enum_variant)]
 pub enum EnvPlant {
     Point(Sim),
-    Pitching(Box<Pitching>),
+    Pitching(Pitching),
 }
 
 /// What the env reports of a stride's counting (`info`'s `touchdowns`, `events`, ...): under the
@@ -87,7 +89,7 @@ impl EnvPlant {
         Ok(match cfg.plant.body {
             BodyModel::Point => EnvPlant::Point(Sim::at_touchdown(cfg, gait, v, delta, tau, Tripod2::Auto)?),
             BodyModel::Pitching => {
-                EnvPlant::Pitching(Box::new(Pitching::at_touchdown(cfg, &cfg.body, gait, v, delta, tau, 0.0, 0.0)?))
+                EnvPlant::Pitching(Pitching::at_touchdown(cfg, &cfg.body, gait, v, delta, tau, 0.0, 0.0)?)
             }
         })
     }
