@@ -26,7 +26,7 @@ pub const SCHEMA: &str = "rhex-gym.core-schema/1";
 /// The task's fields as the env's keyword arguments: (kwarg, path in `TaskSpec`, unit, doc), in the
 /// order of the env's signature. `max_strides` has no kwarg: the vector env's `max_episode_steps`
 /// (or Gymnasium's TimeLimit for the single env) sets it.
-pub const TASK_FIELDS: [(Option<&str>, &str, &str, &str); 25] = [
+pub const TASK_FIELDS: [(Option<&str>, &str, &str, &str); 27] = [
     (Some("target_speed"), "target_speed", "m/s", "Target forward speed, drawn per episode from the range"),
     (Some("speed_weight"), "speed_weight", "", "Weight of reward_speed = -w |mean speed - target|"),
     (Some("stability_weight"), "stability_weight", "", "Weight of reward_stability = -w min(10, |x_k - x_{k-1}|)"),
@@ -86,6 +86,18 @@ pub const TASK_FIELDS: [(Option<&str>, &str, &str, &str); 25] = [
         "terrain_sensor",
         "",
         "Put the ground height at the predicted next foothold in the observation",
+    ),
+    (
+        Some("inertia"),
+        "domain.inertia",
+        "kg m^2",
+        "Pitching body only: pitch inertia I, drawn per episode (None: [body]'s)",
+    ),
+    (
+        Some("hip_spacing"),
+        "domain.hip_spacing",
+        "m",
+        "Pitching body only: hip spacing d, drawn per episode (None: [body]'s)",
     ),
 ];
 

@@ -195,6 +195,8 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     | `terrain_height_std`       | None, float, pair | `None`          | Rough ground: tread height std, m (f)     |
     | `terrain_patch_length`     | None, float, pair | `None`          | Rough ground: mean tread length, m (f)    |
     | `terrain_sensor`           | bool              | `False`         | `ground_ahead` in the observation (e)     |
+    | `inertia`                  | None, float, pair | `None`          | Pitch inertia, kg m^2 (b, h)              |
+    | `hip_spacing`              | None, float, pair | `None`          | Hip spacing d, m (b, h)                   |
     | `action_bounds`            | dict, None        | `None`          | Range per action field, over the defaults |
     | `render_mode`              | str, None         | `None`          | A render mode of `metadata` (d)           |
     | `width`, `height`          | int               | `480`, `320`    | Frame size, px                            |
@@ -218,6 +220,8 @@ class RHexSLIPEnv(EnvFront, gym.Env):
     (g) The accuracy of the stride (`[plant] numerics`, docs/MODEL.md): None keeps the config's, and an env
     whose config names none steps in the `"env"` tier (stride-map error <= 1e-8 relative to the analysis
     tier, below the float32 observation's resolution); `"analysis"` is the tier of the analyses (<= 1e-10).
+    (h) Only under the pitching body (`[plant] body = "pitching"`, docs/PITCHING.md): the point body
+    refuses them by name.
 
     A number is any real number (NumPy scalars too, not a bool or a string); a range a number or a
     `(lo, hi)` list, tuple or array. A kwarg, seed or reset option of the wrong type or value raises
@@ -275,6 +279,8 @@ class RHexSLIPEnv(EnvFront, gym.Env):
         terrain_height_std: float | Sequence[float] | None = None,
         terrain_patch_length: float | Sequence[float] | None = None,
         terrain_sensor: bool = False,
+        inertia: float | Sequence[float] | None = None,
+        hip_spacing: float | Sequence[float] | None = None,
         action_bounds: Mapping[str, Sequence[float]] | None = None,
         render_mode: str | None = None,
         width: int = 480,
