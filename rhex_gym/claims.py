@@ -391,13 +391,22 @@ def judge(ev: Evidence) -> list[dict]:
 
 
 def run(config: Any = None, jogging: str = "jogging", strides: int = 6000) -> dict:
-    """Every claim judged on the model as ``config`` sets it up; the ``rhex-gym claims --json`` document."""
+    """Every claim judged on the model as ``config`` sets it up; the ``rhex-gym claims --json`` document.
+    Under ``plant.body = "pitching"``: both bodies' verdicts (``rhex_gym.claims_pitching``)."""
+    from rhex_gym import claims_pitching
+
+    if claims_pitching.is_pitching(config):
+        return claims_pitching.run(config, jogging, strides)
     claims = judge(collect(config, jogging, strides))
     summary = {s: sum(c["status"] == s for c in claims) for s in STATUSES}
     return {"schema": SCHEMA, "reading": reading_of(config, jogging), "claims": claims, "summary": summary}
 
 
 def format_text(doc: dict) -> str:
+    if doc["schema"] != SCHEMA:
+        from rhex_gym import claims_pitching
+
+        return claims_pitching.format_text(doc)
     r = doc["reading"]
     lines = ["reading: " + ", ".join(f"{k} = {v}" for k, v in r.items()), ""]
     for c in doc["claims"]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from rhex_gym import claims
+from rhex_gym import ConfigError, claims, claims_pitching
 from rhex_gym.commands.flags import ATTRACTOR_STRIDES, int_in, out_file
 from rhex_gym.io import write_json
 
@@ -28,12 +28,16 @@ def add_parser(sub) -> None:
     )
     p.add_argument("--strides", type=int_in(*ATTRACTOR_STRIDES), default=6000,
                    help="strides of the Sec. 3.2 long run, {}-{} (default 6000)".format(*ATTRACTOR_STRIDES))
-    p.add_argument("--json", action="store_true", help="print JSON (schema rhex-gym.claims/1)")
+    p.add_argument("--json", action="store_true", help="print JSON (schema rhex-gym.claims/1; rhex-gym.claims.pitching/1 under plant.body = "
+                        "\"pitching\", both bodies' verdicts)")
     p.add_argument("--out", type=out_file, help="also write the JSON to this file (atomically)")
     p.set_defaults(run=main)
 
 
 def main(args) -> int:
+    if args.readings and claims_pitching.is_pitching(args.config):
+        raise ConfigError('--readings judges the readings on the point model; it does not run under plant.body = '
+                          '"pitching" (without --readings the claims are judged under both bodies)')
     if args.readings:
         rows = claims.judge_readings(
             args.config, strides=args.strides, progress=lambda n, s: print(f"  {n}: {s}", file=sys.stderr)

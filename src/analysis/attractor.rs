@@ -9,16 +9,16 @@ use crate::sim::Sim;
 use crate::stride::{next_stride, RunEnd};
 
 /// Strides at the end of the run used for the period test and the distinct-state count.
-const TAIL: usize = 400;
+pub(crate) const TAIL: usize = 400;
 /// Strides of the Lyapunov estimate, and the first of them left out of the average while the tangent
 /// vector aligns with the most expanding direction (the estimate is biased by ~1/n otherwise:
 /// 0.006, 0.0027, 0.0009 per stride over 300, 1000, 3000 strides on a quasi-periodic attractor).
-const LYAP_STRIDES: usize = 2000;
-const LYAP_ALIGN: usize = 200;
+pub(crate) const LYAP_STRIDES: usize = 2000;
+pub(crate) const LYAP_ALIGN: usize = 200;
 /// Shadow-trajectory separation of the Lyapunov estimate (Benettin's renormalisation).
-const LYAP_EPS: f64 = 1e-7;
+pub(crate) const LYAP_EPS: f64 = 1e-7;
 /// A largest Lyapunov exponent above this (per stride) counts as apparently chaotic.
-const CHAOS_THRESHOLD: f64 = 5e-3;
+pub(crate) const CHAOS_THRESHOLD: f64 = 5e-3;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Attractor {

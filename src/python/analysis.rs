@@ -57,13 +57,77 @@ pub fn pitching_trace_json(
     dt: f64,
 ) -> PyResult<String> {
     let (cfg, name) = resolve(config, gait, None)?;
+    require_pitching(&cfg, "a pitching trace")?;
+    let trace = py.detach(|| crate::pitching::report::stride_trace(&cfg, &name, dt)).map_err(to_py)?;
+    json(&trace)
+}
+
+/// An error naming `plant.body` unless the config selects the pitching body.
+fn require_pitching(cfg: &Config, what: &str) -> PyResult<()> {
     if cfg.plant.body != BodyModel::Pitching {
         return Err(ConfigError::new_err(format!(
-            "plant.body = {:?}: a pitching trace needs plant.body = \"pitching\"",
+            "plant.body = {:?}: {what} needs plant.body = \"pitching\"",
             cfg.plant.body.name()
         )));
     }
-    let trace = py.detach(|| crate::pitching::report::stride_trace(&cfg, &name, dt)).map_err(to_py)?;
+    Ok(())
+}
+
+/// What `rhex-gym claims` needs of one gait under the pitching body, as JSON: `{"analysis": analyze's
+/// record, "recovery": the paper's eight perturbations of its gait}` (`pitching::report::claims_gait`).
+#[pyfunction]
+#[pyo3(signature = (config=None, gait=None, lo_rule=None))]
+pub fn pitching_claims_json(
+    py: Python<'_>,
+    config: Option<&Bound<'_, PyAny>>,
+    gait: Option<&str>,
+    lo_rule: Option<&str>,
+) -> PyResult<String> {
+    let (cfg, name) = resolve(config, gait, lo_rule)?;
+    require_pitching(&cfg, "the pitching claims' analysis")?;
+    json(&py.detach(|| crate::pitching::report::claims_gait(&cfg, &name)))
+}
+
+/// Sec. 3.2's long run under the pitching body, as JSON (`pitching::report::attractor`: the point model's
+/// attractor record and `td_theta`).
+#[pyfunction]
+#[pyo3(signature = (config=None, gait=None, lo_rule=None, strides=6000))]
+pub fn pitching_attractor_json(
+    py: Python<'_>,
+    config: Option<&Bound<'_, PyAny>>,
+    gait: Option<&str>,
+    lo_rule: Option<&str>,
+    strides: i64,
+) -> PyResult<String> {
+    if !(10..=10_000_000).contains(&strides) {
+        return Err(ConfigError::new_err(format!("strides = {strides} is outside the allowed range [10, 10000000]")));
+    }
+    let (cfg, _) = resolve(config, gait, lo_rule)?;
+    require_pitching(&cfg, "a pitching attractor")?;
+    json(&py.detach(|| crate::pitching::report::attractor(&cfg, strides as usize)))
+}
+
+/// `strides` strides of the pitching body after `settle`, sampled every `dt` s (COM, pitch, hips, feet), as
+/// JSON (`pitching::report::run_trace`), for `rhex-gym render`.
+#[pyfunction]
+#[pyo3(signature = (config=None, gait=None, settle=6, strides=8, dt=0.04))]
+pub fn pitching_run_trace_json(
+    py: Python<'_>,
+    config: Option<&Bound<'_, PyAny>>,
+    gait: Option<&str>,
+    settle: usize,
+    strides: usize,
+    dt: f64,
+) -> PyResult<String> {
+    if settle > 1000 || !(1..=1000).contains(&strides) {
+        return Err(ConfigError::new_err(format!(
+            "settle = {settle}, strides = {strides}: allowed 0-1000 settling and 1-1000 recorded strides"
+        )));
+    }
+    crate::error::check_range("dt", dt, 1e-4, 0.1, false, false).map_err(to_py)?;
+    let (cfg, name) = resolve(config, gait, None)?;
+    require_pitching(&cfg, "a pitching run trace")?;
+    let trace = py.detach(|| crate::pitching::report::run_trace(&cfg, &name, settle, strides, dt)).map_err(to_py)?;
     json(&trace)
 }
 

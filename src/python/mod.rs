@@ -25,6 +25,9 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::analyze_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::pitching_trace_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::pitching_cost_json, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::pitching_claims_json, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::pitching_attractor_json, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::pitching_run_trace_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::attractor_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::atlas_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::section_trajectory, m)?)?;
