@@ -18,6 +18,9 @@ __all__ = [
     "analyze_json",
     "pitching_trace_json",
     "pitching_cost_json",
+    "pitching_claims_json",
+    "pitching_attractor_json",
+    "pitching_run_trace_json",
     "attractor_json",
     "atlas_json",
     "section_trajectory",
@@ -205,6 +208,19 @@ def pitching_trace_json(config: Any = None, gait: str | None = None, dt: float =
 
 def pitching_cost_json(config: Any = None, gait: str | None = None, strides: int = 200, rounds: int = 3) -> str:
     """The cost of a stride of each body at a gait's periodic gait, as JSON."""
+
+def pitching_claims_json(config: Any = None, gait: str | None = None, lo_rule: str | None = None) -> str:
+    """A gait under the pitching body for the claims: analyze's record and its perturbation recovery, as JSON."""
+
+def pitching_attractor_json(
+    config: Any = None, gait: str | None = None, lo_rule: str | None = None, strides: int = 6000
+) -> str:
+    """Sec. 3.2's long run under the pitching body, classified, as JSON."""
+
+def pitching_run_trace_json(
+    config: Any = None, gait: str | None = None, settle: int = 6, strides: int = 8, dt: float = 0.04
+) -> str:
+    """Strides of the pitching body sampled every dt s (COM, pitch, hips, feet), as JSON."""
 
 def attractor_json(
     config: Any = None, gait: str | None = None, lo_rule: str | None = None, strides: int = 6000

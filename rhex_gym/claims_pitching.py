@@ -93,9 +93,9 @@ def running_finding(gaits: list[dict]) -> dict:
     out = {"robot_speed": robot, "point_speed": v_pt, "pitching_speed": v_pi,
            "pitching_stable": r["pitching"]["stable"], "pitching_max_abs": r["pitching"]["max_abs"]}
     if v_pt is None or v_pi is None:
+        which = "the pitching body has no period-1 running gait" if v_pi is None else "the point model has none"
         out.update(moves_toward=None, gap_closed=None,
-                   text=f"running: {'the pitching body has no period-1 running gait' if v_pi is None else 'the point model has no running gait'}; "
-                   f"no speed to compare with the robot's {robot:.2f} m/s")
+                   text=f"running: {which}; no speed to compare with the robot's {robot:.2f} m/s")
         return out
     gap_pt, gap_pi = robot - v_pt, robot - v_pi
     closed = (abs(gap_pt) - abs(gap_pi)) / abs(gap_pt) if gap_pt else 0.0
@@ -141,7 +141,9 @@ def run(config: Any = None, jogging: str = "jogging", strides: int = 6000) -> di
     """Every claim judged under the pitching body beside the point model at the same config; the
     ``rhex-gym claims --config <pitching config> --json`` document."""
     if not is_pitching(config):
-        raise _rhex.ConfigError('the pitching claims need plant.body = "pitching" (rhex_gym.claims.run judges the point model)')
+        raise _rhex.ConfigError(
+            'the pitching claims need plant.body = "pitching" (rhex_gym.claims.run judges the point model)'
+        )
     ev_pt = claims.collect(point_config(config), jogging, strides)
     ev_pi = collect(config, jogging, strides)
     point, pitching = claims.judge(ev_pt), claims.judge(ev_pi)
@@ -206,7 +208,9 @@ def format_text(doc: dict) -> str:
     a = doc["attractor"]
     lines.append(
         "Sec. 3.2 long run (jogging, LO at f_k = 0): "
-        + "; ".join(f"{bd}: {a[bd]['kind']} after {a[bd]['strides']} strides ({a[bd]['end']})" for bd in ("point", "pitching"))
+        + "; ".join(
+            f"{bd}: {a[bd]['kind']} after {a[bd]['strides']} strides ({a[bd]['end']})" for bd in ("point", "pitching")
+        )
     )
     lines += ["", "claims (point model | pitching body):"]
     for c in doc["claims"]:

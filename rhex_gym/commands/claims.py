@@ -28,7 +28,8 @@ def add_parser(sub) -> None:
     )
     p.add_argument("--strides", type=int_in(*ATTRACTOR_STRIDES), default=6000,
                    help="strides of the Sec. 3.2 long run, {}-{} (default 6000)".format(*ATTRACTOR_STRIDES))
-    p.add_argument("--json", action="store_true", help="print JSON (schema rhex-gym.claims/1; rhex-gym.claims.pitching/1 under plant.body = "
+    p.add_argument("--json", action="store_true",
+                   help="print JSON (schema rhex-gym.claims/1; rhex-gym.claims.pitching/1 under plant.body = "
                         "\"pitching\", both bodies' verdicts)")
     p.add_argument("--out", type=out_file, help="also write the JSON to this file (atomically)")
     p.set_defaults(run=main)

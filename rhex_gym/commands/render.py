@@ -4,7 +4,11 @@ from the dense trajectory as the env's ``render()`` draws it: body, both tripods
 The robot starts as the env starts it (a warm-up to the first stride boundary), runs ``--settle`` strides
 of the gait unrecorded, then ``--strides`` recorded ones. ``--step H`` puts a step of H metres (negative:
 down) ``--step-ahead`` metres in front of the COM where the recording starts: a first run on flat ground
-finds that place, and the run with the step is the same run up to it (the ground before the step is flat)."""
+finds that place, and the run with the step is the same run up to it (the ground before the step is flat).
+
+Under ``[plant] body = "pitching"`` the pitching body instead (``rhex_gym.pitching_render``): from its periodic
+gait (else the preset's start), ``--settle`` strides unrecorded, ``--strides`` recorded; ``--step``,
+``--step-ahead`` and ``--seed`` are refused by name."""
 
 from __future__ import annotations
 
@@ -26,12 +30,13 @@ def add_parser(sub) -> None:
     p.add_argument("--settle", type=int_in(0, 1000), default=6,
                    help="strides run before recording, so the gait is on its orbit, 0-1000 (default 6)")
     p.add_argument("--step", type=float, metavar="H", help="a step of H m in the ground (negative: down)")
-    p.add_argument("--step-ahead", type=float, default=0.3, metavar="M",
+    p.add_argument("--step-ahead", type=float, default=None, metavar="M",
                    help="the step's distance ahead of the COM at the first recorded frame, m (default 0.3)")
     p.add_argument("--fps", type=int, choices=FPS, default=25, help="frames per second (default 25)")
     p.add_argument("--width", type=int_in(16, 4096), default=480, help="frame width, px (default 480)")
     p.add_argument("--height", type=int_in(16, 4096), default=240, help="frame height, px (default 240)")
-    p.add_argument("--seed", type=int_in(0, 2**63 - 1), default=0, help="reset seed (the starting state)")
+    p.add_argument("--seed", type=int_in(0, 2**63 - 1), default=None,
+                   help="reset seed (the starting state; default 0)")
     p.add_argument("--out", type=out_file, default="render.gif",
                    help="the GIF to write (default render.gif); the MP4 goes beside it")
     p.add_argument("--no-mp4", action="store_true", help="write no MP4 even where ffmpeg is found")
@@ -88,10 +93,47 @@ def record(args, gait: str, terrain: dict | None = None) -> tuple[list, dict]:
                  "t": float(frames_of.pose["t"]) - float(pose["t"])}
 
 
+# Flags of the point model's env that the pitching body's trace has no use for (it starts on its periodic
+# gait, deterministically, on flat ground): refused by name rather than ignored.
+NOT_PITCHING = {"step": "--step", "step_ahead": "--step-ahead", "seed": "--seed"}
+
+
+def main_pitching(args, gait: str) -> int:
+    """The pitching body (``[plant] body = "pitching"``) from ``pitching::report::run_trace``."""
+    from rhex_gym import pitching_render
+    from rhex_gym.envs import video
+
+    given = [flag for key, flag in NOT_PITCHING.items() if getattr(args, key) is not None]
+    if given:
+        raise ConfigError(f"{', '.join(given)}: not available under plant.body = \"pitching\" (the pitching "
+                          "trace starts on its periodic gait, deterministically, on flat ground)")
+    tr = pitching_render.trace(args.config, gait, args.settle, args.strides, args.fps)
+    if not tr["samples"]:
+        raise ConfigError(f"gait {gait!r} under the pitching body: {tr['end']}: try --settle 0")
+    frames = pitching_render.frames(tr, args.width, args.height, args.fps)
+    out = pathlib.Path(args.out)
+    video.write_gif(frames, out, args.fps)
+    wrote = [str(out)]
+    exe = None if args.no_mp4 else video.ffmpeg()
+    if exe is not None:
+        wrote.append(str(video.write_mp4(frames, out.with_suffix(".mp4"), args.fps, exe)))
+    fell = tr["end"] != "completed"
+    print(f"{gait} (pitching body, from the {tr['start']}, {tr['settle']} strides settled): {len(frames)} frames at "
+          f"{args.fps} fps = {(len(frames) - 1) / args.fps:.2f} s of video for {tr['samples'][-1]['t']:.2f} s "
+          f"simulated, {tr['strides']} strides" + (f" ({tr['end']})" if fell else ""))
+    print("wrote " + ", ".join(wrote) + ("" if exe or args.no_mp4 else " (no ffmpeg found: no MP4)"))
+    return 0
+
+
 def main(args) -> int:
+    from rhex_gym import claims_pitching
     from rhex_gym.envs import video
 
     gait = args.gait or config_gait(args.config)
+    if args.config is not None and claims_pitching.is_pitching(args.config):
+        return main_pitching(args, gait)
+    args.step_ahead = 0.3 if args.step_ahead is None else args.step_ahead
+    args.seed = 0 if args.seed is None else args.seed
     frames, info = record(args, gait)
     if args.step is not None:
         terrain = {"kind": "step", "at": info["y0"] + args.step_ahead, "height": args.step}
