@@ -392,21 +392,18 @@ def judge(ev: Evidence) -> list[dict]:
 
 def run(config: Any = None, jogging: str = "jogging", strides: int = 6000) -> dict:
     """Every claim judged on the model as ``config`` sets it up; the ``rhex-gym claims --json`` document.
-    Under ``plant.body = "pitching"``: both bodies' verdicts (``rhex_gym.claims_pitching``)."""
-    from rhex_gym import claims_pitching
-
-    if claims_pitching.is_pitching(config):
-        return claims_pitching.run(config, jogging, strides)
+    The point model only: under ``plant.body = "pitching"`` ``rhex_gym.claims_pitching.run`` judges both bodies."""
+    if resolved(config)["plant"].get("body") == "pitching":
+        raise _rhex.ConfigError(
+            'plant.body = "pitching": rhex_gym.claims judges the point model; rhex_gym.claims_pitching.run (what '
+            "rhex-gym claims runs for this config) judges the claims under both bodies"
+        )
     claims = judge(collect(config, jogging, strides))
     summary = {s: sum(c["status"] == s for c in claims) for s in STATUSES}
     return {"schema": SCHEMA, "reading": reading_of(config, jogging), "claims": claims, "summary": summary}
 
 
 def format_text(doc: dict) -> str:
-    if doc["schema"] != SCHEMA:
-        from rhex_gym import claims_pitching
-
-        return claims_pitching.format_text(doc)
     r = doc["reading"]
     lines = ["reading: " + ", ".join(f"{k} = {v}" for k, v in r.items()), ""]
     for c in doc["claims"]:

@@ -35,7 +35,7 @@ def test_the_evidence_of_a_gait_is_what_analyze_gives(cli):
 
 
 def test_pitch_locked_gives_the_point_models_verdicts(tmp_path):
-    doc = claims.run(_locked_config(tmp_path), strides=60)
+    doc = claims_pitching.run(_locked_config(tmp_path), strides=60)
     assert doc["schema"] == claims_pitching.SCHEMA and doc["body"]["lock_pitch"] is True
     for c in doc["claims"]:
         if c["id"] == "eigenvalue_counts":
@@ -91,3 +91,5 @@ def test_readings_are_refused_under_the_pitching_body_by_name(cli):
     assert p.returncode != 0 and "--readings" in p.stderr and "plant.body" in p.stderr
     with pytest.raises(ConfigError, match="plant.body"):
         claims_pitching.run(None)
+    with pytest.raises(ConfigError, match="plant.body"):  # the point model's judge does not run it as a point
+        claims.run(str(PITCHING), strides=10)

@@ -45,6 +45,9 @@ def main(args) -> int:
         )
         doc = {"schema": "rhex-gym.readings/1", "readings": rows}
         text = claims.readings_table(rows)
+    elif claims_pitching.is_pitching(args.config):
+        doc = claims_pitching.run(args.config, args.jogging, args.strides)
+        text = claims_pitching.format_text(doc)
     else:
         doc = claims.run(args.config, args.jogging, args.strides)
         text = claims.format_text(doc)
