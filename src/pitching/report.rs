@@ -627,3 +627,67 @@ pub fn run_trace(cfg: &Config, name: &str, settle: usize, strides: usize, dt: f6
     }
     Ok(trace)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::recover as point_recover;
+
+    fn config(gait: &str, lock: bool) -> Config {
+        let text = include_str!("../../configs/pitching.toml")
+            .replace("preset = \"jogging\"", &format!("preset = \"{gait}\""));
+        let (mut cfg, _) = super::super::from_toml_str(&text).unwrap();
+        cfg.body.lock_pitch = lock;
+        cfg
+    }
+
+    #[test]
+    fn locked_recovery_is_the_point_models_stride_for_stride() {
+        // Pitch locked, tripod 1's feet moving together: each perturbed run is the point model's, so the
+        // scaled errors agree to roundoff wherever both are finite (the extra anchors equal the middle one).
+        let cfg = config("medium_walking", true);
+        let (_, orbit) = analyze_orbit(&cfg, "medium_walking");
+        let orbit = orbit.expect("a locked gait");
+        let pcfg = Config { plant: crate::params::Plant { body: BodyModel::Point, ..cfg.plant }, ..cfg.clone() };
+        let setup = MapSetup::new(&pcfg);
+        let po = find_orbit(&setup, SETTLE_STRIDES).unwrap();
+        for p in paper_perturbations() {
+            let (a, b) = (recover(&orbit, p), point_recover(&setup, &po, p));
+            assert_eq!(a.outcome, b.outcome, "{p:?}");
+            assert_eq!(a.strides_within_10pct, b.strides_within_10pct, "{p:?}");
+            assert_eq!(a.errors.len(), b.errors.len());
+            // The locked section also holds tripod 1's front and rear anchors, which follow tau: its error is
+            // at least the point model's and of its order.
+            for (x, y) in a.errors.iter().zip(&b.errors) {
+                if x.is_finite() && y.is_finite() && *y > 1e-6 {
+                    assert!(*x >= y * (1.0 - 1e-6) && *x <= 3.0 * y, "{p:?}: {x} vs {y}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_run_trace_pins_stance_feet_and_samples_at_dt() {
+        let cfg = config("slow_walking", false);
+        let tr = run_trace(&cfg, "slow_walking", 0, 2, 0.01).unwrap();
+        assert_eq!((tr.start.as_str(), tr.end.as_str(), tr.strides), ("periodic gait", "completed", 2));
+        for w in tr.samples.windows(2) {
+            assert!((w[1].t - w[0].t - 0.01).abs() < 1e-12);
+            for j in 0..2 {
+                for i in 0..LEGS {
+                    let (a, b) = (w[0].feet[j][i], w[1].feet[j][i]);
+                    if a[2] == 1.0 && b[2] == 1.0 {
+                        assert!(a[0] == b[0] && a[1] == b[1], "a stance foot moved: {a:?} -> {b:?}");
+                    }
+                }
+            }
+        }
+        // Both tripods took turns: every leg was in stance and in flight over two strides.
+        for j in 0..2 {
+            for i in 0..LEGS {
+                let stance: Vec<bool> = tr.samples.iter().map(|s| s.feet[j][i][2] == 1.0).collect();
+                assert!(stance.contains(&true) && stance.contains(&false), "leg {j} {i}");
+            }
+        }
+    }
+}
