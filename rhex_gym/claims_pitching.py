@@ -71,10 +71,22 @@ def _summary(rows: list[dict]) -> dict:
     return {s: sum(c["status"] == s for c in rows) for s in claims.STATUSES}
 
 
+def recovery_summary(runs: list[dict]) -> dict:
+    """The outcomes of a gait's perturbation runs, and how many were back within 10% in <= 3 strides."""
+    out = {"runs": len(runs), "recovered": 0, "fell": 0, "not_within_horizon": 0}
+    for x in runs:
+        key = "fell" if str(x["outcome"]).startswith("fell") else x["outcome"]
+        out[key] = out.get(key, 0) + 1
+    quick = [x["strides_within_10pct"] for x in runs]
+    out["within_10pct_in_3"] = sum(n is not None and n <= claims.CORRECTED_TOL_STRIDES for n in quick)
+    return out
+
+
 def _gait_row(name: str, point: dict, pitching: dict, robot: float) -> dict:
     def body(r: dict, extra: tuple[str, ...]) -> dict:
         out = {k: r.get(k) for k in ("periodic", "period_strides", "mean_speed", "stride_period", "eigenvalues_abs")}
         out["max_abs"] = claims._max_abs(r)
+        out["recovery"] = recovery_summary(r.get("recovery", []))
         out.update({k: r.get(k) for k in extra})
         return out
 
@@ -203,6 +215,16 @@ def format_text(doc: dict) -> str:
             big = sum(m > NEGLIGIBLE_EIGENVALUE for m in e)
             lines.append(f"    {g['gait']:<16}{body + ':':<10}" + (", ".join(f"{m:.4f}" for m in e) if e else "-")
                          + (f"  ({len(e)}, {big} above {NEGLIGIBLE_EIGENVALUE:g})" if e else ""))
+    quick = f"quick: within 10% in <= {claims.CORRECTED_TOL_STRIDES} strides"
+    lines.append(f"  recovery from the paper's perturbations ({quick}):")
+    for g in doc["gaits"]:
+        words = []
+        for body in ("point", "pitching"):
+            r = g[body]["recovery"]
+            words.append(f"{body} " + (f"{r['recovered']} recovered, {r['fell']} fell, {r['not_within_horizon']} not "
+                                       f"back in 100 strides, of {r['runs']} ({r['within_10pct_in_3']} quick)"
+                                       if r["runs"] else "no gait to perturb"))
+        lines.append(f"    {g['gait']:<16}" + "; ".join(words))
     f = doc["findings"]
     lines += ["", f["running"]["text"], f["fig11"]["text"]]
     a = doc["attractor"]

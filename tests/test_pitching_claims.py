@@ -77,6 +77,15 @@ def test_the_cli_reports_both_bodies_and_its_findings_follow_from_its_numbers(cl
     if f["pitching_speed"] is not None:
         assert f["moves_toward"] == (abs(1.47 - f["pitching_speed"]) < abs(1.47 - f["point_speed"]))
         assert run["pitching"]["pitch_amplitude"] > 1e-3  # the free body pitches
+    for g in doc["gaits"]:  # the per-gait recovery counts add up to the claim's totals
+        for body in ("point", "pitching"):
+            r = g[body]["recovery"]
+            assert r["recovered"] + r["fell"] + r["not_within_horizon"] == r["runs"]
+            assert r["runs"] == (8 if g[body]["periodic"] else 0)
+    for body in ("point", "pitching"):
+        v = next(c for c in doc["claims"] if c["id"] == "corrected_in_1_3_strides")[body]["values"]
+        assert v["runs"] == sum(g[body]["recovery"]["runs"] for g in doc["gaits"])
+        assert v["falls"] == sum(g[body]["recovery"]["fell"] for g in doc["gaits"])
     fig = doc["findings"]["fig11"]
     for body in ("point", "pitching"):
         m = [gaits[g][body]["max_abs"] for g in claims.FIG11_ORDER]
