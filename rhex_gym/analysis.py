@@ -51,8 +51,17 @@ def pitching_trace(gait: str | None = None, config=None, dt: float = 0.002) -> d
     return json.loads(_rhex.pitching_trace_json(config, gait, float(dt)))
 
 
+def body_of(config) -> str:
+    """The config's body: ``"point"`` (the paper's) or ``"pitching"`` (docs/PITCHING.md)."""
+    return json.loads(_rhex.config_json(config))["plant"].get("body", "point")
+
+
 def attractor(gait: str | None = None, lo_rule: str | None = None, strides: int = 6000, config=None) -> dict:
-    """A long run from the config's starting state, classified as periodic, quasi-periodic or chaotic."""
+    """A long run from the config's starting state, classified as periodic, quasi-periodic or chaotic; under
+    the pitching body the same classification on its section (``pitching::report::attractor``: the same
+    keys, plus ``td_theta``, the pitch at every section)."""
+    if body_of(config) == "pitching":
+        return json.loads(_rhex.pitching_attractor_json(config, gait, lo_rule, strides))
     return json.loads(_rhex.attractor_json(config, gait, lo_rule, strides))
 
 

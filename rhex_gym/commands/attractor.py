@@ -38,6 +38,9 @@ def main(args) -> int:
     rule = args.lo_rule or analysis.config_value(args.config, "plant", "lo_rule")
     window = min(analysis.ATTRACTOR_TAIL, r["strides"])
     summary = {"gait": name, "lo_rule": rule, **{k: r[k] for k in SUMMARY_KEYS}, "mean_speed_strides": window}
+    if "td_theta" in r:  # the pitching body: its pitch at the sections of the tail, peak to peak
+        tail = r["td_theta"][-window:]
+        summary = {"body": "pitching", **summary, "pitch_range": (max(tail) - min(tail)) if tail else None}
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -50,13 +53,16 @@ def main(args) -> int:
             f"period {r['period_strides']}, {r['distinct_states']} distinct touchdown states in the tail, "
             f"largest Lyapunov exponent {lyap}, mean speed {r['mean_speed']:.4f} m/s over the last {window} "
             f"strides{short}"
+            + (f"; pitch at the sections {summary['pitch_range']:.4f} rad peak to peak (pitching body)"
+               if summary.get("pitch_range") is not None else "")
         )
     if args.plot:
         from rhex_gym import plots
 
         out = pathlib.Path(args.plot)
         write_json(out / f"attractor_{name}_{rule}.json", {**summary, **r})
-        seg = _segment(args, r) if r["kind"] != "fell" else None
+        # The (y, z) segment is the point model's section trajectory: drawn for the point body only.
+        seg = _segment(args, r) if r["kind"] != "fell" and "td_theta" not in r else None
         print(f"wrote {plots.fig12(r, seg, out / f'fig12_{name}_{rule}.png')}")
     return 0
 
