@@ -160,3 +160,19 @@ def test_readme_is_a_front_door():
     assert len(README.splitlines()) <= 200
     first_screen = "\n".join(README.splitlines()[:20])
     assert "jogging.gif" in first_screen and "make demo" in first_screen
+
+
+def test_pitching_line_is_the_pitching_claims_figure():
+    doc = _json("claims_pitching.json")
+    run = doc["findings"]["running"]
+    point, pitching, robot, eig, kept, partly, missed = _find(
+        r"running's periodic gait goes from ([\d.]+) to ([\d.]+) m/s \(robot: ([\d.]+)\) and is unstable \(max "
+        r"\|eigenvalue\|\s+([\d.]+)\), jogging has no period-1 gait, and (\d+) of the 12 claims stay reproduced "
+        r"\((\d+) partly, (\d+) not\)")
+    assert (point, pitching, robot) == (f"{run['point_speed']:.3f}", f"{run['pitching_speed']:.3f}", f"{run['robot_speed']}")
+    assert eig == f"{run['pitching_max_abs']:.3f}" and not run["pitching_stable"]
+    jogging = next(g for g in doc["gaits"] if g["gait"] == "jogging")
+    assert not jogging["pitching"]["periodic"]
+    s = doc["summary"]["pitching"]
+    assert (int(kept), int(partly), int(missed)) == (s["reproduced"], s["partly"], s["not"])
+    assert sum(s.values()) == 12
