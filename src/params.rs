@@ -241,8 +241,9 @@ macro_rules! named_enum {
 
 named_enum! {
     /// Which guard ends a tripod's stance (Sec. 3.2, eq. 14). Adding a rule: a line here and its guard in
-    /// `sim::dynamics` `liftoff_value` (an exhaustive match, so the compiler asks for it); names, indices,
-    /// the task's weight table and the Python side follow from this list.
+    /// `sim::dynamics` `liftoff_value` and `pitching::dynamics` `liftoff_value` (exhaustive matches, so the
+    /// compiler asks for both); names, indices, docs, the task's weight table and the Python side follow
+    /// from this list.
     pub enum LiftoffRule ("lo_rule") {
         /// The tripod's vertical force F_z falls to zero (Sec. 3.2's description of eq. 14).
         VerticalForce = "vertical_force",
@@ -387,21 +388,23 @@ pub enum PdMode {
     ZeroOrderHold,
 }
 
-/// Integration method: error-controlled Dormand-Prince, or a fixed-order Runge-Kutta step per tick.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Integrator {
-    /// Dormand-Prince 8(5,3) under `rtol`/`atol` with dense output in stance, flight in closed form
-    /// (default).
-    Dop853,
-    /// Dormand-Prince 5(4), otherwise as `dop853`.
-    Dopri5,
-    /// Heun's second-order method, one step per tick (or `substeps`).
-    Rk2,
-    /// The classical fourth-order method, one step per tick (or `substeps`).
-    Rk4,
-    /// The fifth-order solution of Dormand-Prince at a fixed step.
-    Rk5,
+named_enum! {
+    /// Integration method: error-controlled Dormand-Prince, or a fixed-order Runge-Kutta step per tick.
+    /// Adding one: a line here, then the compiler names the rest (`is_adaptive` below, the dispatch in
+    /// `sim::adaptive::advance_adaptive`, `integrator::tableau` and `order`).
+    pub enum Integrator ("plant.integrator") {
+        /// Dormand-Prince 8(5,3) under `rtol`/`atol` with dense output in stance, flight in closed form
+        /// (default).
+        Dop853 = "dop853",
+        /// Dormand-Prince 5(4), otherwise as `dop853`.
+        Dopri5 = "dopri5",
+        /// Heun's second-order method, one step per tick (or `substeps`).
+        Rk2 = "rk2",
+        /// The classical fourth-order method, one step per tick (or `substeps`).
+        Rk4 = "rk4",
+        /// The fifth-order solution of Dormand-Prince at a fixed step.
+        Rk5 = "rk5",
+    }
 }
 
 impl Integrator {

@@ -402,6 +402,16 @@ mod tests {
     }
 
     #[test]
+    fn every_numeric_task_field_has_a_range() {
+        // A weight without a range would take any sign silently (a penalty turned into a bonus).
+        for f in export().task {
+            let path = f.path.as_deref().unwrap();
+            let named = f.choices.is_some() || ["terrain", "terrain_sensor"].contains(&path);
+            assert!(named || f.range.is_some(), "task field {path} has no allowed range in task.rs's limit tables");
+        }
+    }
+
+    #[test]
     fn every_range_in_the_schema_is_the_one_the_core_checks() {
         // Each numeric task field: its bounds pass validation and just outside them fail, naming the path.
         for f in export().task {

@@ -32,12 +32,11 @@ fn random_config(rng: &mut ChaCha8Rng) -> Config {
     c.robot.c = wild(rng, 0.0, 200.0);
     c.robot.mass = wild(rng, 0.5, 30.0);
     c.motor.supply_voltage = wild(rng, 1.0, 60.0);
-    c.plant.lo_rule = LiftoffRule::ALL[rng.random_range(0..4)];
+    c.plant.lo_rule = LiftoffRule::ALL[rng.random_range(0..LiftoffRule::COUNT)];
     c.plant.torque = if rng.random_bool(0.1) { TorqueModel::Off } else { TorqueModel::Motor };
     c.plant.touchdown = if rng.random_bool(0.1) { TouchdownRule::FixedAngle } else { TouchdownRule::Clock };
     c.plant.pd_mode = if rng.random_bool(0.2) { PdMode::ZeroOrderHold } else { PdMode::Continuous };
-    c.plant.integrator = [Integrator::Dop853, Integrator::Dopri5, Integrator::Rk2, Integrator::Rk4, Integrator::Rk5]
-        [rng.random_range(0..5)];
+    c.plant.integrator = Integrator::ALL[rng.random_range(0..Integrator::COUNT)];
     let rtol = 10f64.powf(rng.random_range(-13.0..-4.0));
     c.plant.rtol = Some(rtol);
     c.plant.atol = Some(rtol * 10f64.powf(rng.random_range(-3.0..0.0)));

@@ -126,3 +126,16 @@ def test_every_entry_has_a_one_line_doc():
         for f in schema.fields(section):
             assert f["doc"] and "\n" not in f["doc"], (section, f["name"])
     assert re.search(r"\bm/s\b", schema.field("observation", "td_speed")["doc"])
+
+
+def test_the_docstrings_counts_and_lists_are_the_schemas():
+    """The prose around the tables: the observation's shape, the number of reward terms, the liftoff rules."""
+    doc = " ".join(RHexSLIPEnv.__doc__.split())
+    (shape,) = re.search(r"`Box\(low, high, \((\d+),\), float32\)`", doc).groups()
+    assert int(shape) == len(schema.names("observation"))
+    words = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six"}
+    assert f"the sum of {words[len(schema.names('rewards'))]} terms" in doc
+    for name in schema.names("rewards"):
+        assert f"`{name}`" in doc, name
+    (rules,) = re.search(r"\(c\) ((?:`\w+`,? )+)e\.g\.", doc).groups()
+    assert re.findall(r"`(\w+)`", rules) == list(schema.names("lo_rules"))

@@ -49,43 +49,40 @@ def _gait_name(value: Any) -> str:
     return value
 
 
+def _core_value(entry: Mapping[str, Any], value: Any) -> Any:
+    """One task kwarg as the core's task dict takes it, by the kind of its schema entry."""
+    name, path = entry["name"], entry["path"]
+    if path == "domain.lo_rule":
+        return _lo_rule_weights(value)
+    if path == "terrain":
+        return None if value is None else _terrain(value)
+    if path == "terrain_sensor":
+        return True if inputs.flag(name, value) else None  # sent only when set (the core's default: off)
+    if path == "initial_gait":
+        return _gait_name(value)
+    if path.startswith("domain."):  # None keeps the config's value
+        return None if value is None else inputs.number_or_pair(name, value)
+    if isinstance(entry["default"], list):  # a range: a number fixes it (a kick's x means (-x, x))
+        return inputs.number_or_pair(name, value, symmetric=path.startswith("perturbation."))
+    return inputs.number(name, value)
+
+
 def task_dict(settings: Mapping[str, Any], max_strides: int = CORE_MAX_STRIDES) -> dict[str, Any]:
-    """The core's task dict (``BatchSim(task=...)``) for the task kwargs of :class:`RHexSLIPEnv`."""
-    s = settings
-    domain: dict[str, Any] = {}
-    for key in schema.task_kwargs("domain."):
-        if key != "lo_rule" and s[key] is not None:
-            domain[key] = inputs.number_or_pair(key, s[key])
-    rule = _lo_rule_weights(s["lo_rule"])
-    if rule is not None:
-        domain["lo_rule"] = rule
-    # The terrain options go to the core only when set (its defaults: the plant's ground, no sensor).
-    terrain: dict[str, Any] = {}
-    if s["terrain"] is not None:
-        terrain["terrain"] = _terrain(s["terrain"])
-    if inputs.flag("terrain_sensor", s["terrain_sensor"]):
-        terrain["terrain_sensor"] = True
-    return {
-        "target_speed": inputs.number_or_pair("target_speed", s["target_speed"]),
-        "speed_weight": inputs.number("speed_weight", s["speed_weight"]),
-        "stability_weight": inputs.number("stability_weight", s["stability_weight"]),
-        "energy_weight": inputs.number("energy_weight", s["energy_weight"]),
-        "survive_bonus": inputs.number("survive_bonus", s["survive_bonus"]),
-        "fall_height": inputs.number("fall_height", s["fall_height"]),
-        "max_strides": int(max_strides),
-        "perturbation": {
-            "probability": inputs.number("perturbation_probability", s["perturbation_probability"]),
-            "speed": inputs.number_or_pair("perturbation_speed", s["perturbation_speed"], symmetric=True),
-            "heading": inputs.number_or_pair("perturbation_heading", s["perturbation_heading"], symmetric=True),
-            "phase": inputs.number_or_pair("perturbation_phase", s["perturbation_phase"], symmetric=True),
-        },
-        "domain": domain,
-        "initial_gait": _gait_name(s["initial_gait"]),
-        "initial_speed": inputs.number_or_pair("initial_speed", s["initial_speed"]),
-        "initial_heading": inputs.number_or_pair("initial_heading", s["initial_heading"]),
-        "initial_phase": inputs.number_or_pair("initial_phase", s["initial_phase"]),
-        **terrain,
-    }
+    """The core's task dict (``BatchSim(task=...)``) for the task kwargs of :class:`RHexSLIPEnv`: each kwarg
+    at its path in the core's schema (``rhex_gym.schema``), so a new task field needs no edit here."""
+    out: dict[str, Any] = {"max_strides": int(max_strides), "perturbation": {}, "domain": {}}
+    for entry in schema.fields("task"):
+        if not entry["kwarg"]:
+            continue
+        value = _core_value(entry, settings[entry["name"]])
+        if value is None and (entry["path"].startswith("domain.") or entry["path"].startswith("terrain")):
+            continue
+        *parents, key = entry["path"].split(".")
+        node = out
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[key] = value
+    return out
 
 
 def leg_length(sim: BatchSim) -> float:

@@ -33,7 +33,7 @@ pub fn check_supported(cfg: &Config) -> Result<()> {
     if cfg.plant.integrator != Integrator::Dop853 {
         return unsupported(format!(
             "plant.integrator = {:?} is not supported by the pitching body (allowed: \"dop853\")",
-            cfg.plant.integrator
+            cfg.plant.integrator.name()
         ));
     }
     if cfg.terrain.kind != crate::terrain::TerrainKind::Flat {
