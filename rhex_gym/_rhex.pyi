@@ -21,6 +21,9 @@ __all__ = [
     "pitching_cost_json",
     "attractor_json",
     "atlas_json",
+    "pitching_atlas_json",
+    "pitching_gait_table_json",
+    "pitching_body_json",
     "section_trajectory",
     "slow_sweep",
     "terrain_json",
@@ -226,6 +229,23 @@ def atlas_json(
     num_threads: int | None = None,
 ) -> str:
     """Atlas cells at ``points``, as JSON."""
+
+def pitching_atlas_json(
+    points: list[tuple[float, float]],
+    x_name: str,
+    y_name: str,
+    config: Any = None,
+    gait: str | None = None,
+    lo_rule: str | None = None,
+    num_threads: int | None = None,
+) -> str:
+    """Atlas cells at ``points`` under the pitching body (``plant.body = "pitching"``), as JSON."""
+
+def pitching_gait_table_json(config: Any = None, strides: int = 100, lo_rule: str | None = None) -> str:
+    """Every preset gait under the pitching body for ``strides`` strides, as JSON rows."""
+
+def pitching_body_json(config: Any = None) -> str:
+    """The config's pitching body (``[body]`` with every default), as JSON."""
 
 def section_trajectory(
     x: list[float], strides: int, config: Any = None, gait: str | None = None, lo_rule: str | None = None

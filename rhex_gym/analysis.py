@@ -32,9 +32,19 @@ def config_value(config, table: str, key: str):
     return json.loads(_rhex.config_json(config))[table][key]
 
 
+def is_pitching(config) -> bool:
+    """Does ``config`` select the pitching body (``[plant] body = "pitching"``, docs/PITCHING.md)?"""
+    # The written config leaves ``plant.body`` out for the point model (its default).
+    return config is not None and json.loads(_rhex.config_json(config))["plant"].get("body") == "pitching"
+
+
 def gait_table(config=None, strides: int = 100, lo_rule: str | None = None) -> list[dict]:
     """Every preset gait simulated from a nearby start for ``strides`` strides (``rhex-gym gaits
-    --json``): a dict per gait."""
+    --json``): a dict per gait. Under the pitching body (``plant.body = "pitching"``) the same keys plus
+    ``body_model``, ``body``, ``pitch_amplitude`` (rad, peak to peak), ``pitch_range``, ``stance_legs`` and
+    ``stance_at_section`` (src/pitching/atlas.rs)."""
+    if is_pitching(config):
+        return json.loads(_rhex.pitching_gait_table_json(config, strides, lo_rule))
     return json.loads(_rhex.gait_table_json(config, strides, lo_rule))
 
 
@@ -114,9 +124,12 @@ class Axis:
 
 
 def atlas_row(x: Axis, y: Axis, j: int, gait=None, lo_rule=None, config=None, num_threads=None) -> list[dict]:
-    """The cells of row ``j`` (fixed y value) of the atlas."""
+    """The cells of row ``j`` (fixed y value) of the atlas; under the pitching body the pitching map's
+    period-1 gaits (``_rhex.pitching_atlas_json``: the point cells' keys plus the pitching ones)."""
     yv = float(y.values()[j])
     points = [(float(xv), yv) for xv in x.values()]
+    if is_pitching(config):
+        return json.loads(_rhex.pitching_atlas_json(points, x.name, y.name, config, gait, lo_rule, num_threads))
     return json.loads(_rhex.atlas_json(points, x.name, y.name, config, gait, lo_rule, num_threads))
 
 
@@ -149,6 +162,11 @@ def atlas_start(x: Axis, y: Axis, gait=None, lo_rule=None, config=None, out=None
               "x": {"name": x.name, "values": x.values().tolist()},
               "y": {"name": y.name, "values": y.values().tolist()}, "axes": [x.spec(), y.spec()],
               "cells": [], "rows_done": 0, "seconds": 0.0}
+    if is_pitching(config):
+        # The pitching atlas says so (its cells are period-1 gaits of the pitching map); the point atlas's
+        # file keeps its keys.
+        result["body"] = json.loads(_rhex.pitching_body_json(config))
+        result["body_model"] = "pitching"
     path = pathlib.Path(out) if out else None
     if path and path.exists():
         from rhex_gym.io import read_json
@@ -158,6 +176,7 @@ def atlas_start(x: Axis, y: Axis, gait=None, lo_rule=None, config=None, out=None
             raise _rhex.ConfigError(f"{path}: not an atlas result (a JSON object) to resume; remove it or pick "
                                     "another --out")
         same = all(old.get(k) == result[k] for k in ("axes", "gait", "lo_rule", "config"))
+        same = same and all(old.get(k) == result.get(k) for k in ("body_model", "body"))
         if same:
             _check_resumed(path, old, result, x.n, y.n)
             result = old

@@ -1,5 +1,9 @@
 """``rhex-gym atlas``: a grid over two gait parameters mapping existence and stability of gaits.
 
+Under the pitching body (``[plant] body = "pitching"``) each cell is the pitching stride map's period-1 gait
+(src/pitching/atlas.rs): the point cells' keys plus the pitching ones, and the result file says
+``"body_model": "pitching"``.
+
 The work is :func:`rhex_gym.analysis.atlas`: rows are computed in parallel in the Rust core; with
 ``--out`` every finished row is written to the file at once (atomically), and a run started again with
 the same ``--out`` and axes resumes after the last finished row instead of starting over.
@@ -35,6 +39,28 @@ def add_parser(sub) -> None:
     p.set_defaults(run=main)
 
 
+def pitching_summary(r: dict) -> str:
+    """The pitching atlas's extra lines: what its body is, how its cells without a stable gait failed, and the
+    pitch amplitude and |eigenvalue| ranges of its gaits."""
+    from collections import Counter
+
+    b, cells = r["body"], r["cells"]
+    lines = [f"pitching body: I = {b['inertia']} kg m^2, d = {b['hip_spacing']} m, L = {b['length']} m"
+             f"{', pitch locked' if b['lock_pitch'] else ''}; cells are period-1 gaits of the pitching stride map"]
+    unstable = sum(c["periodic"] and not c["stable"] and c["failure"] is None for c in cells)
+    fails = Counter(c["failure"] for c in cells if c["failure"] is not None)
+    parts = [f"{unstable} unstable"] + [f"{n} {k}" for k, n in sorted(fails.items())]
+    lines.append("not stable: " + ", ".join(parts))
+    amp = [c["pitch_amplitude"] for c in cells if c["periodic"]]
+    if amp:
+        lines.append(f"pitch amplitude of the gaits found: {min(amp):.4f}..{max(amp):.4f} rad")
+    point = sum(c["point_period"] is not None for c in cells)
+    point1 = sum(c["point_period"] == 1 for c in cells)
+    point_stable = sum(c["point_stable"] for c in cells)
+    lines.append(f"point model at the same cells: {point} periodic ({point1} period 1), {point_stable} stable")
+    return "\n".join(lines)
+
+
 def main(args) -> int:
     x, y = Axis.parse(args.x), Axis.parse(args.y)
     if args.config is None:
@@ -51,6 +77,8 @@ def main(args) -> int:
     found = sum(c["periodic"] for c in cells)
     stable = sum(c["stable"] for c in cells)
     print(f"{len(cells)} cells in {r['seconds']:.1f} s: {found} periodic, {stable} stable; wrote {out}")
+    if r.get("body_model") == "pitching":
+        print(pitching_summary(r))
     if args.plot:
         from rhex_gym import plots
 

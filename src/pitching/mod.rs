@@ -15,6 +15,7 @@
 //! `[plant] body = "pitching"` and `[body]` select it in a config (`crate::params::BodySpec`); the env
 //! and the point-model `Sim` refuse such a config by name (not wired into them yet).
 
+pub mod atlas;
 mod body;
 mod dynamics;
 pub mod periodic;

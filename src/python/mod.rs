@@ -6,6 +6,7 @@ mod control;
 mod convert;
 mod errors;
 mod functions;
+mod pitching;
 
 use pyo3::prelude::*;
 
@@ -28,6 +29,9 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::pitching_cost_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::attractor_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::atlas_json, m)?)?;
+    m.add_function(wrap_pyfunction!(pitching::pitching_atlas_json, m)?)?;
+    m.add_function(wrap_pyfunction!(pitching::pitching_gait_table_json, m)?)?;
+    m.add_function(wrap_pyfunction!(pitching::pitching_body_json, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::section_trajectory, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::slow_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::terrain_json, m)?)?;
