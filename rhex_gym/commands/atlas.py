@@ -57,7 +57,25 @@ def pitching_summary(r: dict) -> str:
     point = sum(c["point_period"] is not None for c in cells)
     point1 = sum(c["point_period"] == 1 for c in cells)
     point_stable = sum(c["point_stable"] for c in cells)
-    lines.append(f"point model at the same cells: {point} periodic ({point1} period 1), {point_stable} stable")
+    point1_stable = sum(c["point_stable"] and c["point_period"] == 1 for c in cells)
+    lines.append(f"point model at the same cells: {point} periodic ({point1} period 1), {point_stable} stable "
+                 f"({point1_stable} period 1)")
+    both = [c for c in cells if c["stable"] and c["point_stable"]]
+    only = sum(c["stable"] and not c["point_stable"] for c in cells)
+    lost_unstable = sum(c["point_stable"] and c["periodic"] and not c["stable"] for c in cells)
+    lost_none = sum(c["point_stable"] and not c["periodic"] for c in cells)
+    text = f"stable under both bodies: {len(both)}"
+    if both:
+        dv = [c["mean_speed"] - c["point_mean_speed"] for c in both]
+        text += f" (pitching minus point speed {min(dv):+.3f}..{max(dv):+.3f} m/s)"
+    lines.append(f"{text}; only under the pitching body: {only}; stable under the point model but under the "
+                 f"pitching body unstable: {lost_unstable}, no gait found: {lost_none}")
+    for name, key, flag in (("pitching", "mean_speed", "stable"), ("point", "point_mean_speed", "point_stable")):
+        st = [c for c in cells if c[flag]]
+        if st:
+            f = max(st, key=lambda c: c[key])
+            lines.append(f"fastest stable {name} gait: {f[key]:.3f} m/s at {r['x']['name']} = {f['x']:.4f}, "
+                         f"{r['y']['name']} = {f['y']:.4f}")
     return "\n".join(lines)
 
 
