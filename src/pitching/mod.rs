@@ -17,6 +17,7 @@
 //! `[plant] body = "pitching"` and `[body]` select it in a config (`crate::params::BodySpec`); the env
 //! (`RobotEnv`, `Batch`, `BatchSim`) runs it, the point-model `Sim` refuses it by name.
 
+pub mod atlas;
 mod body;
 mod dynamics;
 mod env_inputs;
