@@ -10,9 +10,12 @@
 //! - `plant`: the state, the stepper and the events;
 //! - `stride`: strides from one section (tripod 1's middle-leg touchdown) to the next;
 //! - `periodic`: the stride map's period-1 gaits (Newton) and their eigenvalues;
-//! - `report`: the `rhex-gym analyze` record of a gait under the pitching body;
+//! - `report`: the `rhex-gym analyze` record of a gait under the pitching body, its recovery, long run and
+//!   traces (`claims`, `attractor`, `render`);
+//! - `atlas`: the gait table and the atlas under the pitching body;
 //! - `env_plant`: the plant an env steps, the point model's `Sim` or this body (`crate::env`);
-//! - `env_inputs`: the env's inputs checked against its body (the pitching body's domain keys).
+//! - `env_inputs`: the env's inputs checked against its body (the pitching body's domain keys);
+//! - `invariants`: the checks of a restored pitching state.
 //!
 //! `[plant] body = "pitching"` and `[body]` select it in a config (`crate::params::BodySpec`); the env
 //! (`RobotEnv`, `Batch`, `BatchSim`) runs it, the point-model `Sim` refuses it by name.

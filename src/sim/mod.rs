@@ -305,7 +305,8 @@ impl Sim {
     fn check_point_body(cfg: &Config) -> Result<()> {
         if cfg.plant.body != BodyModel::Point {
             return Err(SimError::Config(format!(
-                "plant.body = {:?} runs on the pitching plant (`crate::pitching`: `rhex-gym analyze`, docs/PITCHING.md);                  the point-model simulator, BatchSim and the env take only plant.body = \"point\" so far",
+                "plant.body = {:?} runs on the pitching plant (`crate::pitching`, docs/PITCHING.md): the point-model \
+                 simulator and the analyses built on it take only plant.body = \"point\"",
                 cfg.plant.body.name()
             )));
         }
