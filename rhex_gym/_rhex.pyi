@@ -31,6 +31,7 @@ __all__ = [
     "linear_design_json",
     "control_constants",
     "stride_feedback",
+    "pitching_control_json",
     "RhexError",
     "ConfigError",
     "ActionError",
@@ -282,6 +283,16 @@ def linear_design_json(
 ) -> str:
     """A, B_prev2, B_prev, B, controllability, the LQR gain, the predicted closed loop and (``basin``) the
     basin scans along the paper's kick at a gait, as JSON."""
+
+def pitching_control_json(
+    gaits: list[str],
+    config: Any = None,
+    q: list[float] | None = None,
+    r: list[float] | None = None,
+    kicks: bool = True,
+) -> str:
+    """The linear design at each preset's period-1 gait under the config's pitching body (schema
+    ``rhex-gym.library.pitching/1``), as JSON."""
 
 def control_constants() -> dict[str, Any]:
     """The stride controller's ``state_scale``, ``gait_scale`` and ``z_limit``, and ``paper_kick`` (Sec. 3.3: m/s, rad, s)."""

@@ -87,6 +87,35 @@ def linear_design(
     )
 
 
+# The Table 3 gaits at which ``pitching_designs`` designs by default (the speed continuation is not done
+# for the pitching body).
+PITCHING_GAITS = ("slow_walking", "medium_walking", "jogging", "running")
+
+
+def pitching_designs(
+    config,
+    gaits: Sequence[str] = PITCHING_GAITS,
+    q: Sequence[float] | None = None,
+    r: Sequence[float] | None = None,
+    kicks: bool = True,
+) -> dict:
+    """The linear design at each preset's period-1 gait under the config's pitching body
+    (``[plant] body = "pitching"``; ``src/pitching/control.rs``, schema ``rhex-gym.library.pitching/1``): A,
+    B_prev2, B_prev, B, controllability, the LQR gain K, the closed and open loop's eigenvalues and (``kicks``)
+    runs of the nonlinear plant from small kicks under both loops. ``q`` and ``r`` default to the point
+    model's weights on the pitching section (``pitching::control::default_weights``); given, they must fit each
+    gait's section. The gaits are not continued over speed under the pitching body."""
+    return json.loads(
+        _rhex.pitching_control_json(
+            list(gaits),
+            config,
+            None if q is None else [float(v) for v in q],
+            None if r is None else [float(v) for v in r],
+            bool(kicks),
+        )
+    )
+
+
 class LinearStridePolicy:
     """u_k = u*(v) - K(v) sat(z_k), z_k = [x_k - x*(v); u_{k-1} - u*(v); u_{k-2} - u*(v)], with (x*, u*, K)
     scheduled over the library by the episode's target speed (the nearest library speed), each entry of z clipped to

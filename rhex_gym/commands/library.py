@@ -1,11 +1,16 @@
-"""``rhex-gym library``: periodic gaits over speed by continuation, with the linear design at each."""
+"""``rhex-gym library``: periodic gaits over speed by continuation, with the linear design at each.
+
+Under ``[plant] body = "pitching"`` (configs/pitching.toml) the linear design at each Table 3 preset's
+period-1 pitching gait instead (``rhex_gym.control.pitching_designs``, ``src/pitching/control.rs``): the
+speed continuation is not done for the pitching body, so ``--speeds``, ``--no-design`` and ``--plot`` are
+refused by name there and ``--seeds`` names the presets designed at."""
 
 from __future__ import annotations
 
 import json
 import pathlib
 
-from rhex_gym import ConfigError, control, presets
+from rhex_gym import ConfigError, analysis, control, presets
 from rhex_gym.commands.flags import names, out_dir
 from rhex_gym.io import write_json
 
@@ -14,10 +19,11 @@ HELP = "gait library over speed (continuation in t_c from Table 3 seeds) with th
 
 def add_parser(sub) -> None:
     p = sub.add_parser("library", help=HELP, description=HELP)
-    p.add_argument("--speeds", default="0.3:1.2:19", help="lo:hi:n or a list, m/s (default 0.3:1.2:19)")
+    p.add_argument("--speeds", help="lo:hi:n or a list, m/s (default 0.3:1.2:19; point body only)")
     p.add_argument(
         "--seeds", type=names(tuple(g["name"] for g in presets()), "seed presets"),
-        default=",".join(control.LIBRARY_SEEDS), help="seed presets (default slow_walking,jogging)"
+        help="seed presets (default slow_walking,jogging); under the pitching body the presets designed at "
+        "(default slow_walking,medium_walking,jogging,running)"
     )
     p.add_argument("--config", help="plant config TOML")
     p.add_argument("--no-design", action="store_true", help="skip the linear design (A, B, LQR) at each speed")
@@ -113,7 +119,70 @@ def plot(doc: dict, out: pathlib.Path) -> pathlib.Path:
     return out
 
 
+def _kick(k: dict) -> str:
+    # A section with another stance pattern than the design's has no distance (JSON null).
+    last = k["distance"][-1] if k["distance"] else float("nan")
+    last = f"{last:9.1e}" if last is not None else "  pattern"
+    return f"{len(k['distance']):3d} {k['end']:<10}{last} {'recovered' if k['recovered'] else 'not back':<9}"
+
+
+def format_pitching(doc: dict) -> str:
+    """The pitching body's designs (schema rhex-gym.library.pitching/1), one line a gait, then each kick run."""
+    b = doc["body"]
+    lines = [
+        f"{doc['note']}.",
+        f"body: I = {b['inertia']} kg m^2, d = {b['hip_spacing']} m, lock_pitch = {str(b['lock_pitch']).lower()}; "
+        f"kicks: multiples of the paper's kick {doc['kick']} (dv m/s, d delta rad, d tau s), both signs; recovered = "
+        f"{doc['strides']} strides survived and the last section within {doc['recovered_tol']:g} of x*",
+    ]
+    head = (
+        f"{'gait':<15}{'m/s':>7}{'pitch amp.':>11}  {'stance':<13}{'n':>3}{'|lambda| open':>14}{'closed (LQR)':>13}"
+        f"{'rank':>7}{'precision':>10}  recovered open / closed"
+    )
+    lines += [head, "-" * len(head)]
+    for e in doc["gaits"]:
+        if not e["found"]:
+            lines.append(f"{e['gait']:<15}{e['note'][:160]}")
+            continue
+        d = e.get("design")
+        if d is None:
+            lines.append(f"{e['gait']:<15}{e['speed']:7.3f} design failed: {e['design_error']}")
+            continue
+        ko, kc = d["open_loop_kicks"], d["closed_loop_kicks"]
+        c = d["controllability"]
+        back = [f"{sum(k['recovered'] for k in runs)}/{len(runs)}" for runs in (ko, kc)]
+        lines.append(
+            f"{e['gait']:<15}{e['speed']:7.3f}{e['pitch_amplitude']:11.4f}  {d['stance_at_section']:<13}"
+            f"{len(d['x']):3d}{_abs(d['open_loop'][0]):14.4f}{_abs(d['closed_loop'][0]):13.4f}"
+            f"{c['rank']:>4}/{c['dimension']:<2}{d['precision']:10.1e}  {back[0]} / {back[1]}"
+        )
+    for e in doc["gaits"]:
+        d = e.get("design")
+        if not d:
+            continue
+        lines.append(f"{e['gait']}: kick runs (size: open loop | closed loop; strides, end, last distance to x*)")
+        for ko, kc in zip(d["open_loop_kicks"], d["closed_loop_kicks"]):
+            lines.append(f"  {ko['size']:+.2f}: {_kick(ko)} | {_kick(kc)}")
+    return "\n".join(lines)
+
+
+def pitching_main(args) -> int:
+    given = [f for f, v in (("--speeds", args.speeds), ("--no-design", args.no_design), ("--plot", args.plot)) if v]
+    if given:
+        raise ConfigError(
+            f"{', '.join(given)}: not available under plant.body = \"pitching\" (the speed continuation is not "
+            "done for the pitching body; rhex-gym library gives the linear design at each Table 3 gait's pitching gait)"
+        )
+    doc = control.pitching_designs(args.config, args.seeds or control.PITCHING_GAITS)
+    print(json.dumps(doc, indent=2) if args.json else format_pitching(doc))
+    return 0
+
+
 def main(args) -> int:
+    if args.config is not None and analysis.body_of(args.config) == "pitching":
+        return pitching_main(args)
+    args.speeds = "0.3:1.2:19" if args.speeds is None else args.speeds
+    args.seeds = list(control.LIBRARY_SEEDS) if args.seeds is None else args.seeds
     speeds = control.parse_speeds(args.speeds)
     if not speeds:
         raise ConfigError(f"--speeds = {args.speeds!r} gives no speed (lo:hi:n needs n >= 1)")

@@ -9,6 +9,7 @@
 //! - `dynamics`: the legs' forces, Newton-Euler (derived in its doc comment), switching functions;
 //! - `plant`: the state, the stepper and the events;
 //! - `stride`: strides from one section (tripod 1's middle-leg touchdown) to the next;
+//! - `control`: the stride-to-stride linear design (LQR) at a pitching gait;
 //! - `periodic`: the stride map's period-1 gaits (Newton) and their eigenvalues;
 //! - `report`: the `rhex-gym analyze` record of a gait under the pitching body;
 //! - `env_plant`: the plant an env steps, the point model's `Sim` or this body (`crate::env`);
@@ -18,6 +19,7 @@
 //! (`RobotEnv`, `Batch`, `BatchSim`) runs it, the point-model `Sim` refuses it by name.
 
 mod body;
+pub mod control;
 mod dynamics;
 mod env_inputs;
 mod env_plant;

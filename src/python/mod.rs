@@ -6,6 +6,7 @@ mod control;
 mod convert;
 mod errors;
 mod functions;
+mod pitching_control;
 
 use pyo3::prelude::*;
 
@@ -38,6 +39,7 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(control::linear_design_json, m)?)?;
     m.add_function(wrap_pyfunction!(control::control_constants, m)?)?;
     m.add_function(wrap_pyfunction!(control::stride_feedback, m)?)?;
+    m.add_function(wrap_pyfunction!(pitching_control::pitching_control_json, m)?)?;
     m.add("RhexError", py.get_type::<errors::RhexError>())?;
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
     m.add("ActionError", py.get_type::<errors::ActionError>())?;
