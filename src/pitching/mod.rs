@@ -9,6 +9,7 @@
 //! - `dynamics`: the legs' forces, Newton-Euler (derived in its doc comment), switching functions;
 //! - `plant`: the state, the stepper and the events;
 //! - `stride`: strides from one section (tripod 1's middle-leg touchdown) to the next;
+//! - `control`: the stride-to-stride linear design (LQR) at a pitching gait;
 //! - `periodic`: the stride map's period-1 gaits (Newton) and their eigenvalues;
 //! - `report`: the `rhex-gym analyze` record of a gait under the pitching body, its recovery, long run and
 //!   traces (`claims`, `attractor`, `render`);
@@ -22,6 +23,7 @@
 
 pub mod atlas;
 mod body;
+pub mod control;
 mod dynamics;
 mod env_inputs;
 mod env_plant;
