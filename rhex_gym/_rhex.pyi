@@ -315,7 +315,8 @@ def pitching_control_json(
     ``rhex-gym.library.pitching/1``), as JSON."""
 
 def control_constants() -> dict[str, Any]:
-    """The stride controller's ``state_scale``, ``gait_scale`` and ``z_limit``, and ``paper_kick`` (Sec. 3.3: m/s, rad, s)."""
+    """The stride controller's ``state_scale``, ``gait_scale`` and ``z_limit``, and ``paper_kick`` (Sec. 3.3's
+    combined kick: m/s, rad, s)."""
 
 def stride_feedback(u_star: Any, k: Any, z: Any) -> list[float]:
     """The stride controller's law: the gait ``u* - K sat(z)`` (``z``: 9, 10, 15 or 16 entries, ``K``: 6 rows of

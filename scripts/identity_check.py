@@ -98,7 +98,10 @@ ENVS = {
     "env_jogging_next": ({}, "jogging", "next_step"),
     "env_uniform_same": ({}, "uniform", "same_step"),
     "env_kicks_dr": (
-        {"perturbation": {"probability": 0.5}, "domain": {"c": [10.0, 25.0], "lo_rule": {"vertical_force": 1.0, "leg_force": 1.0}}},
+        {
+            "perturbation": {"probability": 0.5},
+            "domain": {"c": [10.0, 25.0], "lo_rule": {"vertical_force": 1.0, "leg_force": 1.0}},
+        },
         "uniform",
         "next_step",
     ),

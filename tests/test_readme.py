@@ -169,7 +169,8 @@ def test_pitching_line_is_the_pitching_claims_figure():
         r"running's periodic gait goes from ([\d.]+) to ([\d.]+) m/s \(robot: ([\d.]+)\) and is unstable \(max "
         r"\|eigenvalue\|\s+([\d.]+)\), jogging has no period-1 gait, and (\d+) of the 12 claims stay reproduced "
         r"\((\d+) partly, (\d+) not\)")
-    assert (point, pitching, robot) == (f"{run['point_speed']:.3f}", f"{run['pitching_speed']:.3f}", f"{run['robot_speed']}")
+    speeds = (f"{run['point_speed']:.3f}", f"{run['pitching_speed']:.3f}", f"{run['robot_speed']}")
+    assert (point, pitching, robot) == speeds
     assert eig == f"{run['pitching_max_abs']:.3f}" and not run["pitching_stable"]
     jogging = next(g for g in doc["gaits"] if g["gait"] == "jogging")
     assert not jogging["pitching"]["periodic"]

@@ -7,8 +7,8 @@ import json
 from collections.abc import Mapping
 from typing import Any
 
-from rhex_gym._rhex import BatchSim, ConfigError, config_json, limits
 from rhex_gym import schema
+from rhex_gym._rhex import BatchSim, ConfigError, config_json, limits
 from rhex_gym.envs import inputs
 
 # The single env leaves truncation to Gymnasium's TimeLimit, which gymnasium.make adds with its own
