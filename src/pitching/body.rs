@@ -1,6 +1,8 @@
 //! The pitching plant's body: `[plant] body = "pitching"` selects it and `[body]` holds its parameters
 //! (`crate::params::{BodyModel, BodySpec}`; values and sources: configs/pitching.toml, docs/PITCHING.md).
-//! Here: which of the point model's plant options the pitching stepper supports, and a reader.
+//! Here: which of the point model's plant options the pitching stepper supports, and a reader. Every
+//! `[terrain]` profile is supported: each leg's foot and both body ends are measured against the
+//! ground under them (`pitching::dynamics`, docs/PITCHING.md "The pitching body on uneven ground").
 
 use crate::error::{Result, SimError};
 pub use crate::params::{BodyModel, BodySpec as Body};
@@ -35,9 +37,6 @@ pub fn check_supported(cfg: &Config) -> Result<()> {
             "plant.integrator = {:?} is not supported by the pitching body (allowed: \"dop853\")",
             cfg.plant.integrator.name()
         ));
-    }
-    if cfg.terrain.kind != crate::terrain::TerrainKind::Flat {
-        return unsupported("terrain: the pitching body runs on flat ground only (allowed: kind = \"flat\")".into());
     }
     Ok(())
 }

@@ -213,10 +213,26 @@ impl Pitching {
         *d = [x[2], x[3], fy / m, fz / m - self.robot.gravity, dtheta, domega, pw, pd, pe];
     }
 
-    /// The clock foot's height above flat ground for flight leg `(j, i)` (eq. 13 at its own hip).
+    /// The clock foot's clearance from the ground for flight leg `(j, i)` (eq. 13 at its own hip): on
+    /// flat ground its height; on a profile `Terrain::clearance` of the foot, as the point model's
+    /// `foot_clearance` measures its foot (zero on a tread or a riser, negative inside the ground).
     pub fn foot_height(&self, j: usize, i: usize, t: f64, x: &[f64]) -> f64 {
-        let hz = self.hip(i, x)[1];
-        hz - self.robot.leg_length * (self.flight_hip_angle(j, t) - x[4]).cos()
+        let [hy, hz, ..] = self.hip(i, x);
+        let l = self.robot.leg_length;
+        let phi = self.flight_hip_angle(j, t) - x[4];
+        let zf = hz - l * phi.cos();
+        if self.terrain.is_flat() {
+            return zf;
+        }
+        self.terrain.clearance(hy - l * phi.sin(), zf)
+    }
+
+    /// Where flight leg `(j, i)`'s clock foot is at `(t, x)`, `[y, z]` (world), and the leg's world angle.
+    pub fn clock_foot(&self, j: usize, i: usize, t: f64, x: &[f64]) -> ([f64; 2], f64) {
+        let [hy, hz, ..] = self.hip(i, x);
+        let l = self.robot.leg_length;
+        let phi = self.flight_hip_angle(j, t) - x[4];
+        ([hy - l * phi.sin(), hz - l * phi.cos()], phi)
     }
 
     /// The liftoff rule's value for one leg: per-leg readings of eq. (14) (docs/PITCHING.md).
@@ -247,9 +263,19 @@ impl Pitching {
     }
 
     /// The fall guards at `x`: COM above `plant.min_height`, front end and rear end above the ground.
+    /// On a profile each is the clearance (`Terrain::clearance`) of its point from the ground under
+    /// it, the COM's shifted down by `plant.min_height` as the point model's `fall_clearance`: a body
+    /// end inside a raised tread or against a riser's face is a fall.
     pub fn fall_values(&self, x: &[f64]) -> [f64; 3] {
-        let half = 0.5 * self.body.length * x[4].sin();
-        [x[1] - self.plant.min_height, x[1] + half, x[1] - half]
+        let (sn, cs) = x[4].sin_cos();
+        let half = 0.5 * self.body.length * sn;
+        let com = x[1] - self.plant.min_height;
+        if self.terrain.is_flat() {
+            return [com, x[1] + half, x[1] - half];
+        }
+        let along = 0.5 * self.body.length * cs;
+        let t = &self.terrain;
+        [t.clearance(x[0], com), t.clearance(x[0] + along, x[1] + half), t.clearance(x[0] - along, x[1] - half)]
     }
 }
 

@@ -1,11 +1,11 @@
-//! The env's inputs against its body: what the pitching body's env takes (flat ground, the pitching
-//! stepper's options, a hip spacing that fits the body) and the pitching body's domain keys (`inertia`,
+//! The env's inputs against its body: what the pitching body's env takes (the pitching stepper's
+//! options, a hip spacing that fits the body; any terrain and the rough-ground randomisation, which
+//! reach the plant through `[terrain]` as under the point body) and the pitching body's domain keys (`inertia`,
 //! `hip_spacing`), which the point body refuses by name.
 
 use crate::error::{Result, SimError};
 use crate::params::{BodyModel, Config};
 use crate::task::TaskSpec;
-use crate::terrain::TerrainKind;
 
 fn refused(m: String) -> Result<()> {
     Err(SimError::Config(m))
@@ -26,21 +26,6 @@ pub fn check_env_inputs(base: &Config, task: &TaskSpec) -> Result<()> {
         return Ok(());
     }
     super::check_supported(base)?;
-    if let Some(t) = task.terrain.as_ref().filter(|t| t.kind != TerrainKind::Flat) {
-        return refused(format!(
-            "task.terrain.kind = {:?} with plant.body = \"pitching\": the pitching body runs on flat ground \
-             only (allowed: kind = \"flat\")",
-            t.kind
-        ));
-    }
-    for (key, r) in [("terrain_height_std", d.terrain_height_std), ("terrain_patch_length", d.terrain_patch_length)] {
-        if r.is_some() {
-            return refused(format!(
-                "task.domain.{key} (rough ground) with plant.body = \"pitching\": the pitching body runs on \
-                 flat ground only (allowed: no terrain randomisation)"
-            ));
-        }
-    }
     if let Some(r) = d.hip_spacing {
         check_fits(base, "task.domain.hip_spacing[1]", r.1)?;
     }

@@ -18,9 +18,6 @@ use crate::params::{BodyModel, Config, Gait, Motor, Plant, Robot};
 use crate::sim::{Contact, Sample, Sim, Stop, StopAt, Touchdown, Tripod2};
 use crate::terrain::Terrain;
 
-/// The pitching body's ground (it runs on flat ground only, `pitching::check_supported`).
-static FLAT: Terrain = Terrain::Flat;
-
 /// Both plants are of one size (about 1 kB; the pitching one 0.2 kB larger), so neither is boxed.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(untagged)]
@@ -66,7 +63,7 @@ fn as_touchdown(s: &Section) -> Touchdown {
         y: s.y,
         z: s.z,
         foot_y: s.y + foot,
-        ground: 0.0,
+        ground: s.ground,
     }
 }
 
@@ -223,7 +220,7 @@ impl EnvPlant {
     pub fn terrain(&self) -> &Terrain {
         match self {
             EnvPlant::Point(s) => &s.terrain,
-            EnvPlant::Pitching(_) => &FLAT,
+            EnvPlant::Pitching(p) => &p.terrain,
         }
     }
     /// Control tick, s.

@@ -13,7 +13,7 @@ fn invalid(msg: String) -> SimError {
 
 impl Pitching {
     /// Finite state, a valid body (level under `lock_pitch`), a running robot above its fall guards
-    /// (COM and both body ends), stance legs the geometry allows on flat ground, a clock inside the gait
+    /// (COM and both body ends), stance legs the geometry allows, a clock inside the gait
     /// limits within `clock_reach` seconds of the current time. Errors name the field by its path
     /// (`sim.x[4]`, `sim.legs[0][1]`, `sim.body.inertia`).
     pub fn check_invariants(&self, clock_reach: f64) -> Result<()> {
@@ -58,11 +58,13 @@ impl Pitching {
                 if let Contact::Stance { anchor, foot_z, .. } = self.legs[j][i] {
                     let [qy, qz] = self.hip_to_foot(i, anchor, foot_z, &self.x);
                     let zeta = qy.hypot(qz);
-                    if !(anchor.is_finite() && foot_z == 0.0 && qz > 0.0 && zeta >= lo && zeta <= hi) {
+                    let grounded = foot_z.is_finite() && foot_z.abs() <= crate::terrain::MAX_HEIGHT;
+                    if !(anchor.is_finite() && grounded && qz > 0.0 && zeta >= lo && zeta <= hi) {
                         return Err(invalid(format!(
                             "sim.legs[{j}][{i}]: a stance foot at anchor {anchor}, height {foot_z} gives a leg of \
-                             length {zeta} m; allowed: the foot on the (flat) ground below the hip and a length \
-                             in [{lo}, {hi}]"
+                             length {zeta} m; allowed: the foot below the hip, within the terrain's heights \
+                             (|height| <= {}), and a length in [{lo}, {hi}]",
+                            crate::terrain::MAX_HEIGHT
                         )));
                     }
                 }

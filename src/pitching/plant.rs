@@ -24,6 +24,7 @@ use crate::ode::dop853::{Dop853, Step};
 use crate::ode::{Controller, Crossing, DenseStep, Method, Tolerances};
 use crate::params::{Config, Gait, Motor, Plant, Robot, TouchdownRule};
 use crate::sim::{crossing_root, illinois, Stop as SimStop, StopAt, Termination};
+use crate::terrain::{Terrain, MAX_HEIGHT};
 
 /// Events are located to this, s (the point model's `ROOT_TIME_TOL`).
 const ROOT_TIME_TOL: f64 = 1e-12;
@@ -99,6 +100,9 @@ pub struct Section {
     pub z: f64,
     /// Each stance leg's foot minus the COM, fore-aft, m (`None` in flight), `[tripod][leg]`.
     pub feet: [[Option<f64>; LEGS]; 2],
+    /// Ground height at tripod 1's middle foot, m (0 on flat ground; the point model's `ground`).
+    #[serde(default)]
+    pub ground: f64,
 }
 
 impl Section {
@@ -184,6 +188,9 @@ pub struct Pitching {
     /// `[tripod][leg]`, legs front to rear.
     pub(crate) legs: [[Contact; LEGS]; 2],
     pub(crate) clock: Clock,
+    /// The ground (`[terrain]`); flat unless configured.
+    #[serde(default)]
+    pub(crate) terrain: Terrain,
     guard: Guards,
     /// `fixed_angle`: the tripod allowed to touch down next.
     pub(crate) td_turn: usize,
@@ -353,6 +360,7 @@ impl Pitching {
             x: [0.0; DIM],
             legs: [[Contact::Flight { armed: false }; LEGS]; 2],
             clock,
+            terrain: Terrain::build(&cfg.terrain),
             guard: Guards::default(),
             td_turn: 0,
             ctl: Controller::default(),
@@ -382,6 +390,16 @@ impl Pitching {
     }
     pub fn clock(&self) -> &Clock {
         &self.clock
+    }
+    /// The ground.
+    pub fn terrain(&self) -> &Terrain {
+        &self.terrain
+    }
+    /// Replaces the ground and re-evaluates the guards on it.
+    pub fn set_terrain(&mut self, terrain: Terrain) {
+        self.terrain = terrain;
+        self.fsal = None;
+        self.refresh_guards();
     }
     pub fn counters(&self) -> &Counters {
         &self.counters
@@ -448,6 +466,10 @@ impl Pitching {
             y,
             z,
             feet,
+            ground: match self.legs[0][MIDDLE] {
+                Contact::Stance { foot_z, .. } => foot_z,
+                Contact::Flight { .. } => self.terrain.height(y),
+            },
         }
     }
 
@@ -518,9 +540,15 @@ impl Pitching {
             LegEventKind::Touchdown => {
                 let l = self.robot.leg_length;
                 let level = self.x[0] + self.level_offset(i, self.x[4]);
-                let phi = self.flight_hip_angle(j, self.t) - self.x[4];
+                let ([foot_y, foot_z], phi) = self.clock_foot(j, i, self.t, &self.x);
                 let first = !self.any_stance(j);
-                self.legs[j][i] = Contact::Stance { anchor: level - l * phi.sin(), foot_z: 0.0, armed: false };
+                // Pinned where it meets the ground (`Terrain::foothold`, the point model's rule): on a tread
+                // at its height, the anchor formed as on flat ground; on a riser's face where it met it.
+                let (anchor, foot_z) = match self.terrain.foothold(foot_y, foot_z) {
+                    [y, z] if y == foot_y => (level - l * phi.sin(), z),
+                    [y, z] => (y - self.hip_offset(i), z),
+                };
+                self.legs[j][i] = Contact::Stance { anchor, foot_z, armed: false };
                 self.counters.touchdowns += 1;
                 if self.plant.touchdown == TouchdownRule::FixedAngle && first {
                     self.td_turn = 1 - j;
@@ -715,11 +743,29 @@ impl Pitching {
     }
 
     /// A Lipschitz bound on `|g'|` over a step for a point at fore-aft offset `s` along the body whose
-    /// height is measured, plus `extra` (a flight leg's `zeta_0 |psi' - omega|`).
-    fn height_lipschitz(x0: &[f64], x1: &[f64], accel: f64, h: f64, s: f64, omega_extra: f64) -> f64 {
+    /// height is measured, plus `extra` (a flight leg's `zeta_0 |psi' - omega|`). `vy`: a bound on the
+    /// COM's fore-aft speed where the guard is a clearance from a riser in reach (`riser_in_reach`; the
+    /// clearance is 1-Lipschitz in the max-norm of the point's motion), else 0.
+    fn height_lipschitz(x0: &[f64], x1: &[f64], accel: f64, h: f64, s: f64, omega_extra: f64, vy: f64) -> f64 {
         let vz = x0[3].abs().max(x1[3].abs()) + 0.5 * accel * h;
         let w = x0[5].abs().max(x1[5].abs());
-        LIP_SAFETY * (vz + s.abs() * w + omega_extra) + 1e-9
+        LIP_SAFETY * (vz.max(vy) + s.abs() * w + omega_extra) + 1e-9
+    }
+
+    /// Is a riser within reach of any guard's point (a foot or a body end) while the COM's fore-aft
+    /// position stays in `[y0, y1]` and its height below `z_max` in magnitude? Away from risers every
+    /// guard is a vertical gap `u` to the tread under its point (the clearance is `u` wherever no riser
+    /// lies within `|u|` of the point), whose rate the vertical bounds bound; `|u|` is at most the COM's
+    /// height, the point's reach along the body and the leg, the fall height and `MAX_HEIGHT`. On flat
+    /// ground never, so flat runs keep their arithmetic.
+    fn riser_in_reach(&self, y0: f64, y1: f64, z_max: f64) -> bool {
+        if self.terrain.is_flat() {
+            return false;
+        }
+        let arm = (0.5 * self.body.length).max(self.body.hip_spacing) + self.robot.leg_length;
+        let gap = z_max + arm + self.plant.min_height + MAX_HEIGHT;
+        let reach = arm + gap;
+        self.terrain.has_riser_within(y0.min(y1) - reach, y0.max(y1) + reach)
     }
 
     /// One accepted step in stance towards `target`, cut at the first event. True for tripod 1's
@@ -815,6 +861,22 @@ impl Pitching {
         let (t0, h, x0, x1) = (st.t0(), st.h(), self.x, *st.x1());
         let accel = LIP_SAFETY * st.max_accel_z();
         let l0 = self.robot.leg_length;
+        // Near a riser the guards move with the points' fore-aft speed too: bounded by the COM's speed at
+        // the step's ends and its stages, widened by the vertical acceleration bound over half the step
+        // (the stance forces' fore-aft part is below their vertical part plus the weight on this robot).
+        let vy = if self.terrain.is_flat() {
+            0.0
+        } else {
+            let probes = st.probes();
+            let vmax = probes.iter().map(|p| p.1[2].abs()).fold(x0[2].abs().max(x1[2].abs()), f64::max);
+            let vy = LIP_SAFETY * vmax + 0.5 * accel * h;
+            let zmax = x0[1].abs().max(x1[1].abs()) + (x0[3].abs().max(x1[3].abs()) + accel * h) * h;
+            if self.riser_in_reach(x0[0] - vy * h, x1[0] + vy * h, zmax) {
+                vy
+            } else {
+                0.0
+            }
+        };
         // Which guards need the dense output: a sign change at the end, a liftoff guard over a long step,
         // or a flight or fall guard whose Lipschitz cones from the ends do not prove it positive.
         let mut todo: Vec<(usize, usize, f64)> = Vec::new(); // (j, i, Lipschitz or 0 for a liftoff grid)
@@ -834,7 +896,7 @@ impl Pitching {
                             continue;
                         }
                         let extra = l0 * (self.flight_hip_rate(j).abs() + x0[5].abs().max(x1[5].abs()));
-                        let lip = Self::height_lipschitz(&x0, &x1, accel, h, self.hip_offset(i), extra);
+                        let lip = Self::height_lipschitz(&x0, &x1, accel, h, self.hip_offset(i), extra, vy);
                         let (a, b) = if armed { (ga, gb) } else { (ARM_MARGIN - ga, ARM_MARGIN - gb) };
                         if a > 0.0 && (b <= 0.0 || a + b <= lip * h) {
                             todo.push((j, i, lip));
@@ -844,7 +906,7 @@ impl Pitching {
             }
         }
         let half = 0.5 * self.body.length;
-        let fall_lip = [0.0, half, half].map(|s| Self::height_lipschitz(&x0, &x1, accel, h, s, 0.0));
+        let fall_lip = [0.0, half, half].map(|s| Self::height_lipschitz(&x0, &x1, accel, h, s, 0.0, vy));
         let falls: Vec<usize> = (0..3)
             .filter(|&k| {
                 let (a, b) = (self.guard.fall[k], g1.fall[k]);
@@ -931,6 +993,9 @@ impl Pitching {
         let l0 = self.robot.leg_length;
         let vz = x0[3].abs().max((x0[3] - g * span).abs());
         let w = x0[5].abs();
+        // Near a riser the guards move with the fore-aft speed too (see `height_lipschitz`).
+        let z_max = x0[1].abs() + vz * span;
+        let vz = if self.riser_in_reach(x0[0], x0[0] + x0[2] * span, z_max) { vz.max(x0[2].abs()) } else { vz };
         let mut roots: Vec<(f64, Root)> = Vec::new();
         for j in 0..2 {
             if !self.turn_ok(j) {
