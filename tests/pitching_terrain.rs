@@ -129,41 +129,46 @@ fn with_the_hips_apart_the_locked_body_meets_the_step_leg_by_leg() {
     assert!(worst > 1e-6, "{errs:?}");
 }
 
+fn with_gait(cfg: &Config, preset: &str) -> Config {
+    Config { gait: Config::for_preset(preset).unwrap().gait, ..cfg.clone() }
+}
+
 #[test]
 fn the_pitching_body_walks_down_a_two_centimetre_step() {
     let (cfg, body) = pitching_config();
-    let at = 0.5;
-    let flat = Pitching::new(&cfg, &body).unwrap();
-    let mut p = Pitching::new(&with_terrain(&cfg, step(at, -0.02)), &body).unwrap();
-    let z0 = flat.last_touchdown().unwrap().z;
-    let (s, end) = run_strides(&mut p, 12);
-    let beyond: Vec<&Section> = s.iter().map(|s| &s.end).filter(|e| e.y + e.feet[0][1].unwrap() > at).collect();
-    let amp = s.iter().map(|s| s.pitch_amplitude()).fold(0.0, f64::max);
-    println!(
-        "jogging (pitching) down a 2 cm step at {at} m: {} strides, ends {} ({end:?}), {} sections beyond the riser, \
-         largest pitch amplitude {amp:.4} rad",
-        s.len(),
-        end.name(),
-        beyond.len()
-    );
-    for e in &s {
-        println!("  y {:.4} z {:.4} ground {:+.3} theta {:+.4} v {:.4}", e.end.y, e.end.z, e.end.ground, e.end.theta, e.end.v);
+    let (at, drop, n) = (1.0, -0.02, 24);
+    // The gaits with a stable period-1 gait under the pitching body (docs/PITCHING.md): past the step the
+    // run returns to the flat run's gait, 2 cm lower (the ground is level again, and the gait is
+    // entrained to the clock, so stride n of both runs is the same point of the same orbit).
+    for preset in ["slow_walking", "medium_walking", "jogging_table3"] {
+        let c = with_gait(&cfg, preset);
+        let mut flat = Pitching::new(&c, &body).unwrap();
+        let (fs, fend) = run_strides(&mut flat, n);
+        assert_eq!(fend, RunEnd::Completed, "{preset}: {n} strides on flat ground");
+        let mut p = Pitching::new(&with_terrain(&c, step(at, drop)), &body).unwrap();
+        let (s, end) = run_strides(&mut p, n);
+        let amp = s.iter().map(|s| s.pitch_amplitude()).fold(0.0, f64::max);
+        let flat_amp = fs.iter().map(|s| s.pitch_amplitude()).fold(0.0, f64::max);
+        println!(
+            "{preset} (pitching) down a 2 cm step at {at} m: {} strides, ends {}; largest pitch amplitude {amp:.4} rad \
+             (flat {flat_amp:.4})",
+            s.len(),
+            end.name()
+        );
+        assert_eq!(end, RunEnd::Completed, "{preset}: walks down the step without falling");
+        let (a, b) = (&s[n - 1].end, &fs[n - 1].end);
+        assert!(a.y > at + 1.0 && a.ground == drop, "{preset}: {n} strides end on the lower tread ({a:?})");
+        let d = [a.v - b.v, (a.z - a.ground) - b.z, a.theta - b.theta, a.omega - b.omega, a.tau - b.tau];
+        println!("  stride {n} against flat ground: dv, dz above ground, dtheta, domega, dtau = {:?}", d.map(|e| format!("{e:.1e}")));
+        assert!(d.iter().all(|e| e.abs() < 1e-4), "{preset}: back on the flat gait, 2 cm lower: {d:?}");
     }
-    match end {
-        RunEnd::Completed => {
-            assert!(beyond.len() >= 3, "the body walks on beyond the step");
-            for e in &beyond {
-                assert_eq!(e.ground, -0.02, "a middle foot beyond the riser stands on the lower tread");
-                // On the lower tread the touchdown height is the flat gait's, 2 cm lower, to within the
-                // settling of the gait (a few mm).
-                assert!((e.z - (z0 - 0.02)).abs() < 0.01, "touchdown height {} against {}", e.z, z0 - 0.02);
-            }
-        }
-        RunEnd::Terminated(t) => {
-            assert!(matches!(t, Termination::Fall | Termination::LegGeometry), "a named fall: {t:?}");
-            assert!(p.state()[0] > at - 0.3, "it ends at the step, not before it");
-        }
-        RunEnd::NoTouchdown => panic!("no touchdown"),
+    // The preset of configs/pitching.toml (jogging) has no period-1 gait under the pitching body and falls
+    // after 6 strides on flat ground; on the step it falls too (printed, as the report's number).
+    let mut p = Pitching::new(&with_terrain(&cfg, step(0.5, drop)), &body).unwrap();
+    let (s, end) = run_strides(&mut p, 12);
+    println!("jogging (pitching) down a 2 cm step at 0.5 m: {} strides, ends {}", s.len(), end.name());
+    if let RunEnd::Terminated(t) = end {
+        assert!(matches!(t, Termination::Fall | Termination::LegGeometry), "a named fall: {t:?}");
     }
 }
 
