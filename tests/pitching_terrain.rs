@@ -199,3 +199,24 @@ fn a_body_end_that_meets_a_raised_step_is_a_fall() {
         assert_eq!(f.status(), None, "no fall on {t:?}");
     }
 }
+
+#[test]
+fn the_terrain_analysis_finds_a_largest_step_for_a_stable_pitching_gait() {
+    // `rhex-gym terrain --config configs/pitching.toml` on slow walking (a stable period-1 gait under the
+    // pitching body): the largest step down and up are found, and a step just inside each is survived and
+    // one just beyond it is not (the bisection's bracket, checked by running it again).
+    let (cfg, _) = pitching_config();
+    let cfg = with_gait(&cfg, "slow_walking");
+    let tol = 1e-3;
+    let g = _rhex::pitching::terrain::analyze_gait(&cfg, "slow_walking", tol);
+    println!("{}", serde_json::to_string(&g).unwrap());
+    assert!(g.periodic && g.survives_flat && g.stable == Some(true), "{}", g.note);
+    let map = _rhex::pitching::periodic::PitchMap::new(&cfg, &cfg.body);
+    let orbit = _rhex::pitching::periodic::find_fixed_point(&map, None, 100).unwrap();
+    for (sign, h) in [(-1.0, g.max_step_down), (1.0, g.max_step_up)] {
+        let Some(h) = h else { continue };
+        assert!(h > 0.0 && h < 0.17, "{h}");
+        assert!(_rhex::pitching::terrain::survives(&orbit, sign * h), "{sign} {h}");
+        assert!(!_rhex::pitching::terrain::survives(&orbit, sign * (h + tol)), "{sign} {h} + tol");
+    }
+}

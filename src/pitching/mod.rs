@@ -14,6 +14,8 @@
 //! - `report`: the `rhex-gym analyze` record of a gait under the pitching body, its recovery, long run and
 //!   traces (`claims`, `attractor`, `render`);
 //! - `atlas`: the gait table and the atlas under the pitching body;
+//! - `terrain`: the largest step down and up each gait survives (`rhex-gym terrain`), on any `[terrain]`
+//!   the plant runs (each leg's foot and both body ends against the ground under them);
 //! - `env_plant`: the plant an env steps, the point model's `Sim` or this body (`crate::env`);
 //! - `env_inputs`: the env's inputs checked against its body (the pitching body's domain keys);
 //! - `invariants`: the checks of a restored pitching state.
@@ -32,6 +34,7 @@ pub mod periodic;
 mod plant;
 pub mod report;
 mod stride;
+pub mod terrain;
 
 pub use body::{check_supported, from_toml_str, Body, BodyModel};
 pub use dynamics::{LegForce, PState, DIM, LEGS, MIDDLE};
