@@ -205,10 +205,7 @@ fn options_the_pitching_plant_lacks_are_refused_by_name() {
     c.plant.integrator = _rhex::params::Integrator::Dopri5;
     let e = config_error(RobotEnv::new(c, task_for("jogging"), 1));
     assert!(e.contains("plant.integrator") && e.contains("dop853"), "{e}");
-    let mut t = task_for("jogging");
-    t.domain.terrain_height_std = Some(Range(0.0, 0.01));
-    let e = config_error(RobotEnv::new(pitching(false), t, 1));
-    assert!(e.contains("task.domain.terrain_height_std") && e.contains("flat"), "{e}");
+    // (Terrain and its randomisation run under the pitching body: tests/pitching_terrain.rs.)
 }
 
 #[test]

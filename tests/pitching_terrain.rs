@@ -103,7 +103,11 @@ fn locked_pitch_with_the_hips_together_is_the_point_model_over_a_step() {
             let cfg = tight(&with_terrain(&Config::for_preset(pr.name).unwrap(), step(at, height)));
             let (errs, last, ea, eb) = compare(&cfg, &body, 8);
             let worst = errs.iter().cloned().fold(0.0, f64::max);
-            println!("{} over a {height} m step: {} strides, worst section error {worst:e}, ends {ea:?} / {eb:?}", pr.name, errs.len() - 1);
+            println!(
+                "{} over a {height} m step: {} strides, worst section error {worst:e}, ends {ea:?} / {eb:?}",
+                pr.name,
+                errs.len() - 1
+            );
             assert_eq!(ea, eb, "{} over {height}: both runs end alike", pr.name);
             assert!(worst <= 1e-9, "{} over {height}: section errors {errs:?}", pr.name);
             if let Some((a, _)) = last {
@@ -159,7 +163,10 @@ fn the_pitching_body_walks_down_a_two_centimetre_step() {
         let (a, b) = (&s[n - 1].end, &fs[n - 1].end);
         assert!(a.y > at + 1.0 && a.ground == drop, "{preset}: {n} strides end on the lower tread ({a:?})");
         let d = [a.v - b.v, (a.z - a.ground) - b.z, a.theta - b.theta, a.omega - b.omega, a.tau - b.tau];
-        println!("  stride {n} against flat ground: dv, dz above ground, dtheta, domega, dtau = {:?}", d.map(|e| format!("{e:.1e}")));
+        println!(
+            "  stride {n} against flat ground: dv, dz above ground, dtheta, domega, dtau = {:?}",
+            d.map(|e| format!("{e:.1e}"))
+        );
         assert!(d.iter().all(|e| e.abs() < 1e-4), "{preset}: back on the flat gait, 2 cm lower: {d:?}");
     }
     // The preset of configs/pitching.toml (jogging) has no period-1 gait under the pitching body and falls
@@ -219,4 +226,56 @@ fn the_terrain_analysis_finds_a_largest_step_for_a_stable_pitching_gait() {
         assert!(_rhex::pitching::terrain::survives(&orbit, sign * h), "{sign} {h}");
         assert!(!_rhex::pitching::terrain::survives(&orbit, sign * (h + tol)), "{sign} {h} + tol");
     }
+}
+
+fn env_task(preset: &str, rough: bool) -> _rhex::task::TaskSpec {
+    let mut t = _rhex::task::TaskSpec { initial_gait: preset.to_string(), max_strides: 1000, ..Default::default() };
+    if rough {
+        t.domain.terrain_height_std = Some(_rhex::task::Range(0.0, 0.01));
+        t.domain.terrain_patch_length = Some(_rhex::task::Range(0.1, 0.3));
+    }
+    t
+}
+
+#[test]
+fn the_env_runs_the_pitching_body_on_rough_ground_and_its_locked_limit_is_the_point_env() {
+    use _rhex::env::RobotEnv;
+    use _rhex::params::BodyModel;
+    // Rough-ground randomisation reaches the pitching plant through `[terrain]`, as the point plant's:
+    // locked, with the hips together, the env is the point model's env on the same episode's ground.
+    let p = PRESETS.iter().find(|p| p.name == "slow_walking").unwrap();
+    let mut locked = Config::default();
+    locked.plant.body = BodyModel::Pitching;
+    locked.body.lock_pitch = true;
+    locked.body.hip_spacing = 0.0;
+    let mut a = RobotEnv::new(Config::default(), env_task(p.name, true), 5).unwrap();
+    let mut b = RobotEnv::new(locked, env_task(p.name, true), 5).unwrap();
+    assert!(!a.sim.terrain().is_flat() && a.sim.terrain() == b.sim.terrain(), "one rough ground for both");
+    let diff = |x: &_rhex::env::StepResult, y: &_rhex::env::StepResult| {
+        let (oa, ob) = (x.obs.to_array(), y.obs.to_array());
+        oa.iter().zip(ob.iter()).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max)
+    };
+    let mut worst = diff(&a.last, &b.last);
+    for _ in 0..12 {
+        let (ra, rb) = (a.step(p.gait), b.step(p.gait));
+        assert_eq!((ra.terminated, ra.truncated), (rb.terminated, rb.truncated));
+        worst = worst.max(diff(&ra, &rb));
+    }
+    let y = a.sim.com()[0];
+    println!(
+        "slow walking, 12 strides on rough ground to y = {y:.3} m: locked pitching env against point env {worst:e}"
+    );
+    assert!(y > 1.2, "the run reaches the rough stretch (from 1 m)");
+    assert!(worst <= 1e-9, "{worst:e}");
+    // The free body on the same randomised ground steps, its plant on the episode's ground.
+    let mut free = Config::default();
+    free.plant.body = BodyModel::Pitching;
+    let mut c = RobotEnv::new(free, env_task(p.name, true), 5).unwrap();
+    assert_eq!(c.sim.terrain(), a.sim.terrain());
+    for _ in 0..12 {
+        if c.step(p.gait).terminated {
+            break;
+        }
+    }
+    println!("free pitching body, same ground: y = {:.3} m after {} strides", c.sim.com()[0], c.strides);
 }

@@ -1,5 +1,7 @@
 """``rhex-gym terrain``: the stride map with a ground-height input (issue 16): dP/dh at each periodic gait,
-the largest single step down and up each gait survives, and the recovery after a step down."""
+the largest single step down and up each gait survives, and the recovery after a step down. Under the pitching
+body (``[plant] body = "pitching"``, src/pitching/terrain.rs) the largest steps from each gait's period-1 gait,
+beside the point model's (schema ``rhex-gym.terrain.pitching/1``)."""
 
 from __future__ import annotations
 
@@ -64,8 +66,43 @@ def format_report(r: dict) -> str:
     return "\n".join(lines)
 
 
+def format_pitching_report(r: dict) -> str:
+    b = r["body"]
+    lines = [
+        f"pitching body (I = {b['inertia']} kg m^2, d = {b['hip_spacing']} m, L = {b['length']} m"
+        f"{', pitch locked' if b['lock_pitch'] else ''}): largest single step survived ({r['survive_strides']} "
+        f"strides after it, no fall) from each gait's period-1 gait, cm; bisection to {100 * r['tolerance']:.3g} cm",
+        f"{'gait':<16}{'down':>8}{'(half)':>9}{'up':>8}{'(half)':>9}   {'point down':>10}{'point up':>9}   gait",
+    ]
+    for g in r["gaits"]:
+        point = (f"{_cm(g['point_max_step_down']):>10}{_cm(g['point_max_step_up']):>9}" if g["point_periodic"]
+                 else f"{'none':>10}{'':>9}")
+        if not g["periodic"]:
+            lines.append(f"{g['gait']:<16}{'':>34}   {point}   no period-1 gait: {g['note'][:80]}")
+            continue
+        eig = g["max_abs_eigenvalue"]
+        gait = (f"{g['mean_speed']:.3f} m/s, pitch {g['pitch_amplitude']:.3f} rad, "
+                f"max|eig| {eig:.3f}" if eig is not None else f"{g['mean_speed']:.3f} m/s")
+        if not g["survives_flat"]:
+            lines.append(f"{g['gait']:<16}{'falls on flat ground':>34}   {point}   {gait}")
+            continue
+        lines.append(
+            f"{g['gait']:<16}{_cm(g['max_step_down']):>8}{_cm(g['max_step_down_half_tol']):>9}"
+            f"{_cm(g['max_step_up']):>8}{_cm(g['max_step_up_half_tol']):>9}   {point}   {gait}"
+        )
+    return "\n".join(lines)
+
+
 def main(args) -> int:
     gaits = list(analysis.PAPER_GAITS) if args.gait == "all" else [args.gait]
+    if analysis.is_pitching(args.config):
+        from rhex_gym import _rhex
+
+        r = json.loads(_rhex.pitching_terrain_json(gaits, args.config, args.lo_rule, args.tolerance, args.threads))
+        print(json.dumps(r, indent=2) if args.json else format_pitching_report(r))
+        if args.plot:
+            print("no recovery figure under the pitching body (the point model's: omit --config's pitching body)")
+        return 0
     r = analysis.terrain(gaits, args.lo_rule, args.config, args.tolerance, args.recovery_step, args.threads)
     if args.json:
         print(json.dumps(r, indent=2))
