@@ -118,7 +118,8 @@ fn locked_pitch_with_the_hips_together_is_the_point_model_over_a_step() {
             }
         }
     }
-    assert!(crossed >= 4, "the step is crossed in at least four runs (crossed in {crossed})");
+    println!("the last section beyond the riser in {crossed} of 10 runs");
+    assert_eq!(crossed, 2 * PRESETS.len(), "every run ends with its foot beyond the riser, on the new tread");
 }
 
 #[test]
