@@ -20,7 +20,7 @@ import json
 from typing import Any
 
 from rhex_gym import _rhex, analysis, claims
-from rhex_gym.readings import config_dict, reading_of, resolved
+from rhex_gym.readings import READINGS, Reading, apply, config_dict, reading_of, resolved
 
 SCHEMA = "rhex-gym.claims.pitching/1"
 # An eigenvalue at most this is counted as zero in the eigenvalue-count note (the locked map's extra
@@ -248,4 +248,100 @@ def format_text(doc: dict) -> str:
     for body, label in (("point", "point model"), ("pitching", "pitching body")):
         s = doc["summary"][body]
         lines.append(f"{label}: {s['reproduced']} reproduced, {s['partly']} partly, {s['not']} not, of {n} claims")
+    return "\n".join(lines)
+
+
+# --- the readings (rhex-gym claims --readings --config <pitching config>) ----------------------------
+
+READINGS_SCHEMA = "rhex-gym.readings.pitching/1"
+
+
+def reading_row(doc: dict, reading: Reading) -> dict:
+    """One reading's row of the readings document: :func:`run`'s verdicts for both bodies (each claim's
+    status, model line and values), their counts, the claims that change, and the two findings' text."""
+    return {
+        "name": reading.name,
+        "description": reading.description,
+        "reading": doc["reading"],
+        "strides": doc["strides"],
+        "claims": doc["claims"],
+        "summary": doc["summary"],
+        "changed": [c["id"] for c in doc["claims"] if c["changed"]],
+        "gaits": [{"gait": g["gait"], "robot_speed": g["robot_speed"],
+                   **{b: {k: g[b][k] for k in ("periodic", "period_strides", "mean_speed", "max_abs")}
+                      for b in ("point", "pitching")}}
+                  for g in doc["gaits"]],
+        "findings": {k: v["text"] for k, v in doc["findings"].items()},
+    }
+
+
+def judge_readings(
+    config: Any = None, readings: tuple[Reading, ...] = READINGS, strides: int = 6000, progress=None
+) -> dict:
+    """:func:`run` for each reading of :mod:`rhex_gym.readings` set over ``config`` (a pitching config),
+    as ``claims.judge_readings`` does for the point model; the ``rhex-gym claims --readings --config
+    <pitching config> --json`` document (schema ``READINGS_SCHEMA``)."""
+    if not is_pitching(config):
+        raise _rhex.ConfigError(
+            'the pitching readings need plant.body = "pitching" (rhex_gym.claims.judge_readings judges the point '
+            "model's)"
+        )
+    rows, body = [], None
+    for r in readings:
+        doc = run(apply(r, config), r.jogging, strides)
+        body = doc["body"]
+        rows.append(reading_row(doc, r))
+        if progress is not None:
+            progress(r.name, doc["summary"])
+    return {"schema": READINGS_SCHEMA, "body": body, "strides": strides, "readings": rows}
+
+
+_MARK = {"reproduced": "yes", "partly": "partly", "not": "no"}
+
+
+def _counts(s: dict) -> str:
+    return f"{s['reproduced']} / {s['partly']} / {s['not']}"
+
+
+def _gait_words(b: dict, none: str) -> str:
+    if not b["periodic"]:
+        return f"no {none}"
+    period = "" if b["period_strides"] == 1 else f" (period {b['period_strides']} strides)"
+    return f"{_f(b['mean_speed'])} m/s, max|eig| {_f(b['max_abs'])}{period}"
+
+
+def readings_text(doc: dict) -> str:
+    """The readings document as text: one row per reading with the verdict counts (reproduced / partly /
+    not) of both bodies and the claims whose verdict the pitching body changes, then each claim's verdicts
+    per reading (point | pitching)."""
+    b, rows = doc["body"], doc["readings"]
+    lines = [
+        f"pitching body: I = {b['inertia']} kg m^2, d = {b['hip_spacing']} m, L = {b['length']} m, "
+        f"lock_pitch = {str(b['lock_pitch']).lower()}; each reading beside the point model at the same config; "
+        f"Sec. 3.2 long run {doc['strides']} strides",
+        "",
+        "| reading | point model: reproduced / partly / not | pitching body: reproduced / partly / not "
+        "| claims that change (point -> pitching) |",
+        "| --- | --- | --- | --- |",
+    ]
+    for r in rows:
+        by = {c["id"]: c for c in r["claims"]}
+        changed = ", ".join(f"`{i}` {_MARK[by[i]['point']['status']]} -> {_MARK[by[i]['pitching']['status']]}"
+                            for i in r["changed"]) or "none"
+        lines.append(f"| `{r['name']}` | {_counts(r['summary']['point'])} | {_counts(r['summary']['pitching'])} "
+                     f"| {changed} |")
+    ids = [c["id"] for c in rows[0]["claims"]]
+    lines += ["", "each claim, point | pitching:", "",
+              "| reading | " + " | ".join(f"`{i}`" for i in ids) + " |", "|" + " --- |" * (len(ids) + 1)]
+    for r in rows:
+        cells = [f"{_MARK[c['point']['status']]} \\| {_MARK[c['pitching']['status']]}" for c in r["claims"]]
+        lines.append(f"| `{r['name']}` | " + " | ".join(cells) + " |")
+    lines += ["", "readings:"]
+    for r in rows:
+        lines.append(f"  {r['name']}: {r['description']}")
+        for g in r["gaits"]:
+            p, q = g["point"], g["pitching"]
+            lines.append(f"    {g['gait']:<16}robot {g['robot_speed']:.2f} m/s; point "
+                         f"{_gait_words(p, 'periodic gait')}; pitching {_gait_words(q, 'period-1 gait')}")
+        lines += [f"    {t}" for t in r["findings"].values()]
     return "\n".join(lines)

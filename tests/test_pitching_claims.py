@@ -95,9 +95,8 @@ def test_the_cli_reports_both_bodies_and_its_findings_follow_from_its_numbers(cl
     assert text.returncode == 0 and "point model |" in text.stdout and "Fig. 11 max|lambda| ordering" in text.stdout
 
 
-def test_readings_are_refused_under_the_pitching_body_by_name(cli):
-    p = cli("claims", "--config", str(PITCHING), "--readings")
-    assert p.returncode != 0 and "--readings" in p.stderr and "plant.body" in p.stderr
+def test_each_judge_refuses_the_other_body_by_name():
+    # (claims --readings under the pitching body: tests/test_pitching_readings.py)
     with pytest.raises(ConfigError, match="plant.body"):
         claims_pitching.run(None)
     with pytest.raises(ConfigError, match="plant.body"):  # the point model's judge does not run it as a point

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from rhex_gym import ConfigError, claims, claims_pitching
+from rhex_gym import claims, claims_pitching
 from rhex_gym.commands.flags import ATTRACTOR_STRIDES, int_in, out_file
 from rhex_gym.io import write_json
 
@@ -24,7 +24,8 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--readings",
         action="store_true",
-        help="judge every reading of rhex_gym.readings on top of --config, and print the table",
+        help="judge every reading of rhex_gym.readings on top of --config, and print the table (under plant.body "
+        "= \"pitching\" both bodies' verdicts per reading, schema rhex-gym.readings.pitching/1)",
     )
     p.add_argument("--strides", type=int_in(*ATTRACTOR_STRIDES), default=6000,
                    help="strides of the Sec. 3.2 long run, {}-{} (default 6000)".format(*ATTRACTOR_STRIDES))
@@ -36,13 +37,12 @@ def add_parser(sub) -> None:
 
 
 def main(args) -> int:
+    progress = lambda n, s: print(f"  {n}: {s}", file=sys.stderr)  # noqa: E731
     if args.readings and claims_pitching.is_pitching(args.config):
-        raise ConfigError('--readings judges the readings on the point model; it does not run under plant.body = '
-                          '"pitching" (without --readings the claims are judged under both bodies)')
-    if args.readings:
-        rows = claims.judge_readings(
-            args.config, strides=args.strides, progress=lambda n, s: print(f"  {n}: {s}", file=sys.stderr)
-        )
+        doc = claims_pitching.judge_readings(args.config, strides=args.strides, progress=progress)
+        text = claims_pitching.readings_text(doc)
+    elif args.readings:
+        rows = claims.judge_readings(args.config, strides=args.strides, progress=progress)
         doc = {"schema": "rhex-gym.readings/1", "readings": rows}
         text = claims.readings_table(rows)
     elif claims_pitching.is_pitching(args.config):
