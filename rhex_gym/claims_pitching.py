@@ -143,7 +143,7 @@ def fig11_finding(gaits: list[dict]) -> dict:
         desc = " > ".join(f"{g} {m[g]:.3f}" for g in order)
         extra = "".join(f", {g}: no periodic gait" for g in missing)
         extra += "".join(f", {g} unstable" for g in unstable)
-        words.append(f"{body}: {desc}{extra} ({ok}/{len(pairs)} pairs of the paper's order"
+        words.append(f"{body}: {desc or 'no gait'}{extra} ({ok}/{len(pairs)} pairs of the paper's order"
                      f"{'' if not missing else ' among the gaits found'}; order {'kept' if kept else 'not kept'})")
     out["text"] = "Fig. 11 max|lambda| ordering, " + "; ".join(words)
     return out
