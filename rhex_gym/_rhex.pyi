@@ -35,6 +35,7 @@ __all__ = [
     "control_constants",
     "stride_feedback",
     "pitching_control_json",
+    "pitching_library_json",
     "RhexError",
     "ConfigError",
     "ActionError",
@@ -313,6 +314,18 @@ def pitching_control_json(
 ) -> str:
     """The linear design at each preset's period-1 gait under the config's pitching body (schema
     ``rhex-gym.library.pitching/1``), as JSON."""
+
+def pitching_library_json(
+    speeds: list[float],
+    seeds: list[str],
+    t_lo: float = 0.25,
+    t_hi: float = 1.0,
+    config: Any = None,
+    design: bool = True,
+) -> str:
+    """Branches of period-1 pitching gaits continued in t_c from each seed and the entry (with ``design``, the
+    linear design) at each target speed under the config's pitching body (schema
+    ``rhex-gym.library.pitching.speeds/1``), as JSON."""
 
 def control_constants() -> dict[str, Any]:
     """The stride controller's ``state_scale``, ``gait_scale`` and ``z_limit``, and ``paper_kick`` (Sec. 3.3's

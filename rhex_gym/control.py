@@ -116,6 +116,25 @@ def pitching_designs(
     )
 
 
+def pitching_library(
+    speeds: Sequence[float],
+    config,
+    seeds: Sequence[str] = PITCHING_GAITS,
+    t_range: tuple[float, float] = LIBRARY_T_RANGE,
+    design: bool = True,
+) -> dict:
+    """The gait library over speed under the config's pitching body (``src/pitching/library.rs``, schema
+    ``rhex-gym.library.pitching.speeds/1``): from each seed's period-1 pitching gait a branch continued in t_c
+    (the other gait fields the seed's; Newton from the previous gait, the seed's stance pattern held), and at
+    each target speed the best bracketing branch gait (stable first, then the smallest largest |eigenvalue|),
+    with ``design`` the linear design there (default weights, no kick runs)."""
+    return json.loads(
+        _rhex.pitching_library_json(
+            [float(v) for v in speeds], list(seeds), float(t_range[0]), float(t_range[1]), config, bool(design)
+        )
+    )
+
+
 class LinearStridePolicy:
     """u_k = u*(v) - K(v) sat(z_k), z_k = [x_k - x*(v); u_{k-1} - u*(v); u_{k-2} - u*(v)], with (x*, u*, K)
     scheduled over the library by the episode's target speed (the nearest library speed), each entry of z clipped to

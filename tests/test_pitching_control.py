@@ -73,8 +73,8 @@ def test_bad_weights_are_refused_by_name(repo):
 
 
 def test_the_cli_refuses_the_point_only_flags_by_name(cli, repo):
-    r = cli("library", "--config", str(repo / PITCHING), "--speeds", "0.4,0.6")
-    assert r.returncode != 0 and "--speeds" in r.stderr and "not done for the pitching body" in r.stderr, r.stderr
+    r = cli("library", "--config", str(repo / PITCHING), "--no-design")  # (--speeds: tests/test_pitching_library.py)
+    assert r.returncode != 0 and "--no-design" in r.stderr and "without --speeds" in r.stderr, r.stderr
     r = cli("library", "--config", str(repo / PITCHING), "--seeds", "running", "--json")
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)

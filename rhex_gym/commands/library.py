@@ -1,9 +1,10 @@
 """``rhex-gym library``: periodic gaits over speed by continuation, with the linear design at each.
 
 Under ``[plant] body = "pitching"`` (configs/pitching.toml) the linear design at each Table 3 preset's
-period-1 pitching gait instead (``rhex_gym.control.pitching_designs``, ``src/pitching/control.rs``): the
-speed continuation is not done for the pitching body, so ``--speeds``, ``--no-design`` and ``--plot`` are
-refused by name there and ``--seeds`` names the presets designed at."""
+period-1 pitching gait instead (``rhex_gym.control.pitching_designs``, ``src/pitching/control.rs``), and with
+``--speeds`` the continuation of each seed's pitching gait in t_c and the gait at each speed
+(``rhex_gym.control.pitching_library``, ``src/pitching/library.rs``); ``--plot`` is refused by name there,
+``--no-design`` only without ``--speeds``, and ``--seeds`` names the presets."""
 
 from __future__ import annotations
 
@@ -166,12 +167,57 @@ def format_pitching(doc: dict) -> str:
     return "\n".join(lines)
 
 
+def format_pitching_library(doc: dict) -> str:
+    """The pitching body's library over speed (schema rhex-gym.library.pitching.speeds/1): one line a target
+    speed, then each branch."""
+    b = doc["body"]
+    head = (
+        f"{'v*':>6} {'branch':<15}{'t_c':>7}{'m/s':>8}{'pitch amp.':>11}{'|lambda| open':>14}{'closed (LQR)':>13}"
+        f"{'rank':>7}"
+    )
+    lines = [f"pitching body: I = {b['inertia']} kg m^2, d = {b['hip_spacing']} m, lock_pitch = "
+             f"{str(b['lock_pitch']).lower()}; branches in t_c over {doc['t_range']} s from each seed's period-1 "
+             "pitching gait", head, "-" * len(head)]
+    for e in doc["entries"]:
+        if not e["found"]:
+            lines.append(f"{e['target_speed']:6.3f} no gait: {e['note'][:100]}")
+            continue
+        p, d = e["point"], e.get("design")
+        closed = f"{_abs(d['closed_loop'][0]):.3f}" if d else "-"
+        rank = f"{d['controllability']['rank']}/{d['controllability']['dimension']}" if d else "-"
+        lines.append(
+            f"{e['target_speed']:6.3f} {e['branch']:<15}{p['t_c']:7.4f}{p['speed']:8.4f}{p['pitch_amplitude']:11.4f}"
+            f"{p['eigenvalues_abs'][0]:14.3f}{closed:>13}{rank:>7}{'' if p['stable'] else '  UNSTABLE'}"
+            + (f"  design failed: {e['design_error']}" if e.get("design_error") else "")
+        )
+    for br in doc["branches"]:
+        sp = [q["speed"] for q in br["points"]]
+        lines.append(
+            f"branch {br['seed']} (stance {br['stance_at_section']}): t_c {br['points'][0]['t_c']:.3f}-"
+            f"{br['points'][-1]['t_c']:.3f} s, speed {min(sp):.3f}-{max(sp):.3f} m/s, folds at t_c "
+            f"{br['folds'] or 'none'}; ends: {br['ends'][0]}; {br['ends'][1]}"
+        )
+    for seed, why in doc["seeds_without_gait"]:
+        lines.append(f"seed {seed}: no period-1 pitching gait ({why[:120]})")
+    return "\n".join(lines)
+
+
 def pitching_main(args) -> int:
-    given = [f for f, v in (("--speeds", args.speeds), ("--no-design", args.no_design), ("--plot", args.plot)) if v]
+    if args.speeds is not None:
+        if args.plot:
+            raise ConfigError('--plot: not available under plant.body = "pitching"')
+        speeds = control.parse_speeds(args.speeds)
+        if not speeds:
+            raise ConfigError(f"--speeds = {args.speeds!r} gives no speed (lo:hi:n needs n >= 1)")
+        doc = control.pitching_library(speeds, args.config, args.seeds or control.PITCHING_GAITS,
+                                       design=not args.no_design)
+        print(json.dumps(doc, indent=2) if args.json else format_pitching_library(doc))
+        return 0
+    given = [f for f, v in (("--no-design", args.no_design), ("--plot", args.plot)) if v]
     if given:
         raise ConfigError(
-            f"{', '.join(given)}: not available under plant.body = \"pitching\" (the speed continuation is not "
-            "done for the pitching body; rhex-gym library gives the linear design at each Table 3 gait's pitching gait)"
+            f"{', '.join(given)}: not available under plant.body = \"pitching\" without --speeds (rhex-gym library "
+            "then gives the linear design at each Table 3 gait's pitching gait)"
         )
     doc = control.pitching_designs(args.config, args.seeds or control.PITCHING_GAITS)
     print(json.dumps(doc, indent=2) if args.json else format_pitching(doc))

@@ -28,6 +28,7 @@ mod dynamics;
 mod env_inputs;
 mod env_plant;
 mod invariants;
+pub mod library;
 pub mod periodic;
 mod plant;
 pub mod report;

@@ -8,6 +8,7 @@ mod errors;
 mod functions;
 mod pitching;
 mod pitching_control;
+mod pitching_library;
 
 use pyo3::prelude::*;
 
@@ -44,6 +45,7 @@ fn _rhex(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(control::control_constants, m)?)?;
     m.add_function(wrap_pyfunction!(control::stride_feedback, m)?)?;
     m.add_function(wrap_pyfunction!(pitching_control::pitching_control_json, m)?)?;
+    m.add_function(wrap_pyfunction!(pitching_library::pitching_library_json, m)?)?;
     m.add("RhexError", py.get_type::<errors::RhexError>())?;
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
     m.add("ActionError", py.get_type::<errors::ActionError>())?;
