@@ -20,7 +20,8 @@ HELP = "gait library over speed (continuation in t_c from Table 3 seeds) with th
 
 def add_parser(sub) -> None:
     p = sub.add_parser("library", help=HELP, description=HELP)
-    p.add_argument("--speeds", help="lo:hi:n or a list, m/s (default 0.3:1.2:19; point body only)")
+    p.add_argument("--speeds", help="lo:hi:n or a list, m/s (default 0.3:1.2:19; under the pitching body no default: "
+                   "without it the design at each seed gait)")
     p.add_argument(
         "--seeds", type=names(tuple(g["name"] for g in presets()), "seed presets"),
         help="seed presets (default slow_walking,jogging); under the pitching body the presets designed at "
