@@ -87,8 +87,8 @@ def linear_design(
     )
 
 
-# The Table 3 gaits at which ``pitching_designs`` designs by default (the speed continuation is not done
-# for the pitching body).
+# The Table 3 gaits at which ``pitching_designs`` designs by default (the continuation over speed is
+# ``pitching_library``).
 PITCHING_GAITS = ("slow_walking", "medium_walking", "jogging", "running")
 
 
@@ -104,7 +104,7 @@ def pitching_designs(
     B_prev2, B_prev, B, controllability, the LQR gain K, the closed and open loop's eigenvalues and (``kicks``)
     runs of the nonlinear plant from small kicks under both loops. ``q`` and ``r`` default to the point
     model's weights on the pitching section (``pitching::control::default_weights``); given, they must fit each
-    gait's section. The gaits are not continued over speed under the pitching body."""
+    gait's section. The continuation over speed is :func:`pitching_library`."""
     return json.loads(
         _rhex.pitching_control_json(
             list(gaits),
@@ -112,6 +112,25 @@ def pitching_designs(
             None if q is None else [float(v) for v in q],
             None if r is None else [float(v) for v in r],
             bool(kicks),
+        )
+    )
+
+
+def pitching_library(
+    speeds: Sequence[float],
+    config,
+    seeds: Sequence[str] = PITCHING_GAITS,
+    t_range: tuple[float, float] = LIBRARY_T_RANGE,
+    design: bool = True,
+) -> dict:
+    """The gait library over speed under the config's pitching body (``src/pitching/library.rs``, schema
+    ``rhex-gym.library.pitching.speeds/1``): from each seed's period-1 pitching gait a branch continued in t_c
+    (the other gait fields the seed's; Newton from the previous gait, the seed's stance pattern held), and at
+    each target speed the best bracketing branch gait (stable first, then the smallest largest |eigenvalue|),
+    with ``design`` the linear design there (default weights, no kick runs)."""
+    return json.loads(
+        _rhex.pitching_library_json(
+            [float(v) for v in speeds], list(seeds), float(t_range[0]), float(t_range[1]), config, bool(design)
         )
     )
 

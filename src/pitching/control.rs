@@ -440,7 +440,8 @@ pub struct GaitDesign {
 pub struct PitchControlReport {
     pub schema: &'static str,
     pub body: Body,
-    /// Always false: the gaits are not continued over speed under the pitching body.
+    /// Always false: this report is the design at the named presets; the continuation over speed is
+    /// `pitching::library` (`rhex-gym library --speeds`).
     pub speed_continuation: bool,
     pub note: &'static str,
     pub kick: [f64; 3],
@@ -452,7 +453,7 @@ pub struct PitchControlReport {
 
 pub const REPORT_NOTE: &str =
     "pitching body: the linear design at each named Table 3 preset's period-1 pitching gait; \
-     the speed continuation (analysis::library) is not done for the pitching body";
+     the library over speed is `--speeds` (pitching::library)";
 
 /// `linear_design` at each preset of `gaits` (its `[gait]` replacing `cfg`'s), with `q` and `r` if
 /// given (each gait's section must fit them) and `default_weights` otherwise.
