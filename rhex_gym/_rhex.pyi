@@ -36,6 +36,7 @@ __all__ = [
     "stride_feedback",
     "pitching_control_json",
     "pitching_library_json",
+    "pitching_terrain_json",
     "RhexError",
     "ConfigError",
     "ActionError",
@@ -314,6 +315,16 @@ def pitching_control_json(
 ) -> str:
     """The linear design at each preset's period-1 gait under the config's pitching body (schema
     ``rhex-gym.library.pitching/1``), as JSON."""
+
+def pitching_terrain_json(
+    gaits: list[str],
+    config: Any = None,
+    lo_rule: str | None = None,
+    tolerance: float = 1e-4,
+    num_threads: int | None = None,
+) -> str:
+    """Per gait the largest single step down and up survived under the pitching body, beside the point
+    model's, as JSON (schema ``rhex-gym.terrain.pitching/1``)."""
 
 def pitching_library_json(
     speeds: list[float],
