@@ -268,3 +268,29 @@ fn a_restored_pitching_state_is_checked() {
     v[0][1]["base"]["plant"]["body"] = serde_json::json!("point");
     assert!(restore(&v).is_err());
 }
+
+/// The pitching plant keeps the point model's step budget: the motor of tests/robustness.rs (near-zero
+/// resistance, a huge torque constant) makes stance too stiff for an explicit stepper, and the stride is
+/// cut as `step_budget` (reason 7), a truncation, under either body, instead of crawling inside the call.
+#[test]
+fn a_plant_too_stiff_for_the_stepper_is_cut_by_the_step_budget_under_the_pitching_body() {
+    let stiff = Gait { t_c: 5.0, duty: 0.98, phi_s: 0.01, phi_o: -std::f64::consts::FRAC_PI_2, k_p: 0.0, k_d: 90.83 };
+    for body in [BodyModel::Pitching, BodyModel::Point] {
+        let mut cfg = pitching(false);
+        cfg.plant.body = body;
+        cfg.motor.armature_resistance = 0.001;
+        cfg.motor.torque_constant = 10.0;
+        cfg.motor.speed_constant = 0.0;
+        cfg.plant.max_steps_per_stride = 2_000;
+        let mut env = RobotEnv::new(cfg, task_for("jogging"), 1).unwrap_or_else(|e| panic!("{body:?}: {e}"));
+        let mut r = env.last;
+        for _ in 0..3 {
+            if r.truncated || r.terminated {
+                break;
+            }
+            r = env.step(stiff);
+        }
+        assert!(r.truncated && !r.terminated, "{body:?}: {r:?}");
+        assert_eq!(r.diag.reason, Termination::code(Some(Termination::StepBudget)), "{body:?}");
+    }
+}

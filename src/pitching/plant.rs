@@ -200,6 +200,11 @@ pub struct Pitching {
     pub(crate) counters: Counters,
     pub(crate) status: Option<Termination>,
     pub(crate) events_in_stride: u32,
+    /// Steps (accepted and rejected) since the stride began: past `plant.max_steps_per_stride` the
+    /// stride ends as `step_budget`, as the point model's (a plant too stiff for the explicit stepper
+    /// would otherwise crawl inside one call).
+    #[serde(default)]
+    pub(crate) steps_in_stride: u32,
     pub(crate) last_touchdown: Option<Section>,
     /// Smallest and largest pitch seen since `reset_pitch_range` (at step ends and events), rad.
     pub(crate) pitch_range: (f64, f64),
@@ -368,6 +373,7 @@ impl Pitching {
             counters: Counters::default(),
             status: None,
             events_in_stride: 0,
+            steps_in_stride: 0,
             last_touchdown: None,
             pitch_range: (0.0, 0.0),
             event_log: None,
@@ -566,6 +572,15 @@ impl Pitching {
         false
     }
 
+    /// Counts `n` steps of this stride; past `plant.max_steps_per_stride` the stride ends as `step_budget`.
+    fn count_steps(&mut self, n: u64) {
+        let n = u32::try_from(n).unwrap_or(u32::MAX);
+        self.steps_in_stride = self.steps_in_stride.saturating_add(n);
+        if self.steps_in_stride > self.plant.max_steps_per_stride && self.status.is_none() {
+            self.status = Some(Termination::StepBudget);
+        }
+    }
+
     fn check_storm(&mut self) {
         if self.events_in_stride > self.plant.max_events_per_stride && self.status.is_none() {
             self.status = Some(Termination::EventStorm);
@@ -577,7 +592,11 @@ impl Pitching {
         if self.status.is_some() {
             return;
         }
-        if !self.x.iter().all(|v| v.is_finite()) {
+        // Diverged, as the point model reads it: non-finite, or so far beyond any stride (1e9 m, 1e6 m/s)
+        // that the stepper's arithmetic has stopped meaning anything.
+        let bounded = self.x[..2].iter().all(|v| v.abs() <= crate::sim::DIVERGED_POSITION)
+            && self.x[2..4].iter().all(|v| v.abs() <= crate::sim::DIVERGED_SPEED);
+        if !self.x.iter().all(|v| v.is_finite()) || !bounded {
             self.status = Some(Termination::NonFinite);
             return;
         }
@@ -646,6 +665,7 @@ impl Pitching {
                 self.fsal = None;
                 if self.clock.roll(self.t).stride_boundary {
                     self.events_in_stride = 0;
+                    self.steps_in_stride = 0;
                 }
                 td1 |= self.settle_jumps();
             }
@@ -792,6 +812,7 @@ impl Pitching {
         self.counters.rhs_evals += stats.evals;
         self.counters.rejected_steps += stats.rejected;
         self.counters.steps += 1;
+        self.count_steps(1 + stats.rejected);
         let mut reached = st.h() >= target - t0;
         let mut g1 = self.guards(st.t1(), st.x1());
         // Eq. (9)'s kink: the stages beyond it saw the other branch, so the step is redone up to it.
@@ -822,6 +843,7 @@ impl Pitching {
             let (re, stats) = <Dop853 as Method<DIM>>::step_exact(&*self, t0, &x0, &k1, first);
             self.counters.rhs_evals += stats.evals;
             self.counters.steps += 1;
+            self.count_steps(1);
             st = re;
             reached = false;
             g1 = self.guards(st.t1(), st.x1());
